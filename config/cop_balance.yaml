@@ -1,0 +1,47 @@
+# Default parameters of the four cop_balance nodes (standard ROS 2 parameter file).
+# Layer your own file on top with `cop-balance run --params-file my.yaml` or
+# `--ros-args --params-file my.yaml`.
+cop_balance_sim:
+  ros__parameters:
+    mode: lockstep            # lockstep | realtime
+    rate_hz: 1000.0           # [Hz]
+    solver_iterations: 100
+    friction: 1.0
+    theta_A0: 0.05            # initial ankle angles [rad] (section 4)
+    external_force_x: 0.0     # [N], + towards the left foot
+    external_force_y: 0.0     # [N], + up
+    ground_slope: 0.0         # [rad], ground rising to the left
+
+cop_balance_controller:
+  ros__parameters:
+    use_sim_time: true
+    # Triple closed-loop pole at s = -8 1/s on the linearized model at phi = 0
+    # (cop-balance gains --pole 8).
+    kp: 81.89                 # [N m/rad]
+    kd: 14.59                 # [N m s/rad]
+    kf: 787.5                 # [N m/(m s)]
+    phi_desired: 0.0          # [rad]
+    ankle_mode: distribute    # distribute | free
+    ankle_margin: 0.8
+    hip_effort_limit: 20.0    # [N m]
+    ankle_effort_limit: 5.0   # [N m]
+    integral_limit: 0.05      # [m s]
+    min_total_force: 5.0      # [N]
+    cop_margin: 0.005         # [m]
+    x_f: 0.0969929            # [m] l_B + L sin(0.05)
+    l_f: 0.03                 # [m]
+    L: 0.34                   # [m]
+    l_B: 0.08                 # [m]
+
+cop_balance_trajectory:
+  ros__parameters:
+    use_sim_time: true
+    # The paper's scenario: left, right, left and hold, within 10 s.
+    schedule_times: [0.0, 0.5, 3.5, 6.5]          # [s]
+    schedule_positions: [0.0, 0.04, -0.04, 0.04]  # [m]
+    ramp_time: 0.0            # [s]
+    publish_rate_hz: 100.0    # [Hz]
+
+cop_balance_recorder:
+  ros__parameters:
+    use_sim_time: true

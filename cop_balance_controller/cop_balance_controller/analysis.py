@@ -1,0 +1,162 @@
+"""Metrics and the paper's figure from a recorded bag of the contract (no ROS needed).
+
+Segments are the intervals between changes of the recorded desired CoP. For each change the
+settling time is the last instant at which |P_CoP - P_d| exceeded the tolerance (2 mm), relative
+to the change; the stationary error is the mean |P_CoP - P_d| over the last 0.5 s of the segment.
+"""
+
+import json
+import math
+from pathlib import Path
+from typing import Dict
+
+import numpy as np
+
+from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_PHI, TOPIC_CONTROLLER_STATE,
+                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_FOOT_FORCES,
+                                 TOPIC_JOINT_STATES)
+
+from cop_balance_controller.bag import read_decoded
+
+TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
+SETTLE_LIMIT = 1.0       # settle within this after a change [s]
+TAIL = 0.5               # stationary window at the end of a segment [s]
+ROBOT_WEIGHT = 5.0 * 9.81  # [N]
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def load_series(bag) -> Dict[str, np.ndarray]:
+    """Time series of the contract topics, on header stamps [s]."""
+    topics = [TOPIC_COP_MEASURED, TOPIC_COP_DESIRED, TOPIC_CONTROLLER_STATE, TOPIC_JOINT_STATES,
+              *TOPIC_FOOT_FORCES.values()]
+    data = read_decoded(bag, topics)
+    out: Dict[str, np.ndarray] = {}
+    cop = data.get(TOPIC_COP_MEASURED, [])
+    out['t_cop'] = np.array([_stamp(m) for _, m in cop])
+    out['P_cop'] = np.array([m.point.x for _, m in cop])
+    des = data.get(TOPIC_COP_DESIRED, [])
+    out['t_des'] = np.array([_stamp(m) for _, m in des])
+    out['P_des'] = np.array([m.point.x for _, m in des])
+    st = data.get(TOPIC_CONTROLLER_STATE, [])
+    phi_index = [list(m.name).index(STATE_JOINT_PHI) for _, m in st]
+    out['t_state'] = np.array([_stamp(m) for _, m in st])
+    out['phi'] = np.array([m.position[i] for (_, m), i in zip(st, phi_index)])
+    out['tau_phi'] = np.array([m.effort[i] for (_, m), i in zip(st, phi_index)])
+    corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in CORNER_NAMES]
+    by_stamp = [dict((_stamp(m), m.wrench.force.z) for _, m in series) for series in corners]
+    common = sorted(set(by_stamp[0]).intersection(*by_stamp[1:])) if corners[0] else []
+    out['t_force'] = np.array(common)
+    out['F'] = np.array([[d[t] for d in by_stamp] for t in common]).reshape(-1, 4)
+    out['n_joint_states'] = np.array(len(data.get(TOPIC_JOINT_STATES, [])))
+    return out
+
+
+def desired_at(t: np.ndarray, t_des: np.ndarray, P_des: np.ndarray) -> np.ndarray:
+    """Zero-order hold of the streamed desired CoP at times t (before the first: the first)."""
+    idx = np.searchsorted(t_des, t + 1e-9, side='right') - 1
+    return P_des[np.clip(idx, 0, len(P_des) - 1)]
+
+
+def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> Dict:
+    t, P = s['t_cop'], s['P_cop']
+    if len(t) == 0 or len(s['t_des']) == 0:
+        raise ValueError('bag has no /cop/measured or /cop/desired messages')
+    P_d = desired_at(t, s['t_des'], s['P_des'])
+    change_idx = np.nonzero(np.abs(np.diff(s['P_des'])) > 1e-12)[0] + 1
+    changes = [float(s['t_des'][i]) for i in change_idx]
+    bounds = [float(t[0])] + changes + [float(t[-1]) + 1e-9]
+    segments = []
+    for k in range(len(bounds) - 1):
+        a, b = bounds[k], bounds[k + 1]
+        m = (t >= a - 1e-9) & (t < b - 1e-9)
+        if not np.any(m):
+            continue
+        err = np.abs(P[m] - P_d[m])
+        tt = t[m]
+        outside = np.nonzero(err > tolerance)[0]
+        settle = float(tt[outside[-1]] - a + (tt[1] - tt[0] if len(tt) > 1 else 0.0)) \
+            if len(outside) else 0.0
+        tail = tt >= b - TAIL
+        phi_m = (s['t_state'] >= max(a, b - TAIL)) & (s['t_state'] < b)
+        segments.append({
+            'start': round(a, 6), 'end': round(min(b, float(t[-1])), 6),
+            'P_d': float(P_d[m][-1]),
+            'is_change': k > 0,
+            'settling_time_s': settle,
+            'settled_within_1s': bool(k == 0 or settle <= SETTLE_LIMIT),
+            'tail_mean_abs_error_mm': float(np.mean(err[tail]) * 1e3) if np.any(tail) else None,
+            'max_abs_error_after_1s_mm': float(np.max(err[tt >= a + SETTLE_LIMIT]) * 1e3)
+            if np.any(tt >= a + SETTLE_LIMIT) else None,
+            'phi_tail_mean': float(np.mean(s['phi'][phi_m])) if np.any(phi_m) else None,
+        })
+    lefts = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] > 0]
+    rights = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] < 0]
+    symmetry = None
+    if lefts and rights and lefts[0] is not None and rights[0] is not None:
+        l_mean, r_mean = float(np.mean(lefts)), float(np.mean(rights))
+        symmetry = abs(l_mean + r_mean) / max(abs(l_mean), abs(r_mean))
+    F = s['F']
+    F_all = F.sum(axis=1) if len(F) else np.array([])
+    rest = s['t_force'] < (changes[0] if changes else float(s['t_force'][-1]) + 1)
+    rest &= s['t_force'] >= min(0.2, changes[0] / 2 if changes else 0.2)
+    F_right, F_left = (F[:, 0] + F[:, 1], F[:, 2] + F[:, 3]) if len(F) else ([], [])
+    min_foot = float(min(np.min(F_right), np.min(F_left))) if len(F) else math.nan
+    change_segments = [g for g in segments if g['is_change']]
+    return {
+        'samples': int(len(t)),
+        'duration_s': float(t[-1] - t[0]),
+        'desired_changes': len(changes),
+        'segments': segments,
+        'max_settling_time_s': max((g['settling_time_s'] for g in change_segments), default=0.0),
+        'all_settled_within_1s': all(g['settled_within_1s'] for g in segments),
+        'max_tail_mean_abs_error_mm': max((g['tail_mean_abs_error_mm'] or 0.0
+                                           for g in change_segments), default=0.0),
+        'max_abs_error_after_settling_mm': max((g['max_abs_error_after_1s_mm'] or 0.0
+                                                for g in change_segments), default=0.0),
+        'phi_left_plateau': float(np.mean(lefts)) if lefts else None,
+        'phi_right_plateau': float(np.mean(rights)) if rights else None,
+        'phi_asymmetry': symmetry,
+        'total_force_at_rest_N': float(np.mean(F_all[rest])) if np.any(rest) else None,
+        'total_force_error_at_rest_pct': float(abs(np.mean(F_all[rest]) - ROBOT_WEIGHT)
+                                               / ROBOT_WEIGHT * 100) if np.any(rest) else None,
+        'min_foot_load_N': min_foot,
+        'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * ROBOT_WEIGHT),
+    }
+
+
+def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
+    """Desired vs measured CoP (Figs. 2-3) and phi (Fig. 4)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    P_d = desired_at(s['t_cop'], s['t_des'], s['P_des'])
+    ax1.plot(s['t_cop'], P_d * 100, 'k--', label='desired $P_d$')
+    ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C0', label='measured $P_{CoP}$')
+    ax1.set_ylabel('CoP x [cm] (+ left)')
+    ax1.legend(loc='lower right')
+    ax1.grid(True, alpha=0.3)
+    ax1.set_title(title or 'CoP weight shift (Ito et al. 2003, Figs. 2-4)')
+    ax2.plot(s['t_state'], s['phi'], 'C1', label=r'sway $\phi$')
+    ax2.set_ylabel(r'$\phi$ [rad]')
+    ax2.set_xlabel('time [s]')
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(loc='lower right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(bag, out_dir, title: str = '') -> Dict:
+    """metrics.json and cop.png for a bag, into out_dir; returns the metrics."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    s = load_series(bag)
+    metrics = compute_metrics(s)
+    metrics['bag'] = str(bag)
+    (out_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+    plot(s, out_dir / 'cop.png', title)
+    return metrics

@@ -1,0 +1,92 @@
+"""rosbag2 bags (metadata.yaml + MCAP with zstd chunks) without rosbag2_py: write and read.
+
+Writing uses rosbags' rosbag2 writer (metadata version 9, the Jazzy default) with message
+definitions from its ROS 2 Jazzy typestore; reading uses rosbags' reader. Both take raw CDR.
+"""
+
+from pathlib import Path
+from typing import Dict, Iterator, List, Optional, Sequence, Tuple
+
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import Stores, get_typestore
+
+_TYPESTORE = None
+
+
+def typestore():
+    """The ROS 2 Jazzy typestore (message definitions and CDR codecs), built once."""
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+    return _TYPESTORE
+
+
+def known_type(msgtype: str) -> bool:
+    return msgtype in typestore().types
+
+
+def qos_from_rclpy(profile) -> Qos:
+    """rosbags Qos from an rclpy QoSProfile (for offered_qos_profiles in metadata.yaml)."""
+    def t(duration) -> QosTime:
+        ns = int(duration.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=t(profile.deadline), lifespan=t(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=t(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+class BagWriter:
+    """A rosbag2 MCAP bag being written (not thread-safe: use from one thread)."""
+
+    def __init__(self, path) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f'bag {self.path} exists already; not overwriting')
+        if not self.path.parent.exists():
+            raise FileNotFoundError(f'parent directory {self.path.parent} does not exist')
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections: Dict[str, object] = {}
+        self.counts: Dict[str, int] = {}
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
+        if topic in self._connections:
+            return
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=typestore(), offered_qos_profiles=list(qos))
+        self.counts[topic] = 0
+
+    def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
+        self._writer.write(self._connections[topic], int(log_time_ns), data)
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        self._writer.close()
+
+
+def read_messages(path, topics: Optional[Sequence[str]] = None
+                  ) -> Iterator[Tuple[str, str, int, bytes]]:
+    """(topic, msgtype, log_time_ns, raw CDR) of every message, in log-time order."""
+    with Reader(Path(path)) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, t, data in reader.messages(connections=conns):
+            yield conn.topic, conn.msgtype, t, data
+
+
+def read_decoded(path, topics: Optional[Sequence[str]] = None
+                 ) -> Dict[str, List[Tuple[int, object]]]:
+    """{topic: [(log_time_ns, decoded message), ...]} using rosbags' CDR decoder."""
+    ts = typestore()
+    out: Dict[str, List[Tuple[int, object]]] = {}
+    for topic, msgtype, t, data in read_messages(path, topics):
+        out.setdefault(topic, []).append((t, ts.deserialize_cdr(data, msgtype)))
+    return out

@@ -1,0 +1,202 @@
+"""``cop-balance``: bring-up, reports and gain design for the cop_balance system.
+
+  cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
+  cop-balance report BAG [-o DIR]
+  cop-balance gains [--pole P]
+"""
+
+import argparse
+from pathlib import Path
+import sys
+import time
+
+from cop_balance_controller.launcher import (config_dir, node_args, Process, ros_environment,
+                                             wait_until)
+
+
+def _print_metrics(m) -> None:
+    print(f"samples {m['samples']}, duration {m['duration_s']:.3f} s, "
+          f"{m['desired_changes']} changes of P_d")
+    for g in m['segments']:
+        tail = g['tail_mean_abs_error_mm']
+        after = g['max_abs_error_after_1s_mm']
+        print(f"  t={g['start']:6.3f}..{g['end']:6.3f} s  P_d={g['P_d'] * 1e3:+7.2f} mm  "
+              f"settle {g['settling_time_s']:.3f} s  "
+              f"tail mean |e| {tail if tail is None else round(tail, 4)} mm  "
+              f"max |e| after 1 s {after if after is None else round(after, 3)} mm  "
+              f"phi {g['phi_tail_mean'] if g['phi_tail_mean'] is None else round(g['phi_tail_mean'], 5)} rad")
+    print(f"max settling time {m['max_settling_time_s']:.3f} s (target <= 1.0), "
+          f"max tail mean error {m['max_tail_mean_abs_error_mm']:.4f} mm (target <= 0.5)")
+    if m['phi_asymmetry'] is not None:
+        print(f"phi plateaus left {m['phi_left_plateau']:+.5f} / right "
+              f"{m['phi_right_plateau']:+.5f} rad, asymmetry {m['phi_asymmetry'] * 100:.2f} %")
+    if m['total_force_at_rest_N'] is not None:
+        print(f"total vertical force at rest {m['total_force_at_rest_N']:.3f} N "
+              f"({m['total_force_error_at_rest_pct']:.3f} % from 49.05 N); min foot load "
+              f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
+
+
+def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
+                 timeout_factor: float = 30.0, quiet: bool = False):
+    """Start recorder, controller, trajectory, then the sim; run to ``duration`` s of sim
+    time; stop them all; returns the bag path and per-topic message counts of the bag."""
+    import rclpy
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
+                                     TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
+                                     TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+    from cop_balance_msgs_py.qos import CLOCK_QOS, STATUS_QOS
+    from cop_balance_msgs_py.runtime import make_executor, stamp_to_ns
+
+    out.mkdir(parents=True, exist_ok=True)
+    if bag.exists():
+        raise FileExistsError(f'bag {bag} exists already; choose another --bag or remove it')
+    files = [config_dir() / 'cop_balance.yaml'] + [Path(f) for f in params_files]
+    for f in files:
+        if not f.is_file():
+            raise FileNotFoundError(f'parameter file {f} not found')
+    log_dir = out / 'logs'
+    log_dir.mkdir(exist_ok=True)
+    env = ros_environment()
+    procs = []
+    rclpy.init(args=['cop_balance_run', '--ros-args', '-r',
+                     '__node:=cop_balance_run_monitor'])
+    node = Node('cop_balance_run_monitor')
+    executor = make_executor()
+    executor.add_node(node)
+    final = {'clock': -1, 'state': -1}
+    node.create_subscription(Clock, TOPIC_CLOCK,
+                             lambda m: final.__setitem__('clock', stamp_to_ns(m.clock)),
+                             CLOCK_QOS)
+    node.create_subscription(JointState, TOPIC_CONTROLLER_STATE,
+                             lambda m: final.__setitem__('state', stamp_to_ns(m.header.stamp)),
+                             STATUS_QOS)
+
+    def spin():
+        executor.spin_once(timeout_sec=0.02)
+
+    t_wall = time.monotonic()
+    try:
+        procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
+                                                      [f'bag_path:={bag}']), log_dir, env))
+        procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
+                             log_dir, env))
+        procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
+                             log_dir, env))
+
+        def graph_ready():
+            names = set(node.get_node_names())
+            if not {NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER} <= names:
+                return False
+            sensor_topics = [TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values()]
+            return (all(node.count_subscribers(t) >= 2 for t in sensor_topics)
+                    and node.count_publishers(TOPIC_COMMANDS) >= 1
+                    and node.count_subscribers(TOPIC_CLOCK) >= 4)
+        wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
+        sim_over = [f'max_sim_time:={duration}', 'min_subscribers:=2']
+        if gui:
+            sim_over.append('gui:=true')
+        procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))
+        end_ns = int(round(duration * 1e9))
+        wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
+                   f'the scenario to reach {duration} s of sim time', spin)
+        wall = time.monotonic() - t_wall
+        if not quiet:
+            print(f'scenario of {duration} s simulated in {wall:.1f} s wall time')
+    finally:
+        codes = {}
+        for p in [p for p in procs if p.name != NODE_RECORDER]:
+            codes[p.name] = p.stop()
+        # The recorder goes last so it takes everything the others sent.
+        for p in [p for p in procs if p.name == NODE_RECORDER]:
+            codes[p.name] = p.stop(timeout=60.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    bad = {k: v for k, v in codes.items() if v not in (0, -2)}
+    if bad:
+        logs = '\n'.join(f'--- {p.name}:\n{p.tail()}' for p in procs if p.name in bad)
+        raise RuntimeError(f'nodes exited with errors {bad}:\n{logs}')
+    if not (bag / 'metadata.yaml').exists():
+        raise RuntimeError(f'recorder did not close {bag} (no metadata.yaml)')
+    return bag
+
+
+def cmd_run(args) -> int:
+    out = Path(args.out)
+    bag = Path(args.bag) if args.bag else out / 'bag'
+    run_scenario(out, bag, args.duration, args.params_file, gui=args.gui)
+    from cop_balance_controller.analysis import write_report
+    metrics = write_report(bag, out, title=args.title)
+    _print_metrics(metrics)
+    print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
+    return 0
+
+
+def cmd_report(args) -> int:
+    from cop_balance_controller.analysis import write_report
+    bag = Path(args.bag)
+    if not (bag / 'metadata.yaml').exists():
+        raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
+    metrics = write_report(bag, Path(args.output or bag.parent / (bag.name + '_report')))
+    _print_metrics(metrics)
+    return 0
+
+
+def cmd_gains(args) -> int:
+    from cop_balance_controller.model import (BipedModel, closed_loop_poles, design_gains,
+                                              linearize)
+    lin = linearize(BipedModel(), 0.0)
+    kp, kd, kf = design_gains(lin, args.pole)
+    poles = closed_loop_poles(lin, kp, kd, kf)
+    print(f'# linear model at phi = 0: M = {lin["M"]:.6f} kg m^2, dG/dphi = {lin["dG"]:.4f} '
+          f'N m/rad, dP/dphi = {lin["a"]:.6f} m/rad, dP/dphi_dd = {lin["c"]:.6f} m s^2/rad')
+    print(f'# closed-loop poles: {", ".join(f"{p.real:.3f}{p.imag:+.3f}j" for p in poles)}')
+    print('cop_balance_controller:\n  ros__parameters:')
+    print(f'    kp: {kp:.4f}\n    kd: {kd:.4f}\n    kf: {kf:.4f}')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+    run = sub.add_parser('run', help='run the scenario through the four nodes and record it')
+    run.add_argument('--out', default='out/run', help='output directory (figure, metrics, logs)')
+    run.add_argument('--bag', default=None, help='bag directory to create (default OUT/bag)')
+    run.add_argument('--duration', type=float, default=10.0, help='sim time to run [s]')
+    run.add_argument('--params-file', action='append', default=[],
+                     help='ROS parameter YAML layered over config/cop_balance.yaml (repeatable)')
+    run.add_argument('--gui', action='store_true', help='show the pybullet window')
+    run.add_argument('--title', default='', help='figure title')
+    run.set_defaults(func=cmd_run)
+    rep = sub.add_parser('report', help='metrics and figure of a recorded bag')
+    rep.add_argument('bag')
+    rep.add_argument('-o', '--output', default=None, help='output directory')
+    rep.set_defaults(func=cmd_report)
+    gains = sub.add_parser('gains', help='design K_p, K_d, K_f by pole placement')
+    gains.add_argument('--pole', type=float, default=8.0,
+                       help='triple closed-loop pole at s = -POLE [1/s]')
+    gains.set_defaults(func=cmd_gains)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, 'duration', 1.0) <= 0:
+        print('error: --duration must be > 0', file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,251 @@
+"""CoP feedback balance controller of Ito et al. (IFAC 2003), section 3 - the functional core.
+
+No ROS here: plain floats in, plain floats out, one call per control step (``step(dt, ...)``).
+Scalar ``math`` is used on the hot path because the arrays are four long and numpy's per-call
+overhead (about 1 us) would dominate; numpy is used only for the reference (pinv) version.
+
+Symbols follow the paper: ``P_cop`` (eq. 18), ``F_all`` (eq. 19), ``phi`` (eq. 25), ``tau_phi``
+(eq. 26), ``J`` (eqs. 30-33, with the lengths corrected as derived in the design notes:
+J1 = 2 l_B sin(theta_LH), J2 = L sin(theta_LH + theta_RH), J3 = 2 l_B sin(theta_RH)),
+joint torques by eq. (35) with the ankle torques limited so that no foot rolls.
+Angles in rad, lengths in m, forces in N, torques in N m, time in s.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import NamedTuple, Sequence, Tuple
+
+import numpy as np
+
+ANKLE_MODES = ('distribute', 'free')
+
+# Status codes of a step (also used by the node for its log and diagnostics).
+OK = 'ok'
+LOW_LOAD = 'low_load'            # F_all below min_total_force: CoP undefined, no integration
+INVALID_INPUT = 'invalid_input'  # a non-finite or out-of-range input: safe command only
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Gains, limits and geometry of the controller (copied from ROS parameters).
+
+    joint_sign / joint_offset map the joint positions q of /joint_states (URDF convention, order
+    right_ankle, right_hip, left_hip, left_ankle) to the paper's theta = sign * q + offset.
+    """
+
+    joint_sign: Tuple[float, float, float, float]    # from the contract (JOINT_SIGN)
+    joint_offset: Tuple[float, float, float, float]  # from the contract (JOINT_OFFSET)
+    kp: float = 81.89          # K_p [N m/rad]
+    kd: float = 14.59          # K_d [N m s/rad]
+    kf: float = 787.5          # K_f [N m/(m s)]
+    phi_desired: float = 0.0   # phi_d [rad]
+    ankle_mode: str = 'distribute'
+    ankle_margin: float = 0.8  # fraction of the foot half-width the foot CoP may use
+    hip_effort_limit: float = 20.0    # |tau| of a hip [N m]
+    ankle_effort_limit: float = 5.0   # |tau| of an ankle [N m]
+    integral_limit: float = 0.05      # |int (P_d - P_CoP) dt| [m s]
+    min_total_force: float = 5.0      # F_all below this: CoP undefined [N]
+    cop_margin: float = 0.005         # P_d is clamped this far inside the support polygon [m]
+    x_f: float = 0.0969929            # ankle distance from the origin [m]
+    l_f: float = 0.03                 # ankle to the side edge of the foot [m]
+    L: float = 0.34                   # leg length [m]
+    l_B: float = 0.08                 # half hip distance [m]
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
+                     'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
+                     'phi_desired'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                problems.append(f'{name} must be a finite number, got {value!r}')
+            elif name != 'phi_desired' and value < 0.0:
+                problems.append(f'{name} must be >= 0, got {value!r}')
+        if self.ankle_mode not in ANKLE_MODES:
+            problems.append(f'ankle_mode must be one of {ANKLE_MODES}, got {self.ankle_mode!r}')
+        if not 0.0 <= self.ankle_margin <= 1.0:
+            problems.append(f'ankle_margin must be in [0, 1], got {self.ankle_margin!r}')
+        if len(self.joint_sign) != 4 or len(self.joint_offset) != 4:
+            problems.append('joint_sign and joint_offset need 4 entries')
+        if problems:
+            raise ValueError('; '.join(problems))
+
+    def cop_limit(self) -> float:
+        """Largest |P_d| [m]: the support polygon (eq. 18 corners) less cop_margin. With the
+        ankles free each foot's CoP stays at its ankle, so the polygon shrinks to +/- x_f."""
+        edge = self.x_f + self.l_f if self.ankle_mode == 'distribute' else self.x_f
+        return max(edge - self.cop_margin, 0.0)
+
+
+def cop_from_corners(F_RO: float, F_RI: float, F_LI: float, F_LO: float, x_f: float,
+                     l_f: float) -> Tuple[float, float]:
+    """P_CoP [m] of eq. (18) and F_all [N] of eq. (19) from the four vertical edge forces."""
+    F_all = F_RO + F_RI + F_LI + F_LO
+    P_cop = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all
+    return P_cop, F_all
+
+
+def sway(theta: Sequence[float], theta_dot: Sequence[float]) -> Tuple[float, float]:
+    """phi = (theta_RA - theta_LA)/2 (eq. 25) and its rate [rad, rad/s]."""
+    return 0.5 * (theta[0] - theta[3]), 0.5 * (theta_dot[0] - theta_dot[3])
+
+
+def jacobian(theta: Sequence[float], L: float, l_B: float) -> Tuple[float, float, float, float]:
+    """J(theta) = d theta / d phi of eq. (30) on the closed chain, corrected lengths (see module
+    docstring). Dimensionless."""
+    J1 = 2.0 * l_B * math.sin(theta[2])
+    J2 = L * math.sin(theta[2] + theta[1])
+    J3 = 2.0 * l_B * math.sin(theta[1])
+    k = 2.0 / (J1 + J3)
+    return k * J1, k * (J1 - J2), k * (J2 - J3), -k * J3
+
+
+def distribute(tau_phi: float, J: Sequence[float], ankle_mode: str, ankle_limit_R: float,
+               ankle_limit_L: float) -> Tuple[Tuple[float, float, float, float], bool]:
+    """Joint torques tau = [tau_RA, tau_RH, tau_LH, tau_LA] with J^T tau = tau_phi (eqs. 34-35).
+
+    'distribute': the minimum-norm solution (J^T)^* tau_phi = J tau_phi / |J|^2; an ankle torque
+    beyond its limit is clipped and the hips take the rest in their minimum-norm split. This is
+    eq. (35) with the null-space vector p chosen so the limit holds. 'free': ankles at zero, hips
+    only (the robot of section 5). Returns the torques and whether an ankle limit was active.
+    """
+    J_RA, J_RH, J_LH, J_LA = J
+    hips_sq = J_RH * J_RH + J_LH * J_LH
+    if ankle_mode == 'free':
+        t_RA = t_LA = 0.0
+        limited = False
+    else:
+        scale = tau_phi / (hips_sq + J_RA * J_RA + J_LA * J_LA)
+        t_RA, t_LA = J_RA * scale, J_LA * scale
+        limited = False
+        if t_RA > ankle_limit_R or t_RA < -ankle_limit_R:
+            t_RA = math.copysign(ankle_limit_R, t_RA)
+            limited = True
+        if t_LA > ankle_limit_L or t_LA < -ankle_limit_L:
+            t_LA = math.copysign(ankle_limit_L, t_LA)
+            limited = True
+    rest = (tau_phi - J_RA * t_RA - J_LA * t_LA) / hips_sq
+    return (t_RA, J_RH * rest, J_LH * rest, t_LA), limited
+
+
+def distribute_pinv(tau_phi: float, J: Sequence[float], ankle_mode: str, ankle_limit_R: float,
+                    ankle_limit_L: float) -> Tuple[np.ndarray, bool]:
+    """Reference implementation of :func:`distribute` with ``np.linalg.pinv`` (eq. 35 verbatim):
+    tau = (J^T)^* tau_phi + (I - (J^T)^* J^T) p, p chosen to clip the ankles. For tests and the
+    benchmark only."""
+    Jt = np.asarray(J, dtype=float).reshape(1, 4)
+    if ankle_mode == 'free':
+        Jh = Jt[:, 1:3]
+        tau = np.zeros(4)
+        tau[1:3] = (np.linalg.pinv(Jh) * tau_phi).ravel()
+        return tau, False
+    pinv = np.linalg.pinv(Jt)
+    tau = (pinv * tau_phi).ravel()
+    lim = np.array([ankle_limit_R, ankle_limit_L])
+    ankles = tau[[0, 3]]
+    clipped = np.clip(ankles, -lim, lim)
+    if np.array_equal(clipped, ankles):
+        return tau, False
+    # Null-space correction: choose p so the ankles hit the clipped values, hips minimum norm.
+    N = np.eye(4) - pinv @ Jt
+    target = tau.copy()
+    target[[0, 3]] = clipped
+    rest = tau_phi - Jt[0, 0] * clipped[0] - Jt[0, 3] * clipped[1]
+    target[1:3] = (np.linalg.pinv(Jt[:, 1:3]) * rest).ravel()
+    p = np.linalg.lstsq(N, target - tau, rcond=None)[0]
+    return tau + N @ p, True
+
+
+class StepResult(NamedTuple):
+    """Outputs of one control step."""
+
+    tau: Tuple[float, float, float, float]  # joint efforts in /joint_states convention [N m]
+    P_cop: float        # measured CoP, eq. (18) [m] (nan when undefined)
+    P_d: float          # desired CoP after clamping to the support polygon [m]
+    F_all: float        # total vertical force, eq. (19) [N]
+    phi: float          # sway, eq. (25) [rad]
+    phi_dot: float      # [rad/s]
+    tau_phi: float      # generalized force actually produced, eq. (34) [N m]
+    integral: float     # int (P_d - P_CoP) dt [m s]
+    status: str         # OK, LOW_LOAD or INVALID_INPUT
+    saturated: bool     # an effort or ankle limit was active
+
+
+class CopBalanceController:
+    """Stateful controller: holds the CoP-error integral of eq. (26).
+
+    ``step`` never returns a non-finite torque: invalid input yields zero effort and leaves the
+    integral untouched; a low total load yields damping only and no integration.
+    """
+
+    def __init__(self, params: ControllerParams) -> None:
+        self.params = params
+        self.integral = 0.0
+
+    def reset(self, integral: float = 0.0) -> None:
+        """Reset the integral state [m s]."""
+        self.integral = float(integral)
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Swap parameters between steps (the integral is kept)."""
+        self.params = params
+
+    def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
+             F: Sequence[float], P_d: float) -> StepResult:
+        """One control step.
+
+        dt [s]; q, q_dot: joint positions [rad] and velocities [rad/s] in /joint_states convention,
+        order right_ankle, right_hip, left_hip, left_ankle; F: vertical forces [N] at the corners
+        RO, RI, LI, LO; P_d: desired CoP [m].
+        """
+        p = self.params
+        values = (dt, P_d, *q, *q_dot, *F)
+        if len(values) != 14 or not all(math.isfinite(v) for v in values) or dt <= 0.0 \
+                or min(F) < 0.0:
+            return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
+                              0.0, self.integral, INVALID_INPUT, False)
+        s, o = p.joint_sign, p.joint_offset
+        theta = (s[0] * q[0] + o[0], s[1] * q[1] + o[1], s[2] * q[2] + o[2], s[3] * q[3] + o[3])
+        theta_dot = (s[0] * q_dot[0], s[1] * q_dot[1], s[2] * q_dot[2], s[3] * q_dot[3])
+        phi, phi_dot = sway(theta, theta_dot)
+        limit = p.cop_limit()
+        P_d = limit if P_d > limit else (-limit if P_d < -limit else P_d)
+        F_RO, F_RI, F_LI, F_LO = F
+        F_all = F_RO + F_RI + F_LI + F_LO
+        J = jacobian(theta, p.L, p.l_B)
+        if F_all < p.min_total_force:
+            # CoP undefined (robot lifted): damping only, the integral frozen.
+            tau_phi = -p.kd * phi_dot
+            tau_t, _ = self._clip(distribute(tau_phi, J, 'free', 0.0, 0.0)[0])
+            return self._finish(tau_t, math.nan, P_d, F_all, phi, phi_dot, LOW_LOAD, False, J)
+        P_cop = ((F_LO - F_RO) * (p.x_f + p.l_f) + (F_LI - F_RI) * (p.x_f - p.l_f)) / F_all
+        error = P_d - P_cop
+        candidate = self.integral + error * dt
+        i_lim = p.integral_limit
+        candidate = i_lim if candidate > i_lim else (-i_lim if candidate < -i_lim else candidate)
+        tau_phi = -p.kd * phi_dot + p.kp * (p.phi_desired - phi) + p.kf * candidate  # eq. (26)
+        m = p.ankle_margin * p.l_f
+        tau_t, limited = distribute(tau_phi, J, p.ankle_mode, m * (F_RO + F_RI),
+                                    m * (F_LI + F_LO))
+        tau_t, clipped = self._clip(tau_t)
+        saturated = limited or clipped
+        if clipped and (error * p.kf) * tau_phi > 0.0:
+            # Conditional integration (anti-windup): keep the integral while the efforts saturate
+            # and the error would drive them further.
+            candidate = self.integral
+        self.integral = candidate
+        return self._finish(tau_t, P_cop, P_d, F_all, phi, phi_dot, OK, saturated, J)
+
+    def _clip(self, tau_t):
+        p = self.params
+        a, h = p.ankle_effort_limit, p.hip_effort_limit
+        out = (min(max(tau_t[0], -a), a), min(max(tau_t[1], -h), h),
+               min(max(tau_t[2], -h), h), min(max(tau_t[3], -a), a))
+        return out, out != tuple(tau_t)
+
+    def _finish(self, tau_t, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J):
+        s = self.params.joint_sign
+        tau_phi = J[0] * tau_t[0] + J[1] * tau_t[1] + J[2] * tau_t[2] + J[3] * tau_t[3]
+        tau_q = (s[0] * tau_t[0], s[1] * tau_t[1], s[2] * tau_t[2], s[3] * tau_t[3])
+        return StepResult(tau_q, P_cop, P_d, F_all, phi, phi_dot, tau_phi, self.integral, status,
+                          saturated)

@@ -1,0 +1,110 @@
+"""Bring-up without ros2 launch: start the four nodes as OS processes and supervise them.
+
+Each node runs as ``python -m <module> --ros-args ...`` (the same executables ``ros2 run``
+starts on a full install). Readiness is checked on the ROS graph, never by sleeping.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional, Sequence
+
+from cop_balance_msgs_py import NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY
+
+MODULES = {
+    NODE_SIM: 'cop_balance_sim.sim_node',
+    NODE_CONTROLLER: 'cop_balance_controller.controller_node',
+    NODE_TRAJECTORY: 'cop_balance_controller.trajectory_node',
+    NODE_RECORDER: 'cop_balance_controller.recorder_node',
+}
+
+
+def config_dir() -> Path:
+    """config/ of the source tree, else the installed share/cop_balance_controller/config."""
+    env = os.environ.get('COP_BALANCE_CONFIG_DIR')
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parents[2] / 'config'
+    if (here / 'cop_balance.yaml').exists():
+        return here
+    share = Path(sys.prefix) / 'share' / 'cop_balance_controller' / 'config'
+    if (share / 'cop_balance.yaml').exists():
+        return share
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('cop_balance_controller')) / 'config'
+    except Exception:
+        raise FileNotFoundError('cannot find config/cop_balance.yaml (set COP_BALANCE_CONFIG_DIR)')
+
+
+def ros_environment(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+    """The environment for the nodes: the caller's, with local-only discovery unless the user
+    chose a range (a lab network never sees a simulated robot)."""
+    env = dict(os.environ if base is None else base)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    return env
+
+
+class Process:
+    """One node process with its log file."""
+
+    def __init__(self, name: str, args: Sequence[str], log_dir: Path, env: Dict[str, str]):
+        self.name = name
+        self.log_path = log_dir / f'{name}.log'
+        self._log = open(self.log_path, 'w')
+        cmd = [sys.executable, '-m', MODULES[name], *args]
+        self.cmd = cmd
+        self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                      stdin=subprocess.DEVNULL)
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code."""
+        if self.alive():
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self._log.close()
+        return self.popen.returncode
+
+    def tail(self, lines: int = 15) -> str:
+        try:
+            return ''.join(self.log_path.read_text().splitlines(True)[-lines:])
+        except OSError:
+            return ''
+
+
+def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str]) -> List[str]:
+    args = ['--ros-args']
+    for f in params_files:
+        args += ['--params-file', str(f)]
+    for o in overrides:
+        args += ['-p', o]
+    return args
+
+
+def wait_until(predicate, timeout: float, procs: Sequence[Process], what: str,
+               spin=None) -> None:
+    """Spin (or poll) until ``predicate()``; raise with the logs if a node dies or time runs out."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        for p in procs:
+            if not p.alive():
+                raise RuntimeError(f'{p.name} exited with code {p.popen.returncode} while '
+                                   f'waiting for {what}:\n{p.tail()}')
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
+        if spin is not None:
+            spin()
+        else:
+            time.sleep(0.01)

@@ -1,0 +1,240 @@
+"""Reduced model of the closed chain of section 3 (Ito et al. 2003), numpy only.
+
+The five-link frontal-plane model of Fig. 1(b): a body (pelvis) of mass M whose CoG is the middle
+of the hip line (length 2 l_B), two legs of mass m and length L with their CoG at l from the ankle,
+two feet of mass m_f standing flat with their ankles 2 x_f apart at zero height. The feet closing
+the chain through the ground leave one degree of freedom, the sway phi = (theta_RA - theta_LA)/2
+(eq. 25). Planar coordinates are (x, z): x lateral towards the left foot, z up, origin at the
+midpoint of the ankles. Link angles ``alpha`` are measured counter-clockwise in that plane.
+
+This module gives the closed-chain configuration theta(phi) (loop closure, eq. 29), the 1-DoF
+dynamics M(phi) phi_dd + C + G = tau_phi (eq. 36), the CoP of the ground reaction forces as a
+function of the motion (eq. 37 with tau_phi eliminated), their linearization (eqs. 42-43) and a
+pole-placement design of K_p, K_d, K_f for the control law (26).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Tuple
+
+import numpy as np
+
+FloatArray = np.ndarray
+
+
+@dataclass(frozen=True)
+class BipedModel:
+    """Parameters of section 4 (SI units) plus the inertias the paper leaves open."""
+
+    M: float = 2.5          # body mass [kg]
+    m: float = 1.0          # each leg's mass [kg]
+    m_f: float = 0.25       # each foot's mass [kg]
+    L: float = 0.34         # leg length, ankle to hip [m]
+    l: float = 0.17         # ankle to the leg's CoG [m]
+    l_B: float = 0.08       # half the distance between the hip joints [m]
+    l_f: float = 0.03       # ankle to the side edge of the foot [m]
+    I_B: float = 2.5 * (0.16 ** 2 + 0.04 ** 2) / 12.0  # body, about its CoG [kg m^2]
+    I_leg: float = 1.0 * 0.34 ** 2 / 12.0             # leg (slender rod), about its CoG [kg m^2]
+    foot_com_height: float = 0.005  # height of each foot's CoG above the sole [m]
+    theta_A0: float = 0.05  # initial ankle angles theta_RA = theta_LA [rad]
+    g: float = 9.81         # gravitational acceleration [m/s^2]
+
+    @property
+    def x_f(self) -> float:
+        """Distance of each ankle from the origin [m] (initial posture: l_B + L sin theta_A0)."""
+        return self.l_B + self.L * math.sin(self.theta_A0)
+
+    @property
+    def total_mass(self) -> float:
+        """Total robot mass [kg]."""
+        return self.M + 2.0 * self.m + 2.0 * self.m_f
+
+    def initial_theta(self) -> FloatArray:
+        """Initial paper angles [theta_RA, theta_RH, theta_LH, theta_LA] of section 4 [rad]."""
+        a = self.theta_A0
+        return np.array([a, math.pi / 2 + a, math.pi / 2 + a, a])
+
+
+def configuration(model: BipedModel, phi: float) -> FloatArray:
+    """Paper joint angles theta(phi) on the closed chain [rad], eqs. (25) and (29).
+
+    theta_RA = s + phi and theta_LA = s - phi; the mean ankle angle s is found by Newton's method
+    so that the two hips are 2 l_B apart.
+    """
+    L, x_f, l_B = model.L, model.x_f, model.l_B
+    s = model.theta_A0
+    for _ in range(50):
+        a_r, a_l = s + phi, s - phi
+        dx = 2.0 * x_f - L * math.sin(a_l) - L * math.sin(a_r)
+        dz = L * math.cos(a_l) - L * math.cos(a_r)
+        f = dx * dx + dz * dz - 4.0 * l_B * l_B
+        ddx = -L * math.cos(a_l) - L * math.cos(a_r)
+        ddz = -L * math.sin(a_l) + L * math.sin(a_r)
+        df = 2.0 * (dx * ddx + dz * ddz)
+        step = f / df
+        s -= step
+        if abs(step) < 1e-15:
+            break
+    a_r, a_l = s + phi, s - phi
+    h_r = np.array([-x_f + L * math.sin(a_r), L * math.cos(a_r)])
+    h_l = np.array([x_f - L * math.sin(a_l), L * math.cos(a_l)])
+    alpha_b = math.atan2(h_l[1] - h_r[1], h_l[0] - h_r[0])
+    theta_rh = math.pi / 2 + a_r + alpha_b
+    theta_lh = math.pi / 2 + a_l - alpha_b
+    return np.array([a_r, theta_rh, theta_lh, a_l])
+
+
+def bodies(model: BipedModel, phi: float) -> Tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """CoG positions (n, 2) [m], link angles (n,) [rad], masses (n,) [kg], inertias (n,).
+
+    Order: body, right leg, left leg, right foot, left foot.
+    """
+    th = configuration(model, phi)
+    a_r, a_l = th[0], th[3]
+    L, l, x_f = model.L, model.l, model.x_f
+    h_r = np.array([-x_f + L * math.sin(a_r), L * math.cos(a_r)])
+    h_l = np.array([x_f - L * math.sin(a_l), L * math.cos(a_l)])
+    pos = np.array([
+        0.5 * (h_r + h_l),
+        [-x_f + l * math.sin(a_r), l * math.cos(a_r)],
+        [x_f - l * math.sin(a_l), l * math.cos(a_l)],
+        [-x_f, model.foot_com_height],
+        [x_f, model.foot_com_height],
+    ])
+    alpha = np.array([
+        math.atan2(h_l[1] - h_r[1], h_l[0] - h_r[0]),
+        math.pi / 2 - a_r,
+        math.pi / 2 + a_l,
+        0.0,
+        0.0,
+    ])
+    mass = np.array([model.M, model.m, model.m, model.m_f, model.m_f])
+    inertia = np.array([model.I_B, model.I_leg, model.I_leg, 0.0, 0.0])
+    return pos, alpha, mass, inertia
+
+
+def _d_dphi(model: BipedModel, phi: float, h: float = 1e-5):
+    """First and second phi-derivatives of the body positions and angles (central differences
+    of the exact closed-chain configuration)."""
+    p0, a0, _, _ = bodies(model, phi)
+    pp, ap, _, _ = bodies(model, phi + h)
+    pm, am, _, _ = bodies(model, phi - h)
+    dp = (pp - pm) / (2 * h)
+    da = (ap - am) / (2 * h)
+    ddp = (pp - 2 * p0 + pm) / (h * h)
+    dda = (ap - 2 * a0 + am) / (h * h)
+    return dp, da, ddp, dda
+
+
+def gravity_vector(model: BipedModel, ground_slope: float = 0.0) -> FloatArray:
+    """Gravity in the ground frame [m/s^2] for a lateral slope [rad] rising to the left."""
+    return np.array([-model.g * math.sin(ground_slope), -model.g * math.cos(ground_slope)])
+
+
+def mass_matrix(model: BipedModel, phi: float) -> float:
+    """M(phi) of eq. (36): sum_i m_i |dp_i/dphi|^2 + I_i (dalpha_i/dphi)^2 [kg m^2]."""
+    _, _, mass, inertia = bodies(model, phi)
+    dp, da, _, _ = _d_dphi(model, phi)
+    return float(np.sum(mass * np.sum(dp * dp, axis=1)) + np.sum(inertia * da * da))
+
+
+def generalized_gravity(model: BipedModel, phi: float, F_ext=(0.0, 0.0),
+                        ground_slope: float = 0.0) -> float:
+    """G(phi) of eq. (36) [N m]: minus the generalized force of gravity and of the external force
+    F_ext = (F_x, F_z) [N] acting on the body CoG."""
+    _, _, mass, _ = bodies(model, phi)
+    dp, _, _, _ = _d_dphi(model, phi)
+    g_vec = gravity_vector(model, ground_slope)
+    return float(-np.sum(mass * (dp @ g_vec)) - np.dot(np.asarray(F_ext, float), dp[0]))
+
+
+def cop(model: BipedModel, phi: float, phi_dot: float, phi_ddot: float, F_ext=(0.0, 0.0),
+        ground_slope: float = 0.0) -> Tuple[float, float]:
+    """CoP of the ground reaction [m] and total normal force [N] from the motion.
+
+    Angular momentum balance about the origin (ground forces act at z = 0, so only their normal
+    parts have a moment): P F_z = sum_i [m_i (x_i z_dd_i - z_i x_dd_i) + I_i alpha_dd_i
+    - m_i (x_i g_z - z_i g_x)] - (x_B F_ez - z_B F_ex), with F_z = sum_i m_i (z_dd_i - g_z) - F_ez.
+    """
+    pos, _, mass, inertia = bodies(model, phi)
+    dp, da, ddp, dda = _d_dphi(model, phi)
+    acc = ddp * phi_dot ** 2 + dp * phi_ddot
+    alpha_dd = dda * phi_dot ** 2 + da * phi_ddot
+    g_vec = gravity_vector(model, ground_slope)
+    F_ex, F_ez = float(F_ext[0]), float(F_ext[1])
+    x, z = pos[:, 0], pos[:, 1]
+    moment = (np.sum(mass * (x * acc[:, 1] - z * acc[:, 0])) + np.sum(inertia * alpha_dd)
+              - np.sum(mass * (x * g_vec[1] - z * g_vec[0]))
+              - (pos[0, 0] * F_ez - pos[0, 1] * F_ex))
+    F_z = float(np.sum(mass * (acc[:, 1] - g_vec[1])) - F_ez)
+    return float(moment / F_z), F_z
+
+
+def equilibrium_phi(model: BipedModel, P_d: float, F_ext=(0.0, 0.0),
+                    ground_slope: float = 0.0) -> float:
+    """The sway phi at which the static CoP equals P_d [rad] (stationary state of section 3.3)."""
+    phi = 0.0
+    for _ in range(60):
+        f = cop(model, phi, 0.0, 0.0, F_ext, ground_slope)[0] - P_d
+        h = 1e-6
+        df = (cop(model, phi + h, 0.0, 0.0, F_ext, ground_slope)[0]
+              - cop(model, phi - h, 0.0, 0.0, F_ext, ground_slope)[0]) / (2 * h)
+        step = f / df
+        phi -= step
+        if abs(step) < 1e-13:
+            break
+    return phi
+
+
+def linearize(model: BipedModel, phi: float, F_ext=(0.0, 0.0),
+              ground_slope: float = 0.0) -> Dict[str, float]:
+    """Linear model at a static operating point phi (eqs. 42-43 in CoP form).
+
+    Returns M (kg m^2), G (N m), dG = dG/dphi (N m/rad), a = dP/dphi (m/rad, static CoP slope,
+    the derivative of P G + R of eq. 45) and c = dP/dphi_dd (m s^2/rad):
+    M dphi_dd + dG dphi = dtau_phi,  dP = a dphi + c dphi_dd.
+    """
+    h = 1e-6
+    G_p = generalized_gravity(model, phi + h, F_ext, ground_slope)
+    G_m = generalized_gravity(model, phi - h, F_ext, ground_slope)
+    P_p = cop(model, phi + h, 0.0, 0.0, F_ext, ground_slope)[0]
+    P_m = cop(model, phi - h, 0.0, 0.0, F_ext, ground_slope)[0]
+    P_acc = cop(model, phi, 0.0, 1.0, F_ext, ground_slope)[0]
+    P_0 = cop(model, phi, 0.0, 0.0, F_ext, ground_slope)[0]
+    return {
+        'M': mass_matrix(model, phi),
+        'G': generalized_gravity(model, phi, F_ext, ground_slope),
+        'dG': (G_p - G_m) / (2 * h),
+        'a': (P_p - P_m) / (2 * h),
+        'c': P_acc - P_0,  # exactly linear in phi_dd at phi_dot = 0
+    }
+
+
+def closed_loop_matrix(lin: Dict[str, float], kp: float, kd: float, kf: float) -> FloatArray:
+    """State matrix of the linearized loop, state [dphi, dphi_dot, integral of (P_d - P)].
+
+    tau_phi = -K_d phi_dot + K_p (phi_d - phi) + K_f z (eq. 26), z_dot = P_d - P_CoP.
+    """
+    M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    row_acc = np.array([-(dG + kp), -kd, kf]) / M
+    row_z = -np.array([a, 0.0, 0.0]) - c * row_acc
+    return np.array([[0.0, 1.0, 0.0], row_acc, row_z])
+
+
+def closed_loop_poles(lin: Dict[str, float], kp: float, kd: float, kf: float) -> FloatArray:
+    """Poles [1/s] of the linearized closed loop; the characteristic polynomial is
+    M s^3 + (K_d + c K_f) s^2 + (K_p + dG) s + a K_f."""
+    return np.linalg.eigvals(closed_loop_matrix(lin, kp, kd, kf))
+
+
+def design_gains(lin: Dict[str, float], pole: float) -> Tuple[float, float, float]:
+    """K_p [N m/rad], K_d [N m s/rad], K_f [N m/(m s)] placing a triple pole at s = -pole.
+
+    Matching M s^3 + (K_d + c K_f) s^2 + (K_p + dG) s + a K_f = M (s + p)^3.
+    """
+    M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    p = float(pole)
+    kf = M * p ** 3 / a
+    kp = 3.0 * M * p ** 2 - dG
+    kd = 3.0 * M * p - c * kf
+    return kp, kd, kf

@@ -1,0 +1,71 @@
+"""Topic contract constants (no rclpy import).
+
+Frame and sign conventions follow Ito et al. (IFAC 2003), section 3:
+
+* x is lateral, positive towards the LEFT foot; the origin is the midpoint of the two ankles
+  (eq. 18). CoP values on ``/cop/*`` are in that frame, in metres.
+* Joint positions on ``/joint_states`` are the joint angles q (rad) of the shipped URDF
+  (``cop_balance_sim/urdf/cop_biped.urdf``: tree pelvis -> leg -> foot, every axis the sagittal
+  +y, right-handed with x left and z up, all zero with the legs vertical). The paper's angles are
+  theta = JOINT_SIGN * q + JOINT_OFFSET (element-wise, order of JOINT_NAMES):
+  theta_RA = -q_RA, theta_RH = pi/2 + q_RH, theta_LH = pi/2 - q_LH, theta_LA = q_LA.
+  Efforts transform with the same signs (virtual work: tau_q = JOINT_SIGN * tau_theta).
+"""
+
+import math
+
+__all__ = [
+    'NODE_SIM', 'NODE_CONTROLLER', 'NODE_TRAJECTORY', 'NODE_RECORDER', 'NODE_NAMES',
+    'TOPIC_JOINT_STATES', 'TOPIC_FOOT_FORCES', 'TOPIC_COMMANDS', 'TOPIC_COP_DESIRED',
+    'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_TYPES',
+    'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
+    'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
+    'COMMAND_RATE_HZ',
+]
+
+NODE_SIM = 'cop_balance_sim'
+NODE_CONTROLLER = 'cop_balance_controller'
+NODE_TRAJECTORY = 'cop_balance_trajectory'
+NODE_RECORDER = 'cop_balance_recorder'
+NODE_NAMES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER)
+
+#: Joint order of /effort_controller/commands (ros2_control JointGroupEffortController order).
+#: /joint_states is matched by name, never by position.
+JOINT_NAMES = ('right_ankle', 'right_hip', 'left_hip', 'left_ankle')
+JOINT_SIGN = (-1.0, 1.0, -1.0, 1.0)
+JOINT_OFFSET = (0.0, math.pi / 2.0, math.pi / 2.0, 0.0)
+
+#: Foot-edge load cells of eq. (18): right outer, right inner, left inner, left outer.
+CORNER_NAMES = ('right_outer', 'right_inner', 'left_inner', 'left_outer')
+CORNER_FRAMES = tuple(name + '_load_cell' for name in CORNER_NAMES)
+WORLD_FRAME = 'world'
+
+TOPIC_JOINT_STATES = '/joint_states'
+TOPIC_FOOT_FORCES = {name: '/foot_forces/' + name for name in CORNER_NAMES}
+TOPIC_COMMANDS = '/effort_controller/commands'
+TOPIC_COP_DESIRED = '/cop/desired'
+TOPIC_COP_MEASURED = '/cop/measured'
+TOPIC_CONTROLLER_STATE = '/cop_balance_controller/state'
+TOPIC_CLOCK = '/clock'
+
+#: Names of the joints in the controller's state message (sensor_msgs/JointState):
+#: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
+#: 'cop_integral' carries position int(P_d - P_CoP) dt [m s] and effort K_f * integral [N m].
+STATE_JOINT_PHI = 'phi'
+STATE_JOINT_INTEGRAL = 'cop_integral'
+
+#: Nominal sample rate of the sensor streams and of the command loop [Hz].
+COMMAND_RATE_HZ = 1000.0
+
+TOPIC_TYPES = {
+    TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',
+    **{topic: 'geometry_msgs/msg/WrenchStamped' for topic in TOPIC_FOOT_FORCES.values()},
+    TOPIC_COMMANDS: 'std_msgs/msg/Float64MultiArray',
+    TOPIC_COP_DESIRED: 'geometry_msgs/msg/PointStamped',
+    TOPIC_COP_MEASURED: 'geometry_msgs/msg/PointStamped',
+    TOPIC_CONTROLLER_STATE: 'sensor_msgs/msg/JointState',
+    TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
+}
+
+#: The five streams of one sensor sample; all carry the same header.stamp.
+SENSOR_TOPICS = (TOPIC_JOINT_STATES,) + tuple(TOPIC_FOOT_FORCES[c] for c in CORNER_NAMES)

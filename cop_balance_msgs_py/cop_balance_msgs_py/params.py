@@ -1,0 +1,118 @@
+"""Declare-once ROS parameters: description, unit, range, read-only, validated batches.
+
+The pattern of generate_parameter_library, in plain rclpy: a node lists ``ParamSpec`` rows once;
+``ParameterTable`` declares them with full ``ParameterDescriptor``s (so ``ros2 param describe``
+shows unit and range), refuses a batch of changes whole if any value is non-finite, out of range,
+not one of the allowed choices, or rejected by the node's own ``apply`` (which builds the core's
+frozen dataclass), and calls ``apply`` with the merged values otherwise.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: name, default, human description and unit, optional range or choices."""
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ''
+    range: Optional[Tuple[float, float]] = None
+    choices: Optional[Tuple[str, ...]] = None
+    read_only: bool = False
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f' [{self.unit}]' if self.unit else '')
+        d = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if self.range is not None:
+            lo, hi = self.range
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi), step=0.0)]
+            else:
+                d.additional_constraints = f'each element in [{lo}, {hi}]'
+        return d
+
+    def check(self, value: Any) -> Optional[str]:
+        """A reason why ``value`` is not acceptable, or None."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                return f'{self.name}: value {v} is not finite'
+            if self.range is not None and isinstance(v, (int, float)) \
+                    and not isinstance(v, bool):
+                lo, hi = self.range
+                if not lo <= v <= hi:
+                    return f'{self.name}: {v} is outside the range [{lo}, {hi}] {self.unit}'
+            if self.choices is not None and v not in self.choices:
+                return f'{self.name}: {v!r} is not one of {", ".join(self.choices)}'
+        return None
+
+
+class ParameterTable:
+    """Declares the specs on a node and guards every change."""
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec],
+                 apply: Callable[[Dict[str, Any]], None]) -> None:
+        self._node = node
+        self.specs = {s.name: s for s in specs}
+        self._apply = apply
+        for s in specs:
+            node.declare_parameter(s.name, s.default, s.descriptor())
+        self.values: Dict[str, Any] = {s.name: self._plain(node.get_parameter(s.name).value)
+                                       for s in specs}
+        problems = [r for s in specs if (r := s.check(self.values[s.name]))]
+        if problems:
+            raise ValueError('invalid parameters: ' + '; '.join(problems))
+        apply(dict(self.values))  # raises ValueError with the reason on a bad start-up set
+        node.add_on_set_parameters_callback(self._on_set)
+
+    @staticmethod
+    def _plain(value: Any) -> Any:
+        if isinstance(value, (list, tuple)) or type(value).__name__ == 'array':
+            return [v for v in value]
+        return value
+
+    def _on_set(self, params: Sequence[Parameter]) -> SetParametersResult:
+        merged = dict(self.values)
+        for prm in params:
+            spec = self.specs.get(prm.name)
+            if spec is None:
+                continue  # e.g. use_sim_time, handled by rclpy
+            value = self._plain(prm.value)
+            if type(spec.default) is float and isinstance(value, int) \
+                    and not isinstance(value, bool):
+                value = float(value)
+            if prm.type_ != Parameter.Type.from_parameter_value(spec.default) \
+                    and not (type(spec.default) is float and isinstance(value, float)):
+                return SetParametersResult(
+                    successful=False,
+                    reason=f'{prm.name}: expected {type(spec.default).__name__}, '
+                           f'got {type(value).__name__}')
+            reason = spec.check(value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            merged[prm.name] = value
+        try:
+            self._apply(dict(merged))
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        changed = {k: v for k, v in merged.items() if self.values.get(k) != v}
+        self.values = merged
+        if changed:
+            self._node.get_logger().info(f'parameters changed: {changed}')
+        return SetParametersResult(successful=True)

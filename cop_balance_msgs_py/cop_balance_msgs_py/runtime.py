@@ -1,0 +1,61 @@
+"""Small rclpy helpers shared by the nodes: spinning with the fast executor, stamps."""
+
+import sys
+from typing import Callable, Optional
+
+import rclpy
+from rclpy.node import Node
+
+
+def make_executor():
+    """rclpy's EventsExecutor (about 1.6x faster than SingleThreadedExecutor on 7.1.6)."""
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
+def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
+    """Spin until the context shuts down (or ``until()`` is true).
+
+    A spin_once loop with a constant timeout: EventsExecutor.spin() of rclpy 7.1.6 busy-waits
+    at 100 % CPU and does not return on shutdown here, while spin_once returns promptly.
+    """
+    while rclpy.ok() and not (until is not None and until()):
+        executor.spin_once(timeout_sec=0.1)
+
+
+def stamp_to_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int, stamp) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def run_node(factory: Callable[[], Node], args=None,
+             on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+    """init, build the node, spin until SIGINT/SIGTERM, clean up; returns an exit code.
+
+    rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down, which ends
+    spin(); ``on_shutdown`` then runs (e.g. to close a bag) before the node is destroyed.
+    """
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    executor = make_executor()
+
+    try:
+        node = factory()
+        executor.add_node(node)
+        spin(executor)
+    except (ValueError, OSError) as exc:  # a bad parameter set or bag path at start-up
+        print(f'error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None and on_shutdown is not None:
+            on_shutdown(node)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,230 @@
+"""Simulator backend behind a small interface: reset / step / observe / close.
+
+The pybullet backend simulates the five-link frontal-plane biped of section 4 standing on a ground
+plane with friction: the chain closes through the contacts, nothing is welded. Load cells at the
+two side edges of each foot are modelled as a statically determinate pair: the normal contact
+forces of a foot and their lateral moment about the ankle are split by the lever rule onto the
+outer and inner edge (for contacts at the sole's corners this is the plain per-edge sum).
+
+A lateral ground slope is applied by rotating gravity in the ground frame, which is physically the
+same as tilting the ground under the robot and lets the slope change while running; the load
+cells then measure the force normal to the sole, as real ones do.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+URDF_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf', 'cop_biped.urdf')
+
+# URDF joint names, in the contract's order (kept equal to cop_balance_msgs_py.JOINT_NAMES,
+# which a test asserts; the backend itself does not depend on ROS).
+JOINTS = ('right_ankle', 'right_hip', 'left_hip', 'left_ankle')
+FOOT_LINKS = ('right_foot', 'left_foot')
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physical and numerical settings of the pybullet model (SI units)."""
+
+    time_step: float = 0.001          # physics step [s]
+    solver_iterations: int = 100
+    friction: float = 1.0             # lateral friction coefficient of feet and ground
+    g: float = 9.81                   # [m/s^2]
+    theta_A0: float = 0.05            # initial ankle angles theta_RA = theta_LA [rad]
+    L: float = 0.34                   # leg length (must match the URDF) [m]
+    l_B: float = 0.08                 # half hip distance (must match the URDF) [m]
+    l_f: float = 0.03                 # ankle to foot edge (must match the URDF) [m]
+    effort_limit_hip: float = 20.0    # the sim clamps commands to the URDF limits [N m]
+    effort_limit_ankle: float = 5.0
+    settle_steps: int = 300           # steps holding the initial posture before t = 0
+    gui: bool = False
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One sample of the simulated sensors."""
+
+    t: float                      # sim time [s]
+    q: Tuple[float, ...]          # joint positions, JOINTS order [rad]
+    q_dot: Tuple[float, ...]      # joint velocities [rad/s]
+    effort: Tuple[float, ...]     # efforts applied during the last step [N m]
+    F: Tuple[float, float, float, float]  # RO, RI, LI, LO normal edge forces [N]
+    base_position: Tuple[float, float, float]      # pelvis position in the ground frame [m]
+    base_orientation: Tuple[float, float, float, float]  # quaternion x, y, z, w
+    foot_positions: Tuple[Tuple[float, float, float], ...]  # right, left ankle positions [m]
+
+
+class SimBackend:
+    """Interface every simulator (or replay) backend implements."""
+
+    def reset(self) -> Observation:
+        raise NotImplementedError
+
+    def step(self, tau: Sequence[float]) -> Observation:
+        raise NotImplementedError
+
+    def observe(self) -> Observation:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class PybulletBackend(SimBackend):
+    """Torque-controlled pybullet model of the biped (DIRECT mode unless ``gui``)."""
+
+    def __init__(self, config: SimConfig = SimConfig()) -> None:
+        import pybullet
+        self._p = pybullet
+        self.config = config
+        self._client = pybullet.connect(pybullet.GUI if config.gui else pybullet.DIRECT)
+        self.external_force = (0.0, 0.0)  # (F_x, F_y) on the body CoG [N], ground frame
+        self.ground_slope = 0.0           # lateral slope, rising to the left [rad]
+        self._effort = (0.0, 0.0, 0.0, 0.0)
+        self._t = 0.0
+        self._robot = None
+        self._plane = None
+        self.reset()
+
+    # -- interface ---------------------------------------------------------------------------
+    def reset(self) -> Observation:
+        p, c, cfg = self._p, self._client, self.config
+        p.resetSimulation(physicsClientId=c)
+        p.setTimeStep(cfg.time_step, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations,
+                                    physicsClientId=c)
+        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
+        a = cfg.theta_A0
+        base_z = cfg.L * math.cos(a)
+        self._robot = p.loadURDF(URDF_PATH, [0.0, 0.0, base_z], [0, 0, 0, 1],
+                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self._joint_index = {}
+        self._link_index = {}
+        for j in range(p.getNumJoints(self._robot, physicsClientId=c)):
+            info = p.getJointInfo(self._robot, j, physicsClientId=c)
+            self._joint_index[info[1].decode()] = j
+            self._link_index[info[12].decode()] = j
+        missing = [n for n in JOINTS if n not in self._joint_index]
+        if missing:
+            raise RuntimeError(f'URDF {URDF_PATH} lacks joints {missing}')
+        self._joints = [self._joint_index[n] for n in JOINTS]
+        self._feet = [self._link_index[n] for n in FOOT_LINKS]
+        # Initial posture of section 4: theta_RA = theta_LA = a, pelvis level. In URDF angles
+        # (tree pelvis -> leg -> foot): q_RA = -a, q_RH = a, q_LH = -a, q_LA = a.
+        for name, q0 in zip(JOINTS, (-a, a, -a, a)):
+            p.resetJointState(self._robot, self._joint_index[name], q0, 0.0, physicsClientId=c)
+        for link in [-1] + list(range(p.getNumJoints(self._robot, physicsClientId=c))):
+            p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
+                             angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+        p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
+        self._apply_gravity()
+        # Let the feet settle onto the ground (the contact needs a few steps to carry the
+        # weight) while position motors hold the initial posture; time starts after that.
+        p.setJointMotorControlArray(self._robot, self._joints, p.POSITION_CONTROL,
+                                    targetPositions=[-a, a, -a, a], forces=[50.0] * 4,
+                                    physicsClientId=c)
+        for _ in range(cfg.settle_steps):
+            p.stepSimulation(physicsClientId=c)
+        # Torque control needs the default velocity motors off (force 0).
+        p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
+                                    forces=[0.0] * 4, physicsClientId=c)
+        self._effort = (0.0, 0.0, 0.0, 0.0)
+        self._t = 0.0
+        return self.observe()
+
+    def step(self, tau: Sequence[float]) -> Observation:
+        """Apply joint efforts tau [N m] (JOINTS order) for one physics step and observe."""
+        tau = [float(v) for v in tau]
+        if len(tau) != 4 or not all(math.isfinite(v) for v in tau):
+            raise ValueError(f'step needs 4 finite efforts, got {tau!r}')
+        cfg = self.config
+        lim = (cfg.effort_limit_ankle, cfg.effort_limit_hip, cfg.effort_limit_hip,
+               cfg.effort_limit_ankle)
+        tau = [min(max(v, -m), m) for v, m in zip(tau, lim)]
+        p, c = self._p, self._client
+        p.setJointMotorControlArray(self._robot, self._joints, p.TORQUE_CONTROL, forces=tau,
+                                    physicsClientId=c)
+        F_x, F_y = self.external_force
+        if F_x != 0.0 or F_y != 0.0:
+            com = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)[0]
+            p.applyExternalForce(self._robot, -1, [F_x, 0.0, F_y], com, p.WORLD_FRAME,
+                                 physicsClientId=c)
+        p.stepSimulation(physicsClientId=c)
+        self._effort = tuple(tau)
+        self._t += cfg.time_step
+        return self.observe()
+
+    def observe(self) -> Observation:
+        p, c = self._p, self._client
+        states = p.getJointStates(self._robot, self._joints, physicsClientId=c)
+        q = tuple(s[0] for s in states)
+        q_dot = tuple(s[1] for s in states)
+        base_pos, base_orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        feet = p.getLinkStates(self._robot, self._feet, physicsClientId=c)
+        # Link frames of the feet are at the ankle axes (URDF joint origins).
+        foot_pos = tuple(tuple(s[4]) for s in feet)
+        return Observation(self._t, q, q_dot, self._effort, self._edge_forces(foot_pos),
+                           tuple(base_pos), tuple(base_orn), foot_pos)
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._p.disconnect(physicsClientId=self._client)
+            except Exception:  # already disconnected (e.g. GUI window closed)
+                pass
+            self._client = None
+
+    # -- settings that may change while running -------------------------------------------
+    def set_external_force(self, F_x: float, F_y: float) -> None:
+        """Constant force on the body CoG [N] (F_x lateral, +left; F_y vertical, +up)."""
+        if not (math.isfinite(F_x) and math.isfinite(F_y)):
+            raise ValueError('external force must be finite')
+        self.external_force = (float(F_x), float(F_y))
+
+    def set_ground_slope(self, slope: float) -> None:
+        """Lateral ground slope [rad], positive when the ground rises to the left."""
+        if not math.isfinite(slope) or abs(slope) > 0.5:
+            raise ValueError('ground slope must be finite and within +/-0.5 rad')
+        self.ground_slope = float(slope)
+        self._apply_gravity()
+
+    @property
+    def total_mass(self) -> float:
+        p, c = self._p, self._client
+        return sum(p.getDynamicsInfo(self._robot, link, physicsClientId=c)[0]
+                   for link in [-1] + list(range(p.getNumJoints(self._robot, physicsClientId=c))))
+
+    # -- internals --------------------------------------------------------------------------
+    def _apply_gravity(self) -> None:
+        g, s = self.config.g, self.ground_slope
+        self._p.setGravity(-g * math.sin(s), 0.0, -g * math.cos(s), physicsClientId=self._client)
+
+    def _edge_forces(self, foot_pos) -> Tuple[float, float, float, float]:
+        p, c, l_f = self._p, self._client, self.config.l_f
+        sums = [[0.0, 0.0], [0.0, 0.0]]  # per foot: total normal force, moment about the ankle
+        for cp in p.getContactPoints(self._robot, self._plane, physicsClientId=c):
+            link, pos_on_a, normal_force = cp[3], cp[5], cp[9]
+            if link == self._feet[0]:
+                k = 0
+            elif link == self._feet[1]:
+                k = 1
+            else:
+                continue
+            sums[k][0] += normal_force
+            sums[k][1] += normal_force * (pos_on_a[0] - foot_pos[k][0])
+        out = []
+        for (F, mom), outer_sign in zip(sums, (-1.0, 1.0)):
+            if F <= 0.0:
+                out.append((0.0, 0.0))
+                continue
+            # Lever rule: F_outer (outer_sign l_f) + F_inner (-outer_sign l_f) = moment.
+            F_outer = 0.5 * F + outer_sign * mom / (2.0 * l_f)
+            F_inner = F - F_outer
+            out.append((F_outer, F_inner))
+        (F_RO, F_RI), (F_LO, F_LI) = out
+        return (F_RO, F_RI, F_LI, F_LO)

@@ -1,0 +1,186 @@
+"""ROS 2 node around the pybullet backend: the simulated robot behind the topic contract.
+
+Publishes /clock, /joint_states and the four /foot_forces/* wrenches (one sample, one stamp) and
+applies /effort_controller/commands. Two timing modes:
+
+* ``lockstep`` (default): one physics step per received command, then the next sample - as fast
+  as the loop allows and deterministic. The first sample goes out once the command publisher and
+  ``min_subscribers`` subscribers of every sensor topic are matched (no sleeping and hoping).
+* ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware.
+
+The sim is the clock source: it stamps with its own simulation time and does not use /clock.
+"""
+
+import math
+import sys
+
+from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, NODE_SIM,
+                                 TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
+                                 TOPIC_JOINT_STATES)
+from cop_balance_msgs_py.params import ParameterTable, ParamSpec
+from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from cop_balance_msgs_py.runtime import run_node
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cop_balance_sim.backend import JOINTS, PybulletBackend, SimConfig
+
+PARAMS = (
+    ParamSpec('mode', 'lockstep', 'lockstep: one step per command; realtime: fixed rate',
+              choices=('lockstep', 'realtime'), read_only=True),
+    ParamSpec('rate_hz', 1000.0, 'physics and sample rate', 'Hz', (10.0, 10000.0),
+              read_only=True),
+    ParamSpec('solver_iterations', 100, 'pybullet solver iterations', '', (1, 10000),
+              read_only=True),
+    ParamSpec('friction', 1.0, 'lateral friction of feet and ground', '', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('theta_A0', 0.05, 'initial ankle angles theta_RA = theta_LA', 'rad', (-0.5, 0.5),
+              read_only=True),
+    ParamSpec('gui', False, 'show the pybullet window', read_only=True),
+    ParamSpec('external_force_x', 0.0, 'lateral external force on the body CoG (+ left)', 'N',
+              (-100.0, 100.0)),
+    ParamSpec('external_force_y', 0.0, 'vertical external force on the body CoG (+ up)', 'N',
+              (-100.0, 100.0)),
+    ParamSpec('ground_slope', 0.0, 'lateral ground slope, rising to the left', 'rad',
+              (-0.3, 0.3)),
+    ParamSpec('max_sim_time', 0.0, 'stop stepping at this sim time (0: never)', 's',
+              (0.0, 1.0e6)),
+    ParamSpec('min_subscribers', 1, 'lockstep: subscribers each sensor topic needs before the '
+              'first sample', '', (0, 100), read_only=True),
+)
+
+
+class SimNode(Node):
+
+    def __init__(self, gui: bool = False) -> None:
+        super().__init__(NODE_SIM)
+        self.backend = None
+        self.table = ParameterTable(self, PARAMS, self._apply)
+        v = self.table.values
+        self.dt = 1.0 / v['rate_hz']
+        self.backend = PybulletBackend(SimConfig(
+            time_step=self.dt, solver_iterations=v['solver_iterations'],
+            friction=v['friction'], theta_A0=v['theta_A0'], gui=v['gui'] or gui))
+        self._apply(v)
+        self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS)
+        self.pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
+        self.pub_corner = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
+                           for c in CORNER_NAMES]
+        self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,
+                                 COMMAND_QOS)
+        self._clock_msg = ClockMsg()
+        self._js = JointState()
+        self._js.name = list(JOINT_NAMES)
+        self._wrench = []
+        for frame in CORNER_FRAMES:
+            w = WrenchStamped()
+            w.header.frame_id = frame
+            self._wrench.append(w)
+        self.obs = self.backend.observe()
+        self.awaiting_command = False
+        self.finished = False
+        self.steps = 0
+        self.refused = 0
+        self.extra_commands = 0
+        self._last_cmd = (0.0, 0.0, 0.0, 0.0)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if v['mode'] == 'lockstep':
+            self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
+        else:
+            self.create_timer(self.dt, self._realtime_tick, clock=steady)
+            self._publish(self.obs)
+
+    # -- parameters ------------------------------------------------------------------------
+    def _apply(self, values) -> None:
+        if self.backend is None:
+            return
+        self.backend.set_external_force(values['external_force_x'], values['external_force_y'])
+        self.backend.set_ground_slope(values['ground_slope'])
+        self.max_sim_time = values['max_sim_time']
+
+    # -- lockstep ----------------------------------------------------------------------------
+    def _try_start(self) -> None:
+        need = self.table.values['min_subscribers']
+        ready = self.count_publishers(TOPIC_COMMANDS) >= 1 and all(
+            p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner)
+        if not ready:
+            return
+        self._start_timer.cancel()
+        self.get_logger().info('lockstep: command publisher and sensor subscribers matched, '
+                               'starting')
+        self._publish(self.obs)
+        self.awaiting_command = True
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        data = msg.data
+        if len(data) != len(JOINTS) or not all(math.isfinite(x) for x in data):
+            self.refused += 1
+            if self.refused == 1 or self.refused % 1000 == 0:
+                self.get_logger().error(
+                    f'refusing command #{self.refused}: need {len(JOINTS)} finite efforts in '
+                    f'the order {JOINTS}, got {list(data)}')
+            return
+        cmd = tuple(data)
+        if self.table.values['mode'] == 'realtime':
+            self._last_cmd = cmd
+            return
+        if not self.awaiting_command:
+            self.extra_commands += 1
+            return
+        self.awaiting_command = False
+        self._advance(cmd)
+        if not self.finished:
+            self.awaiting_command = True
+
+    # -- realtime -------------------------------------------------------------------------
+    def _realtime_tick(self) -> None:
+        if not self.finished:
+            self._advance(self._last_cmd)
+
+    # -- common -----------------------------------------------------------------------------
+    def _advance(self, cmd) -> None:
+        self.obs = self.backend.step(cmd)
+        self.steps += 1
+        self._publish(self.obs)
+        if self.max_sim_time > 0.0 and self.obs.t >= self.max_sim_time - 0.5 * self.dt:
+            self.finished = True
+            self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
+                                   f'{self.steps} steps; holding')
+
+    def _publish(self, obs) -> None:
+        ns = int(round(obs.t * 1e9))
+        sec, nsec = divmod(ns, 1_000_000_000)
+        c = self._clock_msg
+        c.clock.sec, c.clock.nanosec = sec, nsec
+        self.pub_clock.publish(c)
+        js = self._js
+        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+        js.position = list(obs.q)
+        js.velocity = list(obs.q_dot)
+        js.effort = list(obs.effort)
+        self.pub_joints.publish(js)
+        for w, pub, f in zip(self._wrench, self.pub_corner, obs.F):
+            w.header.stamp.sec, w.header.stamp.nanosec = sec, nsec
+            w.wrench.force.z = f
+            pub.publish(w)
+
+
+def _close(node: SimNode) -> None:
+    node.get_logger().info(f'{node.steps} steps, {node.refused} commands refused, '
+                           f'{node.extra_commands} extra commands ignored')
+    node.backend.close()
+
+
+def main(args=None) -> int:
+    argv = list(sys.argv if args is None else args)
+    gui = '--gui' in argv
+    argv = [a for a in argv if a != '--gui']
+    return run_node(lambda: SimNode(gui=gui), argv, on_shutdown=_close)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
