@@ -19,6 +19,7 @@ from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
 from geometry_msgs.msg import PointStamped, WrenchStamped
+import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -150,6 +151,14 @@ class ControllerNode(Node):
         done = self.assembler.add(stamp, source, value)
         if done is None:
             return
+        try:
+            self._compute(done)
+        except Exception:
+            if rclpy.ok():
+                raise
+            # SIGINT/SIGTERM shut the context down while this sample was in flight.
+
+    def _compute(self, done) -> None:
         t0 = time.perf_counter()
         stamp, values = done
         (q, q_dot) = values[0]

@@ -1,24 +1,27 @@
 """QoS profiles of the contract (rclpy needed).
 
-Sensor and command streams are RELIABLE / VOLATILE / KEEP_LAST, as ros2_control's broadcasters
-and JointGroupEffortController use (SystemDefaults, depth 10), with a deeper queue so a lockstep
-loop or the recorder never loses a sample. /clock is RELIABLE depth 10; rclpy's time source
-subscribes it best-effort, which is compatible.
+All streams are RELIABLE / VOLATILE / KEEP_LAST, as ros2_control's broadcasters and
+JointGroupEffortController use (SystemDefaults), with a deep history (DEPTH samples, 1 s at
+1 kHz): with KEEP_LAST a reliable writer overwrites what a slow reader has not taken yet, so the
+depth on both sides is what lets the recorder fall behind briefly without losing a message.
+rclpy's time source subscribes /clock best-effort, which is compatible.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+DEPTH = 1000
+
 SENSOR_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 COMMAND_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 STATUS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10,
+    history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 

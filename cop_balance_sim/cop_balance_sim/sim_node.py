@@ -22,6 +22,7 @@ from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from cop_balance_msgs_py.runtime import run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
+import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -129,7 +130,8 @@ class SimNode(Node):
             self._last_cmd = cmd
             return
         if not self.awaiting_command:
-            self.extra_commands += 1
+            if not self.finished:
+                self.extra_commands += 1
             return
         self.awaiting_command = False
         self._advance(cmd)
@@ -145,7 +147,12 @@ class SimNode(Node):
     def _advance(self, cmd) -> None:
         self.obs = self.backend.step(cmd)
         self.steps += 1
-        self._publish(self.obs)
+        try:
+            self._publish(self.obs)
+        except Exception:
+            if rclpy.ok():
+                raise
+            return  # shut down while publishing
         if self.max_sim_time > 0.0 and self.obs.t >= self.max_sim_time - 0.5 * self.dt:
             self.finished = True
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '

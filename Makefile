@@ -1,0 +1,32 @@
+# cop_balance: `make demo` runs the paper's scenario through the ROS 2 nodes, `make test` runs
+# the whole test suite. Both create .venv/ with the pinned dependencies first.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+PACKAGES := cop_balance_msgs_py cop_balance_sim cop_balance_controller
+
+.PHONY: demo test bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "Python >= 3.11 is needed, found " + sys.version)'
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt -r requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		$(foreach p,$(PACKAGES),-e ./$(p))
+	touch $(STAMP)
+
+demo: $(STAMP)
+	rm -rf out/demo
+	$(PY) -m cop_balance_controller.cli run --out out/demo
+
+test: $(STAMP)
+	$(PY) -m pytest tests
+
+bench: $(STAMP)
+	$(PY) bench/bench.py
+
+clean:
+	rm -rf $(VENV) out build install log

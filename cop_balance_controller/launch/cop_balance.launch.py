@@ -1,0 +1,39 @@
+"""ros2 launch cop_balance_controller cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
+
+The four nodes of the paper scenario on a full ROS 2 install (the same processes that
+`cop-balance run` starts where ros2 launch is not available). The sim runs for max_sim_time.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    config = os.path.join(get_package_share_directory('cop_balance_controller'), 'config',
+                          'cop_balance.yaml')
+    params_file = LaunchConfiguration('params_file')
+    files = [config, params_file]
+    return LaunchDescription([
+        DeclareLaunchArgument('params_file', default_value=config,
+                              description='parameter YAML layered over the defaults'),
+        DeclareLaunchArgument('bag', default_value='cop_balance_bag',
+                              description='bag directory the recorder creates'),
+        DeclareLaunchArgument('duration', default_value='10.0',
+                              description='sim time to run [s]'),
+        Node(package='cop_balance_controller', executable='recorder_node',
+             name='cop_balance_recorder', output='screen',
+             parameters=files + [{'bag_path': LaunchConfiguration('bag')}]),
+        Node(package='cop_balance_controller', executable='controller_node',
+             name='cop_balance_controller', output='screen', parameters=files),
+        Node(package='cop_balance_controller', executable='trajectory_node',
+             name='cop_balance_trajectory', output='screen', parameters=files),
+        Node(package='cop_balance_sim', executable='sim_node', name='cop_balance_sim',
+             output='screen',
+             parameters=files + [{'max_sim_time': LaunchConfiguration('duration'),
+                                  'min_subscribers': 2}]),
+    ])

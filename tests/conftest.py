@@ -1,0 +1,9 @@
+"""Test isolation: local-only discovery and a ROS domain of this test run's own."""
+
+import os
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+if 'COP_BALANCE_TEST_DOMAIN' not in os.environ:
+    # Parallel runs on one machine must not cross-talk: pick a domain from the pid (1..100).
+    os.environ['COP_BALANCE_TEST_DOMAIN'] = str(1 + os.getpid() % 100)
+os.environ['ROS_DOMAIN_ID'] = os.environ['COP_BALANCE_TEST_DOMAIN']

@@ -1,0 +1,155 @@
+"""End-to-end: `cop-balance run` starts the four real node processes over Fast DDS; the bag is
+checked with an independent reader (mcap + mcap_ros2), the metrics against the targets.
+
+Targets (issue 2): after every change of P_d, |P_CoP - P_d| <= 2 mm within 1.0 s and stays there;
+mean error over the last 0.5 s of each segment <= 0.5 mm; phi plateaus mirror within 5 %; no fall;
+total vertical force 49.05 N +/- 1 % at rest.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_COP_MEASURED,
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+
+M_G = 2.5 * 9.81  # body weight M g [N]
+X_F, L_F = 0.0969929, 0.03
+
+
+def run(tmp_path_factory, name, params=None, duration=10.0):
+    out = tmp_path_factory.mktemp(name)
+    cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
+           '--duration', str(duration)]
+    if params:
+        pf = out / 'params.yaml'
+        pf.write_text(yaml.safe_dump(params))
+        cmd += ['--params-file', str(pf)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
+    metrics = json.loads((out / 'metrics.json').read_text())
+    return out, metrics, proc.stdout
+
+
+def sim_params(**kw):
+    return {'cop_balance_sim': {'ros__parameters': kw}}
+
+
+def assert_targets(m):
+    assert not m['fell']
+    assert m['desired_changes'] >= 1
+    for seg in m['segments']:
+        if seg['is_change']:
+            assert seg['settling_time_s'] <= 1.0, seg
+            assert seg['tail_mean_abs_error_mm'] <= 0.5, seg
+            if seg['max_abs_error_after_1s_mm'] is not None:
+                assert seg['max_abs_error_after_1s_mm'] <= 2.0, seg
+
+
+@pytest.fixture(scope='module')
+def paper(tmp_path_factory):
+    return run(tmp_path_factory, 'paper')
+
+
+@pytest.fixture(scope='module')
+def paper_fx(tmp_path_factory):
+    return run(tmp_path_factory, 'paper_fx', sim_params(external_force_x=0.1 * M_G))
+
+
+def test_paper_scenario_meets_targets(paper):
+    out, m, stdout = paper
+    assert_targets(m)
+    assert m['desired_changes'] == 3           # left, right, left-and-hold
+    assert m['phi_asymmetry'] <= 0.05
+    assert m['phi_left_plateau'] > 0 > m['phi_right_plateau']
+    assert abs(m['total_force_at_rest_N'] - 49.05) <= 0.01 * 49.05
+    assert (out / 'cop.png').stat().st_size > 10000
+    assert 'max settling time' in stdout
+
+
+def read_independently(bag_dir):
+    """All messages of the bag's MCAP through mcap_ros2 (not rosbags, which wrote it)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    mcap_files = list(Path(bag_dir).glob('*.mcap'))
+    assert len(mcap_files) == 1
+    per_topic = {}
+    with open(mcap_files[0], 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        compressions = {c.compression for c in summary.chunk_indexes}
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            per_topic.setdefault(channel.topic, []).append(decoded)
+    return per_topic, compressions
+
+
+def test_bag_is_complete_and_cop_reproducible(paper):
+    out, m, _ = paper
+    bag = out / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    msgs, compressions = read_independently(bag)
+    assert compressions == {'zstd'}
+    # 10 s at 1 kHz in lockstep: samples at t = 0, 1 ms, ..., 10 s -> 10001 of each stream,
+    # and one command per sample.
+    n = 10001
+    assert len(msgs[TOPIC_JOINT_STATES]) == n
+    assert len(msgs[TOPIC_CLOCK]) == n
+    for c in CORNER_NAMES:
+        assert len(msgs[TOPIC_FOOT_FORCES[c]]) == n
+    assert len(msgs[TOPIC_COMMANDS]) == n
+    assert len(msgs[TOPIC_COP_MEASURED]) == n
+    assert meta['message_count'] == sum(len(v) for v in msgs.values())
+
+    def stamp(msg):
+        return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    forces = {c: {stamp(w): w.wrench.force.z for w in msgs[TOPIC_FOOT_FORCES[c]]}
+              for c in CORNER_NAMES}
+    worst = 0.0
+    for cop in msgs[TOPIC_COP_MEASURED]:
+        s = stamp(cop)
+        F_RO, F_RI, F_LI, F_LO = (forces[c][s] for c in CORNER_NAMES)
+        F_all = F_RO + F_RI + F_LI + F_LO
+        P = ((F_LO - F_RO) * (X_F + L_F) + (F_LI - F_RI) * (X_F - L_F)) / F_all  # eq. (18)
+        worst = max(worst, abs(P - cop.point.x))
+    assert worst < 1e-12
+    # Every sensor message of one sample carries the same stamp as the joint states.
+    js_stamps = [stamp(j) for j in msgs[TOPIC_JOINT_STATES]]
+    assert js_stamps == sorted(js_stamps)
+    for c in CORNER_NAMES:
+        assert sorted(forces[c]) == js_stamps
+    assert all(np.isfinite(cmd.data).all() for cmd in msgs[TOPIC_COMMANDS])
+
+
+def test_external_force_biases_phi_against_it(paper, paper_fx):
+    # Fig. 4: with F_x = 0.1 M g to the left, the CoP tracks the same, phi shifts to the right.
+    _, m0, _ = paper
+    _, m1, _ = paper_fx
+    assert_targets(m1)
+    assert m1['phi_left_plateau'] < m0['phi_left_plateau'] - 0.02
+    assert m1['phi_right_plateau'] < m0['phi_right_plateau'] - 0.02
+
+
+@pytest.mark.parametrize('name,params', [
+    ('fx_minus', sim_params(external_force_x=-0.1 * M_G)),
+    ('fx_0.2', sim_params(external_force_x=0.2 * M_G)),
+    ('slope', sim_params(ground_slope=0.05)),
+    ('schedule', {'cop_balance_trajectory': {'ros__parameters': {
+        'schedule_times': [0.0, 0.5, 2.0, 3.5], 'schedule_positions': [0.0, -0.06, 0.03, 0.0]}}}),
+])
+def test_other_conditions_meet_targets(tmp_path_factory, name, params):
+    _, m, _ = run(tmp_path_factory, name, params, duration=5.0)
+    assert_targets(m)
+
+
+def test_bad_params_file_is_a_clear_error(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+                           str(tmp_path), '--params-file', str(tmp_path / 'missing.yaml')],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1
+    assert 'missing.yaml' in proc.stderr and 'Traceback' not in proc.stderr

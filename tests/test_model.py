@@ -1,0 +1,89 @@
+"""Reduced closed-chain model (eqs. 36-37, 42-45) against physical laws and hand values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cop_balance_controller.model import (BipedModel, bodies, closed_loop_poles, configuration,
+                                          cop, design_gains, equilibrium_phi,
+                                          generalized_gravity, linearize, mass_matrix)
+
+MODEL = BipedModel()
+G = 9.81
+
+
+def test_section4_parameters():
+    # x_f = l_B + L sin(0.05) = 0.08 + 0.34 * 0.049979 = 0.096993 m; 2.5 + 2 + 0.5 = 5 kg.
+    assert MODEL.x_f == pytest.approx(0.0969929, abs=1e-7)
+    assert MODEL.total_mass == pytest.approx(5.0)
+    np.testing.assert_allclose(configuration(MODEL, 0.0), MODEL.initial_theta(), atol=1e-12)
+
+
+def test_static_cop_is_cog_projection():
+    # Statics: with no external force the CoP is the vertical projection of the CoG.
+    for phi in (-0.3, -0.1, 0.0, 0.12, 0.3):
+        pos, _, mass, _ = bodies(MODEL, phi)
+        x_cog = float(np.dot(mass, pos[:, 0]) / mass.sum())
+        P, F_z = cop(MODEL, phi, 0.0, 0.0)
+        assert P == pytest.approx(x_cog, abs=1e-12)
+        assert F_z == pytest.approx(5.0 * G)
+
+
+def test_static_cop_with_external_force():
+    # Moment balance about the origin: P m g = sum m_i g x_i + z_B F_x (a force to the left at
+    # the body's height z_B tips the robot left).
+    F_x = 0.1 * 2.5 * G
+    pos, _, mass, _ = bodies(MODEL, 0.1)
+    expected = (G * float(np.dot(mass, pos[:, 0])) + pos[0, 1] * F_x) / (5.0 * G)
+    assert cop(MODEL, 0.1, 0.0, 0.0, (F_x, 0.0))[0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_generalized_gravity_is_potential_gradient():
+    # G = dV/dphi with V = sum m_i g z_i (finite differences, h = 1e-6).
+    def V(phi):
+        pos, _, mass, _ = bodies(MODEL, phi)
+        return G * float(np.dot(mass, pos[:, 1]))
+    for phi in (-0.2, 0.05, 0.25):
+        fd = (V(phi + 1e-6) - V(phi - 1e-6)) / 2e-6
+        assert generalized_gravity(MODEL, phi) == pytest.approx(fd, abs=1e-6)
+    assert generalized_gravity(MODEL, 0.0) == pytest.approx(0.0, abs=1e-9)  # symmetry
+
+
+def test_mass_matrix_positive_and_symmetric_in_phi():
+    assert mass_matrix(MODEL, 0.0) > 0.0
+    assert mass_matrix(MODEL, 0.2) == pytest.approx(mass_matrix(MODEL, -0.2), rel=1e-9)
+
+
+def test_equilibrium_phi_inverts_static_cop():
+    for P_d in (-0.06, 0.0, 0.04):
+        phi = equilibrium_phi(MODEL, P_d)
+        assert cop(MODEL, phi, 0.0, 0.0)[0] == pytest.approx(P_d, abs=1e-12)
+
+
+def test_external_force_biases_phi_against_it():
+    # Fig. 4: a force to the left (+x) makes the body lean to the right (smaller phi).
+    F = (0.1 * 2.5 * G, 0.0)
+    assert equilibrium_phi(MODEL, 0.04, F) < equilibrium_phi(MODEL, 0.04)
+    assert equilibrium_phi(MODEL, -0.04, F) < equilibrium_phi(MODEL, -0.04)
+
+
+def test_pole_placement_gives_triple_pole():
+    # Characteristic polynomial M s^3 + (K_d + c K_f) s^2 + (K_p + dG) s + a K_f = M (s + 8)^3.
+    lin = linearize(MODEL, 0.0)
+    kp, kd, kf = design_gains(lin, 8.0)
+    poles = closed_loop_poles(lin, kp, kd, kf)
+    np.testing.assert_allclose(np.sort(poles.real), [-8.0] * 3, atol=1e-3)
+    coeffs = np.poly(poles) * lin['M']
+    np.testing.assert_allclose(coeffs, lin['M'] * np.array([1, 24, 192, 512]), rtol=1e-6)
+    # The config file ships these gains (rounded).
+    assert (kp, kd, kf) == pytest.approx((81.89, 14.59, 787.5), rel=1e-3)
+
+
+def test_cop_is_non_minimum_phase():
+    # Accelerating the sway to the left pushes the CoP to the right (c < 0), the physical
+    # reason the measured CoP first moves away from a new target.
+    lin = linearize(MODEL, 0.0)
+    assert lin['c'] < 0.0 < lin['a']
+    assert lin['dG'] < 0.0  # the upright chain is an inverted pendulum
+    assert math.sqrt(lin['a'] / -lin['c']) == pytest.approx(5.67, abs=0.05)

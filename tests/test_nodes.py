@@ -1,0 +1,254 @@
+"""Node tests: the real nodes in-process with rclpy, talking over DDS to a test node."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rcl_interfaces.srv import SetParameters, GetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cop_balance_controller.controller_node import ControllerNode
+from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.model import BipedModel
+from cop_balance_controller.trajectory_node import TrajectoryNode
+from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
+                                 NODE_CONTROLLER, TOPIC_CLOCK, TOPIC_COMMANDS,
+                                 TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_sim.sim_node import SimNode
+
+MODEL = BipedModel()
+Q0 = [(t - o) / s for t, s, o in zip(MODEL.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
+
+
+@pytest.fixture
+def ros():
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
+    executor = SingleThreadedExecutor()
+    yield executor
+    executor.shutdown()
+    rclpy.try_shutdown()
+
+
+def spin_until(executor, predicate, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.01)
+    return True
+
+
+def spin_for(executor, seconds):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+
+
+class Harness(Node):
+    """Plays the robot towards the controller: publishes samples, collects its outputs."""
+
+    def __init__(self):
+        super().__init__('test_harness')
+        self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
+        self.pub_w = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
+                      for c in CORNER_NAMES]
+        self.pub_des = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+        self.commands, self.cops, self.states = [], [], []
+        self.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
+                                 lambda m: self.commands.append(list(m.data)), COMMAND_QOS)
+        self.create_subscription(PointStamped, TOPIC_COP_MEASURED, self.cops.append, STATUS_QOS)
+        self.create_subscription(JointState, TOPIC_CONTROLLER_STATE, self.states.append,
+                                 STATUS_QOS)
+
+    def matched(self):
+        return (all(p.get_subscription_count() >= 1 for p in [self.pub_js, *self.pub_w,
+                                                               self.pub_des])
+                and self.count_publishers(TOPIC_COMMANDS) >= 1)
+
+    def sample(self, ns, q=Q0, F=(10.0, 10.0, 10.0, 10.0), names=JOINT_NAMES, drop=None):
+        js = JointState()
+        js.header.stamp.sec, js.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        js.name = list(names)
+        js.position = [q[JOINT_NAMES.index(n)] if n in JOINT_NAMES else 0.0 for n in names]
+        js.velocity = [0.0] * len(names)
+        self.pub_js.publish(js)
+        for k, (pub, f) in enumerate(zip(self.pub_w, F)):
+            if k == drop:
+                continue
+            w = WrenchStamped()
+            w.header.stamp = js.header.stamp
+            w.wrench.force.z = float(f)
+            pub.publish(w)
+
+
+@pytest.fixture
+def controller(ros):
+    node = ControllerNode()
+    harness = Harness()
+    ros.add_node(node)
+    ros.add_node(harness)
+    assert spin_until(ros, harness.matched), 'discovery did not match within 10 s'
+    yield node, harness
+    node.destroy_node()
+    harness.destroy_node()
+
+
+def expected_command(P_d, F=(10.0,) * 4):
+    core = CopBalanceController(ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET))
+    return list(core.step(0.001, Q0, [0.0] * 4, F, P_d).tau)
+
+
+def test_controller_computes_once_per_complete_sample(controller, ros):
+    node, h = controller
+    d = PointStamped()
+    d.point.x = 0.01
+    h.pub_des.publish(d)
+    assert spin_until(ros, lambda: node.P_d == 0.01)
+    h.sample(1_000_000, drop=2)  # one corner missing: no command
+    spin_for(ros, 0.3)
+    assert h.commands == []
+    h.sample(2_000_000)
+    assert spin_until(ros, lambda: len(h.commands) == 1)
+    # First sample: dt = 1 / nominal_rate_hz = 1 ms, integral 0.01 * 0.001 (see test_core).
+    np.testing.assert_allclose(h.commands[0], expected_command(0.01), rtol=1e-12)
+    assert spin_until(ros, lambda: len(h.cops) == 1 and len(h.states) == 1)
+    assert h.cops[0].point.x == pytest.approx(0.0, abs=1e-15)
+    assert h.cops[0].header.stamp.nanosec == 2_000_000
+    assert list(h.states[0].name) == ['phi', 'cop_integral']
+    assert h.states[0].position[1] == pytest.approx(1e-5)
+
+
+def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):
+    node, h = controller
+    shuffled = ('left_ankle', 'right_hip', 'right_ankle', 'left_hip')
+    h.sample(1_000_000, names=shuffled)
+    assert spin_until(ros, lambda: len(h.commands) == 1)
+    # No desired CoP yet: the controller holds the present CoP (zero error, no integration),
+    # so the command is the K_p / K_d terms only: zero at rest in the symmetric posture.
+    np.testing.assert_allclose(h.commands[0], [0.0] * 4, atol=1e-12)
+    missing = ('right_ankle', 'right_hip', 'left_hip', 'left_knee')
+    h.sample(2_000_000, q=Q0, names=missing)
+    spin_for(ros, 0.3)
+    assert len(h.commands) == 1
+
+
+def test_non_finite_sample_gives_zero_effort(controller, ros):
+    node, h = controller
+    h.sample(1_000_000, F=(10.0, math.nan, 10.0, 10.0))
+    assert spin_until(ros, lambda: len(h.commands) == 1)
+    assert h.commands[0] == [0.0, 0.0, 0.0, 0.0]
+
+
+def _set(ros, client, params):
+    req = SetParameters.Request(parameters=[p.to_parameter_msg() for p in params])
+    future = client.call_async(req)
+    assert spin_until(ros, future.done)
+    return future.result().results
+
+
+def test_parameters_validated_over_services(controller, ros):
+    node, h = controller
+    client = h.create_client(SetParameters, f'/{NODE_CONTROLLER}/set_parameters')
+    getter = h.create_client(GetParameters, f'/{NODE_CONTROLLER}/get_parameters')
+    assert spin_until(ros, lambda: client.service_is_ready() and getter.service_is_ready())
+    ok = _set(ros, client, [Parameter('kf', value=300.0)])
+    assert ok[0].successful
+    assert node.controller.params.kf == 300.0
+    refused = _set(ros, client, [Parameter('kf', value=-1.0)])
+    assert not refused[0].successful
+    nan = _set(ros, client, [Parameter('kd', value=float('nan'))])
+    assert not nan[0].successful and 'kd' in nan[0].reason
+    mode = _set(ros, client, [Parameter('ankle_mode', value='both')])
+    assert not mode[0].successful and 'ankle_mode' in mode[0].reason
+    read_only = _set(ros, client, [Parameter('x_f', value=0.2)])
+    assert not read_only[0].successful
+    # set_parameters applies one at a time; set_parameters_atomically refuses a batch whole.
+    from rcl_interfaces.srv import SetParametersAtomically
+    atomic = h.create_client(SetParametersAtomically,
+                             f'/{NODE_CONTROLLER}/set_parameters_atomically')
+    assert spin_until(ros, atomic.service_is_ready)
+    req = SetParametersAtomically.Request(parameters=[
+        Parameter('kp', value=10.0).to_parameter_msg(),
+        Parameter('kd', value=-5.0).to_parameter_msg()])
+    fut = atomic.call_async(req)
+    assert spin_until(ros, fut.done)
+    assert not fut.result().result.successful
+    assert node.controller.params.kp == pytest.approx(81.89)
+
+
+@pytest.fixture
+def sim(ros):
+    node = SimNode()
+    ros.add_node(node)
+    yield node
+    node.backend.close()
+    node.destroy_node()
+
+
+def test_sim_lockstep_and_command_refusal(sim, ros):
+    h = Node('test_driver')
+    ros.add_node(h)
+    samples, wrenches = [], {c: [] for c in CORNER_NAMES}
+    h.create_subscription(JointState, TOPIC_JOINT_STATES, samples.append, SENSOR_QOS)
+    for c in CORNER_NAMES:
+        h.create_subscription(WrenchStamped, TOPIC_FOOT_FORCES[c],
+                              lambda m, c=c: wrenches[c].append(m), SENSOR_QOS)
+    pub = h.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
+    # The first sample goes out once our command publisher and subscribers are matched.
+    assert spin_until(ros, lambda: len(samples) == 1 and all(len(w) == 1
+                                                              for w in wrenches.values()))
+    assert list(samples[0].name) == list(JOINT_NAMES)
+    assert samples[0].header.stamp.sec == 0 and samples[0].header.stamp.nanosec == 0
+    assert sum(w[0].wrench.force.z for w in wrenches.values()) == pytest.approx(49.05, rel=0.01)
+    assert {w[0].header.frame_id for w in wrenches.values()} == \
+        {c + '_load_cell' for c in CORNER_NAMES}
+    pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))           # wrong length
+    pub.publish(Float64MultiArray(data=[0.0, math.nan, 0.0, 0.0]))  # non-finite
+    spin_for(ros, 0.3)
+    assert len(samples) == 1 and sim.refused == 2
+    pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0]))
+    assert spin_until(ros, lambda: len(samples) == 2)
+    # One physics step of 1 ms per command; all five streams carry the same stamp.
+    assert samples[1].header.stamp.nanosec == 1_000_000
+    assert spin_until(ros, lambda: all(len(w) == 2 for w in wrenches.values()))
+    assert {w[1].header.stamp.nanosec for w in wrenches.values()} == {1_000_000}
+    h.destroy_node()
+
+
+def test_sim_external_force_parameter_live(sim, ros):
+    sim.set_parameters([Parameter('external_force_x', value=2.4525)])
+    assert sim.backend.external_force == (2.4525, 0.0)
+    result = sim.set_parameters([Parameter('ground_slope', value=1.0)])[0]
+    assert not result.successful  # outside +/-0.3 rad
+    assert sim.backend.ground_slope == 0.0
+
+
+def test_trajectory_follows_clock(ros):
+    node = TrajectoryNode()
+    h = Node('test_clock')
+    ros.add_node(node)
+    ros.add_node(h)
+    got = []
+    h.create_subscription(PointStamped, TOPIC_COP_DESIRED, got.append, STATUS_QOS)
+    clock = h.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
+    assert spin_until(ros, lambda: clock.get_subscription_count() >= 1
+                      and h.count_publishers(TOPIC_COP_DESIRED) >= 1)
+    for t_ms in (0, 400, 500, 3600):
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = divmod(t_ms * 1_000_000, 1_000_000_000)
+        clock.publish(c)
+        assert spin_until(ros, lambda n=len(got): len(got) > n)
+    # The paper's default schedule: 0 until 0.5 s, +0.04 m until 3.5 s, then -0.04 m.
+    assert [m.point.x for m in got] == [0.0, 0.0, 0.04, -0.04]
+    node.destroy_node()
+    h.destroy_node()
