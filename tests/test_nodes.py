@@ -234,7 +234,7 @@ def test_sim_external_force_parameter_live(sim, ros):
 
 
 def test_trajectory_follows_clock(ros):
-    node = TrajectoryNode()
+    node = TrajectoryNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
     h = Node('test_clock')
     ros.add_node(node)
     ros.add_node(h)
@@ -243,7 +243,7 @@ def test_trajectory_follows_clock(ros):
     clock = h.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
     assert spin_until(ros, lambda: clock.get_subscription_count() >= 1
                       and h.count_publishers(TOPIC_COP_DESIRED) >= 1)
-    for t_ms in (0, 400, 500, 3600):
+    for t_ms in (1, 400, 500, 3600):  # t = 0 is no forward jump of the clock
         c = Clock()
         c.clock.sec, c.clock.nanosec = divmod(t_ms * 1_000_000, 1_000_000_000)
         clock.publish(c)

@@ -150,13 +150,14 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     plt.close(fig)
 
 
-def write_report(bag, out_dir, title: str = '') -> Dict:
+def write_report(bag, out_dir, title: str = '', extra=None) -> Dict:
     """metrics.json and cop.png for a bag, into out_dir; returns the metrics."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     s = load_series(bag)
     metrics = compute_metrics(s)
     metrics['bag'] = str(bag)
+    metrics.update(extra or {})
     (out_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
     plot(s, out_dir / 'cop.png', title)
     return metrics

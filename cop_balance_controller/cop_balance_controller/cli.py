@@ -6,7 +6,9 @@
 """
 
 import argparse
+import json
 from pathlib import Path
+import struct
 import sys
 import time
 
@@ -37,19 +39,18 @@ def _print_metrics(m) -> None:
 
 
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
-                 timeout_factor: float = 30.0, quiet: bool = False):
+                 timeout_factor: float = 30.0, quiet: bool = False, record: bool = True):
     """Start recorder, controller, trajectory, then the sim; run to ``duration`` s of sim
     time; stop them all; returns the bag path and per-topic message counts of the bag."""
     import rclpy
     from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
     from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
                                      TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
                                      TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
-    from cop_balance_msgs_py.qos import CLOCK_QOS, STATUS_QOS
-    from cop_balance_msgs_py.runtime import make_executor, stamp_to_ns
+    from cop_balance_msgs_py.qos import STATUS_QOS
+    from cop_balance_msgs_py.runtime import make_executor
 
     out.mkdir(parents=True, exist_ok=True)
     if bag.exists():
@@ -67,21 +68,27 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     node = Node('cop_balance_run_monitor')
     executor = make_executor()
     executor.add_node(node)
-    final = {'clock': -1, 'state': -1}
-    node.create_subscription(Clock, TOPIC_CLOCK,
-                             lambda m: final.__setitem__('clock', stamp_to_ns(m.clock)),
-                             CLOCK_QOS)
-    node.create_subscription(JointState, TOPIC_CONTROLLER_STATE,
-                             lambda m: final.__setitem__('state', stamp_to_ns(m.header.stamp)),
-                             STATUS_QOS)
+    final = {'state': -1, 'first_wall': None}
+
+    def on_state(data: bytes) -> None:
+        # Raw CDR of sensor_msgs/JointState: 4-byte encapsulation, then header.stamp
+        # (int32 sec, uint32 nanosec). Parsing only the stamp keeps this monitor cheap.
+        sec, nsec = struct.unpack_from('<iI', data, 4)
+        if final['first_wall'] is None:
+            final['first_wall'] = time.monotonic()
+        final['state'] = sec * 1_000_000_000 + nsec
+    node.create_subscription(JointState, TOPIC_CONTROLLER_STATE, on_state, STATUS_QOS,
+                             raw=True)
 
     def spin():
         executor.spin_once(timeout_sec=0.02)
 
     t_wall = time.monotonic()
     try:
-        procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
-                                                      [f'bag_path:={bag}']), log_dir, env))
+        if record:
+            procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
+                                                          [f'bag_path:={bag}']), log_dir, env))
+        readers = 2 if record else 1
         procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
                              log_dir, env))
         procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
@@ -89,23 +96,29 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
 
         def graph_ready():
             names = set(node.get_node_names())
-            if not {NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER} <= names:
+            if not {NODE_CONTROLLER, NODE_TRAJECTORY} | ({NODE_RECORDER} if record else set()) \
+                    <= names:
                 return False
             sensor_topics = [TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values()]
-            return (all(node.count_subscribers(t) >= 2 for t in sensor_topics)
+            return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
                     and node.count_publishers(TOPIC_COMMANDS) >= 1
-                    and node.count_subscribers(TOPIC_CLOCK) >= 4)
+                    and node.count_subscribers(TOPIC_CLOCK) >= 2 + 2 * record)
         wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
-        sim_over = [f'max_sim_time:={duration}', 'min_subscribers:=2']
+        sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}']
         if gui:
             sim_over.append('gui:=true')
         procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))
         end_ns = int(round(duration * 1e9))
         wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
                    f'the scenario to reach {duration} s of sim time', spin)
-        wall = time.monotonic() - t_wall
+        wall = time.monotonic() - final['first_wall']
+        stats = {'sim_time_s': duration, 'loop_wall_time_s': wall,
+                 'real_time_factor': duration / wall,
+                 'total_wall_time_s': time.monotonic() - t_wall}
         if not quiet:
-            print(f'scenario of {duration} s simulated in {wall:.1f} s wall time')
+            print(f"scenario of {duration} s simulated in {wall:.2f} s of loop wall time "
+                  f"({stats['real_time_factor']:.2f} x real time; "
+                  f"{stats['total_wall_time_s']:.1f} s with start-up)")
     finally:
         codes = {}
         for p in [p for p in procs if p.name != NODE_RECORDER]:
@@ -119,17 +132,21 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     if bad:
         logs = '\n'.join(f'--- {p.name}:\n{p.tail()}' for p in procs if p.name in bad)
         raise RuntimeError(f'nodes exited with errors {bad}:\n{logs}')
-    if not (bag / 'metadata.yaml').exists():
+    if record and not (bag / 'metadata.yaml').exists():
         raise RuntimeError(f'recorder did not close {bag} (no metadata.yaml)')
-    return bag
+    return bag, stats
 
 
 def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
-    run_scenario(out, bag, args.duration, args.params_file, gui=args.gui)
+    _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
+                            record=not args.no_record)
+    if args.no_record:
+        print(json.dumps(stats))
+        return 0
     from cop_balance_controller.analysis import write_report
-    metrics = write_report(bag, out, title=args.title)
+    metrics = write_report(bag, out, title=args.title, extra={'loop': stats})
     _print_metrics(metrics)
     print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
     return 0
@@ -170,6 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--params-file', action='append', default=[],
                      help='ROS parameter YAML layered over config/cop_balance.yaml (repeatable)')
     run.add_argument('--gui', action='store_true', help='show the pybullet window')
+    run.add_argument('--no-record', action='store_true',
+                     help='no recorder (no bag, figure or metrics): for timing comparisons')
     run.add_argument('--title', default='', help='figure title')
     run.set_defaults(func=cmd_run)
     rep = sub.add_parser('report', help='metrics and figure of a recorded bag')

@@ -179,7 +179,7 @@ class CopBalanceController:
     """
 
     def __init__(self, params: ControllerParams) -> None:
-        self.params = params
+        self.set_params(params)
         self.integral = 0.0
 
     def reset(self, integral: float = 0.0) -> None:
@@ -189,6 +189,7 @@ class CopBalanceController:
     def set_params(self, params: ControllerParams) -> None:
         """Swap parameters between steps (the integral is kept)."""
         self.params = params
+        self._cop_limit = params.cop_limit()
 
     def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
              F: Sequence[float], P_d: float) -> StepResult:
@@ -199,18 +200,26 @@ class CopBalanceController:
         RO, RI, LI, LO; P_d: desired CoP [m].
         """
         p = self.params
-        values = (dt, P_d, *q, *q_dot, *F)
-        if len(values) != 14 or not all(math.isfinite(v) for v in values) or dt <= 0.0 \
-                or min(F) < 0.0:
+        try:
+            q0, q1, q2, q3 = q
+            w0, w1, w2, w3 = q_dot
+            F_RO, F_RI, F_LI, F_LO = F
+            # One sum is non-finite iff any term is NaN/inf (or so huge that it overflows,
+            # which is a bad input too): a cheaper test than 14 isfinite calls.
+            total = dt + P_d + q0 + q1 + q2 + q3 + w0 + w1 + w2 + w3 + F_RO + F_RI + F_LI + F_LO
+            valid = math.isfinite(total) and dt > 0.0 and F_RO >= 0.0 and F_RI >= 0.0 \
+                and F_LI >= 0.0 and F_LO >= 0.0
+        except (TypeError, ValueError):  # wrong lengths or not numbers
+            valid = False
+        if not valid:
             return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
                               0.0, self.integral, INVALID_INPUT, False)
         s, o = p.joint_sign, p.joint_offset
-        theta = (s[0] * q[0] + o[0], s[1] * q[1] + o[1], s[2] * q[2] + o[2], s[3] * q[3] + o[3])
-        theta_dot = (s[0] * q_dot[0], s[1] * q_dot[1], s[2] * q_dot[2], s[3] * q_dot[3])
-        phi, phi_dot = sway(theta, theta_dot)
-        limit = p.cop_limit()
+        theta = (s[0] * q0 + o[0], s[1] * q1 + o[1], s[2] * q2 + o[2], s[3] * q3 + o[3])
+        phi = 0.5 * (theta[0] - theta[3])              # eq. (25)
+        phi_dot = 0.5 * (s[0] * w0 - s[3] * w3)
+        limit = self._cop_limit
         P_d = limit if P_d > limit else (-limit if P_d < -limit else P_d)
-        F_RO, F_RI, F_LI, F_LO = F
         F_all = F_RO + F_RI + F_LI + F_LO
         J = jacobian(theta, p.L, p.l_B)
         if F_all < p.min_total_force:

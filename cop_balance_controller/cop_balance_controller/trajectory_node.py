@@ -1,19 +1,22 @@
 """Streams the desired CoP schedule on /cop/desired, timed by the simulation clock.
 
-The node follows /clock (the contract's clock topic, which also drives use_sim_time) and publishes
-P_d(t) at ``publish_rate_hz`` and at once whenever the scheduled value changes, stamped with the
-clock time it was evaluated at.
+With use_sim_time the node evaluates P_d(t) on every update of its clock from /clock (a clock
+jump callback of rclpy's time source, so no second /clock subscription) and publishes it at
+``publish_rate_hz`` and at once whenever the scheduled value changes, stamped with the clock time
+it was evaluated at. Without sim time a steady timer at ``publish_rate_hz`` does the same on the
+system clock.
 """
 
 import sys
 
-from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_CLOCK, TOPIC_COP_DESIRED, WORLD_FRAME
+from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COP_DESIRED, WORLD_FRAME
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
-from cop_balance_msgs_py.qos import CLOCK_QOS, STATUS_QOS
-from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
+from cop_balance_msgs_py.qos import STATUS_QOS
+from cop_balance_msgs_py.runtime import run_node
 from geometry_msgs.msg import PointStamped
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 
 from cop_balance_controller.trajectory import PAPER_POSITIONS, PAPER_TIMES, Schedule
 
@@ -31,16 +34,24 @@ PARAMS = (
 
 class TrajectoryNode(Node):
 
-    def __init__(self) -> None:
-        super().__init__(NODE_TRAJECTORY)
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__(NODE_TRAJECTORY, **node_kwargs)
         self.schedule = None
         self.table = ParameterTable(self, PARAMS, self._apply)
         self.pub = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
-        self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CLOCK_QOS)
         self._msg = PointStamped()
         self._msg.header.frame_id = WORLD_FRAME
         self._last_value = None
         self._next_ns = 0
+        clock = self.get_clock()
+        if self.get_parameter('use_sim_time').value:
+            self._jump = clock.create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
+                              on_clock_change=False),
+                post_callback=lambda jump: self._tick(clock.now()))
+        else:
+            self.create_timer(1.0 / self.table.values['publish_rate_hz'],
+                              lambda: self._tick(clock.now()))
 
     def _apply(self, values) -> None:
         self.schedule = Schedule(values['schedule_times'], values['schedule_positions'],
@@ -48,15 +59,15 @@ class TrajectoryNode(Node):
         self.period_ns = int(1e9 / values['publish_rate_hz'])
         self._last_value = None  # publish the new schedule's value at the next tick
 
-    def _on_clock(self, msg: Clock) -> None:
-        ns = stamp_to_ns(msg.clock)
+    def _tick(self, now) -> None:
+        ns = now.nanoseconds
         value = self.schedule(ns * 1e-9)
         if value == self._last_value and ns < self._next_ns:
             return
         self._last_value = value
         self._next_ns = ns + self.period_ns
         m = self._msg
-        m.header.stamp = msg.clock
+        m.header.stamp = now.to_msg()
         m.point.x = value
         self.pub.publish(m)
 

@@ -1,5 +1,6 @@
 """Small rclpy helpers shared by the nodes: spinning with the fast executor, stamps."""
 
+import os
 import sys
 from typing import Callable, Optional
 
@@ -8,7 +9,14 @@ from rclpy.node import Node
 
 
 def make_executor():
-    """rclpy's EventsExecutor (about 1.6x faster than SingleThreadedExecutor on 7.1.6)."""
+    """rclpy's EventsExecutor (about 1.6x faster than SingleThreadedExecutor on 7.1.6), or the
+    SingleThreadedExecutor when COP_BALANCE_EXECUTOR=single (for side-by-side benchmarks)."""
+    choice = os.environ.get('COP_BALANCE_EXECUTOR', 'events')
+    if choice == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    if choice != 'events':
+        raise ValueError(f'COP_BALANCE_EXECUTOR must be events or single, got {choice!r}')
     from rclpy.experimental import EventsExecutor
     return EventsExecutor()
 

@@ -13,6 +13,7 @@ The sim is the clock source: it stamps with its own simulation time and does not
 
 import math
 import sys
+import time
 
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, NODE_SIM,
                                  TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
@@ -88,6 +89,10 @@ class SimNode(Node):
         self.refused = 0
         self.extra_commands = 0
         self._last_cmd = (0.0, 0.0, 0.0, 0.0)
+        # Where a lockstep step's wall time goes [s]: physics, publishing, waiting for the
+        # command (controller + transport).
+        self.physics_time = self.publish_time = self.wait_time = 0.0
+        self._t_published = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if v['mode'] == 'lockstep':
             self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
@@ -145,7 +150,12 @@ class SimNode(Node):
 
     # -- common -----------------------------------------------------------------------------
     def _advance(self, cmd) -> None:
+        t0 = time.perf_counter()
+        if self._t_published is not None:
+            self.wait_time += t0 - self._t_published
         self.obs = self.backend.step(cmd)
+        t1 = time.perf_counter()
+        self.physics_time += t1 - t0
         self.steps += 1
         try:
             self._publish(self.obs)
@@ -153,6 +163,8 @@ class SimNode(Node):
             if rclpy.ok():
                 raise
             return  # shut down while publishing
+        self._t_published = time.perf_counter()
+        self.publish_time += self._t_published - t1
         if self.max_sim_time > 0.0 and self.obs.t >= self.max_sim_time - 0.5 * self.dt:
             self.finished = True
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
@@ -161,9 +173,6 @@ class SimNode(Node):
     def _publish(self, obs) -> None:
         ns = int(round(obs.t * 1e9))
         sec, nsec = divmod(ns, 1_000_000_000)
-        c = self._clock_msg
-        c.clock.sec, c.clock.nanosec = sec, nsec
-        self.pub_clock.publish(c)
         js = self._js
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
         js.position = list(obs.q)
@@ -174,11 +183,19 @@ class SimNode(Node):
             w.header.stamp.sec, w.header.stamp.nanosec = sec, nsec
             w.wrench.force.z = f
             pub.publish(w)
+        # /clock goes last: the controller needs only the five sensor messages, so delivering
+        # the clock (to every use_sim_time node) overlaps with its computation.
+        c = self._clock_msg
+        c.clock.sec, c.clock.nanosec = sec, nsec
+        self.pub_clock.publish(c)
 
 
 def _close(node: SimNode) -> None:
-    node.get_logger().info(f'{node.steps} steps, {node.refused} commands refused, '
-                           f'{node.extra_commands} extra commands ignored')
+    n = max(node.steps, 1)
+    node.get_logger().info(
+        f'{node.steps} steps, {node.refused} commands refused, {node.extra_commands} extra '
+        f'commands ignored; per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
+        f'{node.publish_time / n * 1e6:.0f} us, wait for command {node.wait_time / n * 1e6:.0f} us')
     node.backend.close()
 
 

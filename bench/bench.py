@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Benchmarks of issue 2 (figures, not pass/fail). Absolute timings on a shared 2-core machine
+are noisy, so every figure is measured side by side with its reference in the same run.
+
+1. Controller core step (scalar math) against an np.linalg.pinv version of the same step.
+2. Sensor-to-command latency inside the controller node (last sensor message of a sample in,
+   command published), from the node's own measurement during a recorded lockstep run.
+3. Lockstep rate through ROS (four processes, Fast DDS) with recording on, against the same
+   without the recorder and with the SingleThreadedExecutor.
+
+Usage: python bench/bench.py [--duration S] [--repeat N]
+"""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import timeit
+
+import numpy as np
+
+from cop_balance_controller import core
+from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.model import BipedModel
+from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+
+
+def pinv_step(params, integral, dt, q, q_dot, F, P_d):
+    """The same control law with numpy arrays and eq. (35) through np.linalg.pinv."""
+    sign, off = np.asarray(params.joint_sign), np.asarray(params.joint_offset)
+    theta = sign * np.asarray(q) + off
+    theta_dot = sign * np.asarray(q_dot)
+    phi = 0.5 * (theta[0] - theta[3])
+    phi_dot = 0.5 * (theta_dot[0] - theta_dot[3])
+    F = np.asarray(F)
+    corners = np.array([-(params.x_f + params.l_f), -(params.x_f - params.l_f),
+                        params.x_f - params.l_f, params.x_f + params.l_f])
+    P = float(corners @ F / F.sum())
+    integral = integral + (P_d - P) * dt
+    tau_phi = -params.kd * phi_dot + params.kp * (params.phi_desired - phi) + params.kf * integral
+    J = core.jacobian(theta, params.L, params.l_B)
+    m = params.ankle_margin * params.l_f
+    tau, _ = core.distribute_pinv(tau_phi, J, params.ankle_mode, m * (F[0] + F[1]),
+                                  m * (F[2] + F[3]))
+    return sign * np.clip(tau, -params.hip_effort_limit, params.hip_effort_limit), integral
+
+
+def bench_core(n=20000, repeat=7):
+    m = BipedModel()
+    params = ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET)
+    q = [(t - o) / s for t, s, o in zip(m.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
+    q_dot = [0.01, -0.02, 0.02, -0.01]
+    F = [12.0, 12.1, 12.3, 12.4]
+    c = CopBalanceController(params)
+    # Same inputs, same outputs (up to rounding): the comparison is like for like.
+    tau_fast = c.step(0.001, q, q_dot, F, 0.01).tau
+    tau_ref, _ = pinv_step(params, 0.0, 0.001, q, q_dot, F, 0.01)
+    assert np.allclose(tau_fast, tau_ref, atol=1e-12), (tau_fast, tau_ref)
+    c.reset()
+    fast = [t / n * 1e6 for t in timeit.repeat(lambda: c.step(0.001, q, q_dot, F, 0.01),
+                                               number=n, repeat=repeat)]
+    n_ref = n // 10  # the pinv version is slower: fewer calls per batch
+    ref = [t / n_ref * 1e6 for t in timeit.repeat(
+        lambda: pinv_step(params, 0.0, 0.001, q, q_dot, F, 0.01), number=n_ref,
+        repeat=repeat)]
+    return statistics.median(fast), statistics.median(ref)
+
+
+def run_system(duration, record=True, executor='events'):
+    env = dict(os.environ, COP_BALANCE_EXECUTOR=executor)
+    out = Path(tempfile.mkdtemp(prefix='cop_bench_'))
+    cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
+           '--duration', str(duration)]
+    if not record:
+        cmd.append('--no-record')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stdout[-2000:] + proc.stderr[-2000:])
+    rate = float(re.search(r'\(([\d.]+) x real time', proc.stdout).group(1))
+    log = (out / 'logs' / 'cop_balance_controller.log').read_text()
+    lat = re.search(r'latency p50 ([\d.]+) us, p99 ([\d.]+) us', log)
+    return rate, (float(lat.group(1)), float(lat.group(2))) if lat else (math.nan, math.nan)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--duration', type=float, default=10.0)
+    parser.add_argument('--repeat', type=int, default=2)
+    args = parser.parse_args()
+    results = {}
+    fast, ref = bench_core()
+    results['core_step_us_median'] = fast
+    results['core_step_pinv_us_median'] = ref
+    print(f'core step: {fast:.2f} us median (target <= 5 us); np.linalg.pinv version '
+          f'{ref:.2f} us; ratio {ref / fast:.1f}x')
+    rows = []
+    for label, record, ex in (('recording, EventsExecutor', True, 'events'),
+                              ('no recorder, EventsExecutor', False, 'events'),
+                              ('recording, SingleThreadedExecutor', True, 'single')):
+        for _ in range(args.repeat):
+            rate, lat = run_system(args.duration, record, ex)
+            rows.append((label, rate, lat))
+            print(f'lockstep {args.duration:.0f} s at 1 kHz, {label}: {rate:.2f} x real time; '
+                  f'controller sensor-to-command p50 {lat[0]:.0f} us, p99 {lat[1]:.0f} us')
+    for label in dict.fromkeys(r[0] for r in rows):
+        rates = [r[1] for r in rows if r[0] == label]
+        p99 = [r[2][1] for r in rows if r[0] == label]
+        results[label] = {'rate_x_real_time': rates, 'latency_p99_us': p99}
+    base = statistics.mean(results['recording, EventsExecutor']['rate_x_real_time'])
+    single = statistics.mean(results['recording, SingleThreadedExecutor']['rate_x_real_time'])
+    norec = statistics.mean(results['no recorder, EventsExecutor']['rate_x_real_time'])
+    print(f'summary: recording {base:.2f} x real time (target >= 1.5); without recorder '
+          f'{norec:.2f} x; EventsExecutor / SingleThreadedExecutor = {base / single:.2f}')
+    print(json.dumps(results))
+
+
+if __name__ == '__main__':
+    main()
