@@ -1,9 +1,12 @@
-"""Shared test helpers: the core and the pybullet backend in one loop, without ROS."""
+"""Shared test helpers: core + pybullet without ROS, bag checks with an independent reader."""
+
+from pathlib import Path
 
 import numpy as np
 
 from cop_balance_controller.core import ControllerParams, CopBalanceController
-from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+from cop_balance_msgs_py import (CORNER_NAMES, JOINT_OFFSET, JOINT_SIGN, TOPIC_COP_MEASURED,
+                                 TOPIC_FOOT_FORCES)
 from cop_balance_sim.backend import PybulletBackend, SimConfig
 
 
@@ -30,3 +33,46 @@ def closed_loop(schedule, duration, F_ext=(0.0, 0.0), slope=0.0, **gains):
             log[k].append(v)
         obs = backend.step(r.tau)
     return {k: np.asarray(v) for k, v in log.items()}, backend
+
+
+def assert_targets(m):
+    assert not m['fell']
+    assert m['desired_changes'] >= 1
+    for seg in m['segments']:
+        if seg['is_change']:
+            assert seg['settling_time_s'] <= 1.0, seg
+            assert seg['tail_mean_abs_error_mm'] <= 0.5, seg
+            if seg['max_abs_error_after_1s_mm'] is not None:
+                assert seg['max_abs_error_after_1s_mm'] <= 2.0, seg
+
+
+def read_independently(bag_dir):
+    """All messages of the bag's MCAP through mcap_ros2 (not rosbags, which wrote it)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    mcap_files = list(Path(bag_dir).glob('*.mcap'))
+    assert len(mcap_files) == 1
+    per_topic = {}
+    with open(mcap_files[0], 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        compressions = {c.compression for c in summary.chunk_indexes}
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            per_topic.setdefault(channel.topic, []).append(decoded)
+    return per_topic, compressions
+
+
+def cop_from_recorded_wrenches(msgs, x_f=0.0969929, l_f=0.03):
+    """Largest |eq. (18) from the recorded wrenches - recorded /cop/measured| [m]."""
+    def stamp(msg):
+        return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    forces = {c: {stamp(w): w.wrench.force.z for w in msgs[TOPIC_FOOT_FORCES[c]]}
+              for c in CORNER_NAMES}
+    worst = 0.0
+    for cop in msgs[TOPIC_COP_MEASURED]:
+        s = stamp(cop)
+        F_RO, F_RI, F_LI, F_LO = (forces[c][s] for c in CORNER_NAMES)
+        F_all = F_RO + F_RI + F_LI + F_LO
+        P = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all  # eq. (18)
+        worst = max(worst, abs(P - cop.point.x))
+    return worst

@@ -192,8 +192,8 @@ def test_desired_cop_clamped_to_support_polygon():
     q = q_from_theta(MODEL.initial_theta())
     r = CopBalanceController(params()).step(0.001, q, [0.0] * 4, [10.0] * 4, 0.5)
     assert r.P_d == pytest.approx(0.0969929 + 0.03 - 0.005)
-    r = CopBalanceController(params(ankle_mode='free')).step(0.001, q, [0.0] * 4, [10.0] * 4,
-                                                              -0.5)
+    free = CopBalanceController(params(ankle_mode='free'))
+    r = free.step(0.001, q, [0.0] * 4, [10.0] * 4, -0.5)
     assert r.P_d == pytest.approx(-(0.0969929 - 0.005))
 
 

@@ -7,7 +7,6 @@ total vertical force 49.05 N +/- 1 % at rest.
 """
 
 import json
-from pathlib import Path
 import subprocess
 import sys
 
@@ -15,11 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
+from helpers import assert_targets, cop_from_recorded_wrenches, read_independently
+
 from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_COP_MEASURED,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 
 M_G = 2.5 * 9.81  # body weight M g [N]
-X_F, L_F = 0.0969929, 0.03
 
 
 def run(tmp_path_factory, name, params=None, duration=10.0):
@@ -38,17 +38,6 @@ def run(tmp_path_factory, name, params=None, duration=10.0):
 
 def sim_params(**kw):
     return {'cop_balance_sim': {'ros__parameters': kw}}
-
-
-def assert_targets(m):
-    assert not m['fell']
-    assert m['desired_changes'] >= 1
-    for seg in m['segments']:
-        if seg['is_change']:
-            assert seg['settling_time_s'] <= 1.0, seg
-            assert seg['tail_mean_abs_error_mm'] <= 0.5, seg
-            if seg['max_abs_error_after_1s_mm'] is not None:
-                assert seg['max_abs_error_after_1s_mm'] <= 2.0, seg
 
 
 @pytest.fixture(scope='module')
@@ -72,22 +61,6 @@ def test_paper_scenario_meets_targets(paper):
     assert 'max settling time' in stdout
 
 
-def read_independently(bag_dir):
-    """All messages of the bag's MCAP through mcap_ros2 (not rosbags, which wrote it)."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    mcap_files = list(Path(bag_dir).glob('*.mcap'))
-    assert len(mcap_files) == 1
-    per_topic = {}
-    with open(mcap_files[0], 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        compressions = {c.compression for c in summary.chunk_indexes}
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
-            per_topic.setdefault(channel.topic, []).append(decoded)
-    return per_topic, compressions
-
-
 def test_bag_is_complete_and_cop_reproducible(paper):
     out, m, _ = paper
     bag = out / 'bag'
@@ -106,23 +79,16 @@ def test_bag_is_complete_and_cop_reproducible(paper):
     assert len(msgs[TOPIC_COP_MEASURED]) == n
     assert meta['message_count'] == sum(len(v) for v in msgs.values())
 
+    assert cop_from_recorded_wrenches(msgs) < 1e-12
+
+    # Every sensor message of one sample carries the same stamp as the joint states.
+
     def stamp(msg):
         return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-    forces = {c: {stamp(w): w.wrench.force.z for w in msgs[TOPIC_FOOT_FORCES[c]]}
-              for c in CORNER_NAMES}
-    worst = 0.0
-    for cop in msgs[TOPIC_COP_MEASURED]:
-        s = stamp(cop)
-        F_RO, F_RI, F_LI, F_LO = (forces[c][s] for c in CORNER_NAMES)
-        F_all = F_RO + F_RI + F_LI + F_LO
-        P = ((F_LO - F_RO) * (X_F + L_F) + (F_LI - F_RI) * (X_F - L_F)) / F_all  # eq. (18)
-        worst = max(worst, abs(P - cop.point.x))
-    assert worst < 1e-12
-    # Every sensor message of one sample carries the same stamp as the joint states.
     js_stamps = [stamp(j) for j in msgs[TOPIC_JOINT_STATES]]
     assert js_stamps == sorted(js_stamps)
     for c in CORNER_NAMES:
-        assert sorted(forces[c]) == js_stamps
+        assert sorted(stamp(w) for w in msgs[TOPIC_FOOT_FORCES[c]]) == js_stamps
     assert all(np.isfinite(cmd.data).all() for cmd in msgs[TOPIC_COMMANDS])
 
 

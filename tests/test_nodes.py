@@ -71,8 +71,8 @@ class Harness(Node):
                                  STATUS_QOS)
 
     def matched(self):
-        return (all(p.get_subscription_count() >= 1 for p in [self.pub_js, *self.pub_w,
-                                                               self.pub_des])
+        pubs = [self.pub_js, *self.pub_w, self.pub_des]
+        return (all(p.get_subscription_count() >= 1 for p in pubs)
                 and self.count_publishers(TOPIC_COMMANDS) >= 1)
 
     def sample(self, ns, q=Q0, F=(10.0, 10.0, 10.0, 10.0), names=JOINT_NAMES, drop=None):
@@ -205,8 +205,8 @@ def test_sim_lockstep_and_command_refusal(sim, ros):
                               lambda m, c=c: wrenches[c].append(m), SENSOR_QOS)
     pub = h.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
     # The first sample goes out once our command publisher and subscribers are matched.
-    assert spin_until(ros, lambda: len(samples) == 1 and all(len(w) == 1
-                                                              for w in wrenches.values()))
+    assert spin_until(ros, lambda: len(samples) == 1
+                      and all(len(w) == 1 for w in wrenches.values()))
     assert list(samples[0].name) == list(JOINT_NAMES)
     assert samples[0].header.stamp.sec == 0 and samples[0].header.stamp.nanosec == 0
     assert sum(w[0].wrench.force.z for w in wrenches.values()) == pytest.approx(49.05, rel=0.01)

@@ -16,6 +16,10 @@ from cop_balance_controller.launcher import (config_dir, node_args, Process, ros
                                              wait_until)
 
 
+def _round(value, digits):
+    return None if value is None else round(value, digits)
+
+
 def _print_metrics(m) -> None:
     print(f"samples {m['samples']}, duration {m['duration_s']:.3f} s, "
           f"{m['desired_changes']} changes of P_d")
@@ -24,9 +28,9 @@ def _print_metrics(m) -> None:
         after = g['max_abs_error_after_1s_mm']
         print(f"  t={g['start']:6.3f}..{g['end']:6.3f} s  P_d={g['P_d'] * 1e3:+7.2f} mm  "
               f"settle {g['settling_time_s']:.3f} s  "
-              f"tail mean |e| {tail if tail is None else round(tail, 4)} mm  "
-              f"max |e| after 1 s {after if after is None else round(after, 3)} mm  "
-              f"phi {g['phi_tail_mean'] if g['phi_tail_mean'] is None else round(g['phi_tail_mean'], 5)} rad")
+              f"tail mean |e| {_round(tail, 4)} mm  "
+              f"max |e| after 1 s {_round(after, 3)} mm  "
+              f"phi {_round(g['phi_tail_mean'], 5)} rad")
     print(f"max settling time {m['max_settling_time_s']:.3f} s (target <= 1.0), "
           f"max tail mean error {m['max_tail_mean_abs_error_mm']:.4f} mm (target <= 0.5)")
     if m['phi_asymmetry'] is not None:

@@ -95,7 +95,7 @@ def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str])
 
 def wait_until(predicate, timeout: float, procs: Sequence[Process], what: str,
                spin=None) -> None:
-    """Spin (or poll) until ``predicate()``; raise with the logs if a node dies or time runs out."""
+    """Spin (or poll) until ``predicate()``; raise with the log if a node dies or time is up."""
     deadline = time.monotonic() + timeout
     while not predicate():
         for p in procs:

@@ -14,9 +14,7 @@ cells then measure the force normal to the sole, as real ones do.
 from dataclasses import dataclass
 import math
 import os
-from typing import Optional, Sequence, Tuple
-
-import numpy as np
+from typing import Sequence, Tuple
 
 URDF_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf', 'cop_biped.urdf')
 

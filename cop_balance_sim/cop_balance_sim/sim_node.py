@@ -195,7 +195,8 @@ def _close(node: SimNode) -> None:
     node.get_logger().info(
         f'{node.steps} steps, {node.refused} commands refused, {node.extra_commands} extra '
         f'commands ignored; per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
-        f'{node.publish_time / n * 1e6:.0f} us, wait for command {node.wait_time / n * 1e6:.0f} us')
+        f'{node.publish_time / n * 1e6:.0f} us, wait for command '
+        f'{node.wait_time / n * 1e6:.0f} us')
     node.backend.close()
 
 
