@@ -28,6 +28,7 @@ cop_balance_controller:
     integral_limit: 0.05      # [m s]
     min_total_force: 5.0      # [N]
     cop_margin: 0.005         # [m]
+    allow_unstable_gains: false
     x_f: 0.0969929            # [m] l_B + L sin(0.05)
     l_f: 0.03                 # [m]
     L: 0.34                   # [m]

@@ -216,3 +216,15 @@ def test_core_imports_no_ros():
         names |= {n.module.split('.')[0] for n in ast.walk(tree)
                   if isinstance(n, ast.ImportFrom) and n.module}
         assert names <= {'dataclasses', 'math', 'typing', 'numpy'}, names
+
+
+def test_gain_change_is_bumpless():
+    # Changing K_f from 1000 to 2000 halves the integral: K_f * integral (2 N m) is unchanged,
+    # so the generalized force does not jump.
+    c = CopBalanceController(params(kp=0.0, kd=0.0, kf=1000.0))
+    c.reset(0.002)
+    c.set_params(params(kp=0.0, kd=0.0, kf=2000.0))
+    assert c.integral == pytest.approx(0.001)
+    q = q_from_theta(MODEL.initial_theta())
+    r = c.step(0.001, q, [0.0] * 4, [10.0] * 4, 0.0)
+    assert r.tau_phi == pytest.approx(2.0, rel=1e-9)

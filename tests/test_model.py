@@ -87,3 +87,63 @@ def test_cop_is_non_minimum_phase():
     assert lin['c'] < 0.0 < lin['a']
     assert lin['dG'] < 0.0  # the upright chain is an inverted pendulum
     assert math.sqrt(lin['a'] / -lin['c']) == pytest.approx(5.67, abs=0.05)
+
+
+def test_care_scalar_hand_case():
+    # x_dot = u, cost q x^2 + r u^2: the Riccati equation -P^2 / r + q = 0 gives P = sqrt(q r),
+    # K = P / r = sqrt(q / r) = sqrt(4 / 1) = 2.
+    from cop_balance_controller.model import solve_care
+    P = solve_care(np.array([[0.0]]), np.array([1.0]), np.array([[4.0]]), np.array([[1.0]]))
+    assert P[0, 0] == pytest.approx(2.0)
+
+
+def test_care_double_integrator_hand_case():
+    # x = [p, v], p_dot = v, v_dot = u, Q = I, R = 1. Solving the 3 scalar Riccati equations by
+    # hand: P12 = 1, P22 = sqrt(3), P11 = sqrt(3); K = [1, sqrt(3)].
+    from cop_balance_controller.model import solve_care
+    P = solve_care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]), np.eye(2),
+                   np.array([[1.0]]))
+    np.testing.assert_allclose(P, [[math.sqrt(3), 1.0], [1.0, math.sqrt(3)]], atol=1e-10)
+
+
+def test_lqr_gains_solve_riccati_and_stabilize():
+    from cop_balance_controller.model import lqr_gains, open_loop_matrices, solve_care
+    lin = linearize(MODEL, 0.0)
+    q, r = [10.0, 1.0, 1e5], 1.0
+    kp, kd, kf = lqr_gains(lin, q, r)
+    A, B = open_loop_matrices(lin)
+    P = solve_care(A, B, np.diag(q), np.array([[r]]))
+    residual = A.T @ P + P @ A - np.outer(P @ B, B @ P) / r + np.diag(q)
+    assert np.max(np.abs(residual)) < 1e-6 * np.max(np.abs(P))
+    assert max(closed_loop_poles(lin, kp, kd, kf).real) < 0
+    # The closed loop of the LQR gain equals A - B K in the control law's sign convention.
+    K = np.array([kp, kd, -kf])
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A - np.outer(B, K))),
+                               np.sort_complex(closed_loop_poles(lin, kp, kd, kf)), atol=1e-8)
+
+
+def test_controllability_determinant_eq45():
+    # det = (1/M^3) d(PG + R)/dphi = a / M^3 = 0.237703 / 0.3656^3 = 4.864 (nonzero: controllable).
+    from cop_balance_controller.model import controllability_determinant
+    assert controllability_determinant(linearize(MODEL, 0.0)) == pytest.approx(4.864, rel=1e-3)
+
+
+def test_upright_theorem_equals_routh_hurwitz():
+    # Routh-Hurwitz for a3 s^3 + a2 s^2 + a1 s + a0 (a3 = I l > 0): stable iff a2, a1, a0 > 0 and
+    # a2 a1 > a3 a0. With a0 = A L K_f, a1 = l (K_p - A L), a2 = l K_d - I K_f:
+    #   a0 > 0 <=> K_f > 0;  a1 > 0 <=> (5);  a2 > 0 <=> (6) (with K_f > 0);
+    #   a2 a1 > a3 a0 <=> (l K_d - I K_f)(K_p - A L) > I A L K_f <=> (l K_d - I K_f) K_p
+    #   > l K_d A L, which is (7). So (5)-(7) hold exactly when all roots are in the left half.
+    from cop_balance_controller.model import (upright_characteristic_polynomial,
+                                              upright_conditions)
+    rng = np.random.default_rng(2003)
+    A, L, I, l = 2.5 * 9.81, 0.3, 0.3, 0.05
+    agree = 0
+    for kp, kd, kf in zip(rng.uniform(0, 30, 4000), rng.uniform(0, 10, 4000),
+                          rng.uniform(-5, 5, 4000)):
+        ok = all(upright_conditions(A, L, I, l, kp, kd, kf).values())
+        roots = np.roots(upright_characteristic_polynomial(A, L, I, l, kp, kd, kf))
+        stable = bool(np.all(roots.real < 0))
+        assert ok == stable, (kp, kd, kf, roots)
+        agree += stable
+    assert agree > 100  # the sample contains stable as well as unstable gain sets

@@ -136,3 +136,75 @@ def test_step_rejects_bad_efforts(backend):
         backend.step([0.0, 0.0, 0.0])
     with pytest.raises(ValueError):
         backend.step([0.0, math.nan, 0.0, 0.0])
+
+
+def _rise_time(t, P, t0, P0, P1):
+    """First time after t0 at which the CoP has covered 90 % of the step from P0 to P1."""
+    after = (t >= t0) & ((P - P0) / (P1 - P0) >= 0.9)
+    return float(t[after][0] - t0)
+
+
+def test_higher_kf_shortens_rise_time_as_linear_model_predicts():
+    # Live change of K_f (as the node applies a parameter change: set_params between steps):
+    # a step P_d 0 -> 0.04 m at 0.5 s with the shipped gains, back to 0 at 3.5 s with K_f 1.5x
+    # higher.
+    # The linear model (eqs. 42-43, law 26) predicts each rise time; the sim must match within
+    # 30 % and the higher K_f must be faster.
+    from cop_balance_controller.core import ControllerParams
+    from cop_balance_controller.model import closed_loop_matrix
+    from cop_balance_msgs_py import JOINT_OFFSET
+
+    lin = linearize(MODEL, 0.0)
+    kp, kd, kf = 81.89, 14.59, 787.5
+
+    def predicted(kf_):
+        A = closed_loop_matrix(lin, kp, kd, kf_)
+        dt, x, t = 1e-4, np.zeros(3), 0.0
+        while True:
+            x = x + dt * (A @ x + np.array([0.0, 0.0, 1.0]))
+            t += dt
+            if lin['a'] * x[0] + lin['c'] * (A[1] @ x) >= 0.9:
+                return t
+
+    b = PybulletBackend(SimConfig())
+    params = dict(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET, kp=kp, kd=kd)
+    ctrl = core.CopBalanceController(ControllerParams(kf=kf, **params))
+    obs = b.observe()
+    t_log, P_log = [], []
+    for k in range(6500):
+        t = obs.t
+        if k == 3500:
+            ctrl.set_params(ControllerParams(kf=1.5 * kf, **params))
+        r = ctrl.step(0.001, obs.q, obs.q_dot, obs.F, 0.04 if 0.5 <= k * 0.001 < 3.5 else 0.0)
+        t_log.append(t)
+        P_log.append(r.P_cop)
+        obs = b.step(r.tau)
+    b.close()
+    t_log, P_log = np.array(t_log), np.array(P_log)
+    rise_1 = _rise_time(t_log, P_log, 0.5, 0.0, 0.04)
+    rise_2 = _rise_time(t_log, P_log, 3.5, 0.04, 0.0)
+    assert rise_2 < rise_1
+    assert rise_1 == pytest.approx(predicted(kf), rel=0.3)
+    assert rise_2 == pytest.approx(predicted(1.5 * kf), rel=0.3)
+
+
+def test_equilibrium_torque_matches_model():
+    # At a static CoP of +0.04 m the generalized force the controller settles on equals the
+    # model's G(phi) (eq. 36 at rest) within 2 %.
+    from cop_balance_controller.core import ControllerParams
+    from cop_balance_msgs_py import JOINT_OFFSET
+    b = PybulletBackend(SimConfig())
+    ctrl = core.CopBalanceController(ControllerParams(joint_sign=JOINT_SIGN,
+                                                      joint_offset=JOINT_OFFSET))
+    obs = b.observe()
+    tau, phi = [], []
+    for k in range(2500):
+        r = ctrl.step(0.001, obs.q, obs.q_dot, obs.F, 0.04)
+        if k >= 2000:
+            tau.append(r.tau_phi)
+            phi.append(r.phi)
+        obs = b.step(r.tau)
+    b.close()
+    from cop_balance_controller.model import generalized_gravity
+    assert np.mean(tau) == pytest.approx(generalized_gravity(MODEL, float(np.mean(phi))),
+                                         rel=0.02)

@@ -2,7 +2,8 @@
 
   cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
   cop-balance report BAG [-o DIR]
-  cop-balance gains [--pole P]
+  cop-balance gains [--pole P | --bandwidth HZ | --q Q Q Q --r R]
+  cop-balance param list|get|set|dump|load NODE ...
 """
 
 import argparse
@@ -12,6 +13,7 @@ import struct
 import sys
 import time
 
+from cop_balance_controller.param_client import ParamError
 from cop_balance_controller.launcher import (config_dir, node_args, Process, ros_environment,
                                              wait_until)
 
@@ -167,14 +169,31 @@ def cmd_report(args) -> int:
 
 
 def cmd_gains(args) -> int:
-    from cop_balance_controller.model import (BipedModel, closed_loop_poles, design_gains,
-                                              linearize)
+    import math
+
+    from cop_balance_controller.model import (BipedModel, closed_loop_poles,
+                                              controllability_determinant, design_gains,
+                                              linearize, lqr_gains)
     lin = linearize(BipedModel(), 0.0)
-    kp, kd, kf = design_gains(lin, args.pole)
+    if args.q is not None or args.r is not None:
+        if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
+            raise ValueError('LQR needs --q Q_phi Q_phidot Q_integral and --r R > 0')
+        kp, kd, kf = lqr_gains(lin, args.q, args.r)
+        how = f'LQR, Q = diag({args.q}), R = {args.r}'
+    else:
+        pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
+        if pole <= 0:
+            raise ValueError('the pole / bandwidth must be > 0')
+        kp, kd, kf = design_gains(lin, pole)
+        how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
     poles = closed_loop_poles(lin, kp, kd, kf)
     print(f'# linear model at phi = 0: M = {lin["M"]:.6f} kg m^2, dG/dphi = {lin["dG"]:.4f} '
           f'N m/rad, dP/dphi = {lin["a"]:.6f} m/rad, dP/dphi_dd = {lin["c"]:.6f} m s^2/rad')
+    print(f'# design: {how}')
     print(f'# closed-loop poles: {", ".join(f"{p.real:.3f}{p.imag:+.3f}j" for p in poles)}')
+    print(f'# controllability determinant (eq. 45): {controllability_determinant(lin):.6g}')
+    if max(p.real for p in poles) >= 0:
+        print('# WARNING: unstable closed loop')
     print('cop_balance_controller:\n  ros__parameters:')
     print(f'    kp: {kp:.4f}\n    kd: {kd:.4f}\n    kf: {kf:.4f}')
     return 0
@@ -199,10 +218,18 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('bag')
     rep.add_argument('-o', '--output', default=None, help='output directory')
     rep.set_defaults(func=cmd_report)
-    gains = sub.add_parser('gains', help='design K_p, K_d, K_f by pole placement')
+    gains = sub.add_parser('gains', help='design K_p, K_d, K_f on the linearized model')
     gains.add_argument('--pole', type=float, default=8.0,
-                       help='triple closed-loop pole at s = -POLE [1/s]')
+                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the shipped '
+                            'gains)')
+    gains.add_argument('--bandwidth', type=float, default=None,
+                       help='triple pole at s = -2 pi HZ [Hz]')
+    gains.add_argument('--q', type=float, nargs=3, default=None,
+                       help='LQR state weights on phi, phi_dot and the CoP-error integral')
+    gains.add_argument('--r', type=float, default=None, help='LQR input weight on tau_phi')
     gains.set_defaults(func=cmd_gains)
+    from cop_balance_controller.param_client import add_parser
+    add_parser(sub)
     return parser
 
 
@@ -213,7 +240,8 @@ def main(argv=None) -> int:
         return 2
     try:
         return args.func(args)
-    except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError) as exc:
+    except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError,
+            ParamError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -26,6 +26,8 @@ from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.core import (ANKLE_MODES, CopBalanceController, ControllerParams,
                                          INVALID_INPUT, LOW_LOAD)
+from cop_balance_controller.model import (BipedModel, closed_loop_poles,
+                                          controllability_determinant, linearize)
 from cop_balance_controller.sampling import SampleAssembler
 
 PARAMS = (
@@ -52,6 +54,8 @@ PARAMS = (
     ParamSpec('L', 0.34, 'leg length', 'm', (0.01, 2.0), read_only=True),
     ParamSpec('l_B', 0.08, 'half the distance between the hip joints', 'm', (0.01, 1.0),
               read_only=True),
+    ParamSpec('allow_unstable_gains', False,
+              'accept gains whose linearized closed loop is unstable (experiments only)'),
     ParamSpec('nominal_rate_hz', 1000.0, 'expected sample rate (dt of the first sample)', 'Hz',
               (1.0, 100000.0), read_only=True),
 )
@@ -66,11 +70,27 @@ def core_params(values) -> ControllerParams:
                             **{k: values[k] for k in CORE_FIELDS})
 
 
+def stability_report(values, phi: float):
+    """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway phi and the
+    controllability determinant (eq. 45), for the geometry in ``values``."""
+    L, l_B = values['L'], values['l_B']
+    model = BipedModel(L=L, l_B=l_B, l_f=values['l_f'],
+                       theta_A0=math.asin(min(max((values['x_f'] - l_B) / L, -1.0), 1.0)))
+    lin = linearize(model, phi)
+    poles = closed_loop_poles(lin, values['kp'], values['kd'], values['kf'])
+    worst = max(poles, key=lambda z: z.real)
+    fmt = lambda z: f'{z.real:.3f}{z.imag:+.3f}j'  # noqa: E731
+    return {'poles': ', '.join(fmt(z) for z in poles), 'worst': fmt(worst),
+            'max_real': float(worst.real), 'det': controllability_determinant(lin)}
+
+
 class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_CONTROLLER)
         self.controller = None
+        self._phi_now = 0.0
+        self._allow_unstable = False
         self.table = ParameterTable(self, PARAMS, self._apply)
         self.controller = CopBalanceController(self._params)
         self.nominal_dt = 1.0 / self.table.values['nominal_rate_hz']
@@ -98,6 +118,21 @@ class ControllerNode(Node):
 
     def _apply(self, values) -> None:
         params = core_params(values)
+        old = getattr(self, '_params', None)
+        gains = (params.kp, params.kd, params.kf)
+        if old is None or gains != (old.kp, old.kd, old.kf) or \
+                values['allow_unstable_gains'] != self._allow_unstable:
+            report = stability_report(values, self._phi_now)
+            if report['max_real'] >= 0.0 and not values['allow_unstable_gains']:
+                raise ValueError(
+                    f'gains kp={params.kp} kd={params.kd} kf={params.kf} make the linearized '
+                    f'loop unstable at phi={self._phi_now:.4f} rad: pole {report["worst"]} '
+                    f'(set allow_unstable_gains to override)')
+            self.get_logger().info(
+                f'gains kp={params.kp} kd={params.kd} kf={params.kf}: closed-loop poles '
+                f'{report["poles"]} at phi={self._phi_now:.4f} rad; controllability '
+                f'determinant (eq. 45) {report["det"]:.4g}')
+        self._allow_unstable = values['allow_unstable_gains']
         self._params = params
         if self.controller is not None:
             self.controller.set_params(params)
@@ -176,6 +211,8 @@ class ControllerNode(Node):
             P_d = (((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
                    if F_all > p.min_total_force else 0.0)
         r = self.controller.step(dt, q, q_dot, F, P_d)
+        if r.phi == r.phi:  # not NaN
+            self._phi_now = r.phi
         self._episode('invalid_input', r.status == INVALID_INPUT,
                       'invalid sensor sample (non-finite, negative force or bad dt): '
                       'commanding zero effort')

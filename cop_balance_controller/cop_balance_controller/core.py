@@ -179,15 +179,21 @@ class CopBalanceController:
     """
 
     def __init__(self, params: ControllerParams) -> None:
-        self.set_params(params)
         self.integral = 0.0
+        self.set_params(params)
 
     def reset(self, integral: float = 0.0) -> None:
         """Reset the integral state [m s]."""
         self.integral = float(integral)
 
     def set_params(self, params: ControllerParams) -> None:
-        """Swap parameters between steps (the integral is kept)."""
+        """Swap parameters between steps, bumplessly: when K_f changes the integral is rescaled
+        so that its torque K_f * integral (which holds G(phi) at rest) stays the same."""
+        old = getattr(self, 'params', None)
+        if old is not None and params.kf != old.kf and params.kf > 0.0:
+            scaled = self.integral * old.kf / params.kf
+            lim = params.integral_limit
+            self.integral = lim if scaled > lim else (-lim if scaled < -lim else scaled)
         self.params = params
         self._cop_limit = params.cop_limit()
 

@@ -15,7 +15,7 @@ pole-placement design of K_p, K_d, K_f for the control law (26).
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Tuple
+from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
@@ -238,3 +238,69 @@ def design_gains(lin: Dict[str, float], pole: float) -> Tuple[float, float, floa
     kp = 3.0 * M * p ** 2 - dG
     kd = 3.0 * M * p - c * kf
     return kp, kd, kf
+
+
+def controllability_determinant(lin: Dict[str, float]) -> float:
+    """Determinant of the controllability matrix of the linearized loop, eq. (45):
+    (1/M^3) d(P G + R)/dphi, where d(P G + R)/dphi is the slope of the static CoP, ``a``."""
+    return lin['a'] / lin['M'] ** 3
+
+
+def open_loop_matrices(lin: Dict[str, float]) -> Tuple[FloatArray, FloatArray]:
+    """(A, B) of the linearized plant with state [dphi, dphi_dot, z], z = int (P_d - P) dt and
+    input dtau_phi (eqs. 42-43): M phi_dd = -dG phi + tau, z_dot = -(a phi + c phi_dd)."""
+    M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    A = np.array([[0.0, 1.0, 0.0],
+                  [-dG / M, 0.0, 0.0],
+                  [-a + c * dG / M, 0.0, 0.0]])
+    B = np.array([0.0, 1.0 / M, -c / M])
+    return A, B
+
+
+def solve_care(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> FloatArray:
+    """Stabilizing solution P of A^T P + P A - P B R^-1 B^T P + Q = 0 (numpy only), from the
+    stable invariant subspace of the Hamiltonian matrix."""
+    A = np.atleast_2d(A)
+    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    Q = np.atleast_2d(Q)
+    R = np.atleast_2d(R)
+    n = A.shape[0]
+    Rinv = np.linalg.inv(R)
+    H = np.block([[A, -B @ Rinv @ B.T], [-Q, -A.T]])
+    w, V = np.linalg.eig(H)
+    stable = V[:, w.real < 0]
+    if stable.shape[1] != n:
+        raise ValueError('no stabilizing Riccati solution (plant not stabilizable?)')
+    X1, X2 = stable[:n], stable[n:]
+    P = np.real(X2 @ np.linalg.inv(X1))
+    return 0.5 * (P + P.T)
+
+
+def lqr_gains(lin: Dict[str, float], q: Sequence[float], r: float
+              ) -> Tuple[float, float, float]:
+    """K_p, K_d, K_f of eq. (26) by LQR on the linearized model (the paper's Riccati
+    suggestion, section 3.4): minimize int x^T diag(q) x + r u^2 dt, u = -K x, so
+    K_p = K[0], K_d = K[1], K_f = -K[2]."""
+    A, B = open_loop_matrices(lin)
+    P = solve_care(A, B, np.diag(np.asarray(q, float)), np.array([[float(r)]]))
+    K = (B.reshape(1, -1) @ P) / float(r)
+    k = K.ravel()
+    return float(k[0]), float(k[1]), float(-k[2])
+
+
+def upright_conditions(A: float, L: float, I: float, l: float, kp: float, kd: float,
+                       kf: float) -> Dict[str, bool]:
+    """Conditions (5)-(7) of the theorem of section 2 for the upright model (1) with law (4):
+    (5) K_p > A L > 0, (6) (l / I) K_d > K_f > 0, (7) (K_d l - K_f I) K_p > K_d l A L."""
+    return {
+        '5': kp > A * L > 0.0,
+        '6': (l / I) * kd > kf > 0.0,
+        '7': (kd * l - kf * I) * kp > kd * l * A * L,
+    }
+
+
+def upright_characteristic_polynomial(A: float, L: float, I: float, l: float, kp: float,
+                                      kd: float, kf: float) -> FloatArray:
+    """Coefficients (highest first) of I l s^3 + (l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f,
+    the linearization of (9) and (12) about the equilibrium (13)."""
+    return np.array([I * l, l * kd - I * kf, l * (kp - A * L), A * L * kf])

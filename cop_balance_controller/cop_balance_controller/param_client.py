@@ -1,0 +1,211 @@
+"""``cop-balance param``: list, get, set, dump and load parameters of a running node over the
+standard parameter services (the wire protocol of ``ros2 param``), for machines without ros2cli.
+
+  cop-balance param list NODE
+  cop-balance param get NODE NAME
+  cop-balance param set NODE NAME VALUE      (VALUE in YAML syntax, as ros2 param set)
+  cop-balance param dump NODE [-o FILE]      (a params YAML that load and --params-file read)
+  cop-balance param load NODE FILE           (one atomic batch: refused whole or applied whole)
+"""
+
+import math
+import sys
+import time
+from typing import Any, Dict, List
+
+import yaml
+
+TIMEOUT = 10.0
+
+
+class ParamError(Exception):
+    """A user-facing failure (node absent, unknown parameter, refused change)."""
+
+
+def parameter_value_to_python(value) -> Any:
+    from rcl_interfaces.msg import ParameterType as T
+    return {
+        T.PARAMETER_BOOL: lambda v: v.bool_value,
+        T.PARAMETER_INTEGER: lambda v: v.integer_value,
+        T.PARAMETER_DOUBLE: lambda v: v.double_value,
+        T.PARAMETER_STRING: lambda v: v.string_value,
+        T.PARAMETER_BYTE_ARRAY: lambda v: list(v.byte_array_value),
+        T.PARAMETER_BOOL_ARRAY: lambda v: list(v.bool_array_value),
+        T.PARAMETER_INTEGER_ARRAY: lambda v: list(v.integer_array_value),
+        T.PARAMETER_DOUBLE_ARRAY: lambda v: list(v.double_array_value),
+        T.PARAMETER_STRING_ARRAY: lambda v: list(v.string_array_value),
+        T.PARAMETER_NOT_SET: lambda v: None,
+    }[value.type](value)
+
+
+def coerce(value: Any, like: Any) -> Any:
+    """Give a YAML-parsed value the type of the current one where that is lossless
+    (300 for a double parameter becomes 300.0, [1, 2] for a double array [1.0, 2.0])."""
+    if isinstance(like, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(like, list) and like and isinstance(like[0], float) and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                for v in value]
+    return value
+
+
+class ParamClient:
+    """Parameter service client of one remote node."""
+
+    def __init__(self, node_name: str) -> None:
+        import rclpy
+        from rclpy.node import Node
+        from rcl_interfaces.srv import (DescribeParameters, GetParameters, ListParameters,
+                                        SetParameters, SetParametersAtomically)
+        self.target = node_name if node_name.startswith('/') else '/' + node_name
+        if not rclpy.ok():
+            rclpy.init(args=['cop_balance_param', '--ros-args', '-r',
+                             '__node:=cop_balance_param_client'])
+        self.node = Node('cop_balance_param_client')
+        self.clients = {
+            'list': self.node.create_client(ListParameters, self.target + '/list_parameters'),
+            'get': self.node.create_client(GetParameters, self.target + '/get_parameters'),
+            'describe': self.node.create_client(DescribeParameters,
+                                                self.target + '/describe_parameters'),
+            'set': self.node.create_client(SetParameters, self.target + '/set_parameters'),
+            'atomic': self.node.create_client(SetParametersAtomically,
+                                              self.target + '/set_parameters_atomically'),
+        }
+        self._types = {'list': ListParameters, 'get': GetParameters,
+                       'describe': DescribeParameters, 'set': SetParameters,
+                       'atomic': SetParametersAtomically}
+
+    def close(self) -> None:
+        import rclpy
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+    def _call(self, kind: str, **fields):
+        import rclpy
+        client = self.clients[kind]
+        if not client.wait_for_service(timeout_sec=TIMEOUT):
+            raise ParamError(f'node {self.target} not found (no {kind} parameter service '
+                             f'within {TIMEOUT:.0f} s; check the name and ROS_DOMAIN_ID)')
+        future = client.call_async(self._types[kind].Request(**fields))
+        deadline = time.monotonic() + TIMEOUT
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise ParamError(f'{self.target} did not answer the {kind} request')
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        return future.result()
+
+    def names(self) -> List[str]:
+        return sorted(self._call('list').result.names)
+
+    def get(self, names: List[str]) -> Dict[str, Any]:
+        values = self._call('get', names=names).values
+        out = {}
+        for name, value in zip(names, values):
+            v = parameter_value_to_python(value)
+            if v is None:
+                raise ParamError(f'{self.target} has no parameter {name!r}')
+            out[name] = v
+        return out
+
+    def describe(self, names: List[str]):
+        return self._call('describe', names=names).descriptors
+
+    def set(self, values: Dict[str, Any], atomic: bool = False) -> List[str]:
+        """Set values; returns the failure reasons (empty: all applied)."""
+        from rclpy.parameter import Parameter
+        params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        if atomic:
+            result = self._call('atomic', parameters=params).result
+            return [] if result.successful else [result.reason or 'refused']
+        results = self._call('set', parameters=params).results
+        return [f'{k}: {r.reason or "refused"}' for k, r in zip(values, results)
+                if not r.successful]
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParamError(f'cannot parse value {text!r}: {exc}')
+    if isinstance(value, float) and not math.isfinite(value):
+        return value  # sent as is: the node refuses it with its reason
+    return value
+
+
+def _format(value: Any) -> str:
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()
+
+
+def run(args) -> int:
+    client = ParamClient(args.node)
+    try:
+        if args.action == 'list':
+            names = client.names()
+            for name, d in zip(names, client.describe(names)):
+                flags = ' (read-only)' if d.read_only else ''
+                print(f'  {name}: {d.description}{flags}')
+        elif args.action == 'get':
+            print(_format(client.get([args.name])[args.name]))
+        elif args.action == 'set':
+            current = client.get([args.name])[args.name]
+            value = coerce(_parse_value(args.value), current)
+            failures = client.set({args.name: value})
+            if failures:
+                raise ParamError('refused: ' + '; '.join(failures))
+            print('Set parameter successful')
+        elif args.action == 'dump':
+            names = client.names()
+            values = client.get(names)
+            text = yaml.safe_dump({client.target.lstrip('/'): {'ros__parameters': values}},
+                                  sort_keys=True)
+            if args.output:
+                with open(args.output, 'w') as f:
+                    f.write(text)
+                print(f'wrote {len(values)} parameters to {args.output}')
+            else:
+                sys.stdout.write(text)
+        elif args.action == 'load':
+            try:
+                with open(args.file) as f:
+                    data = yaml.safe_load(f) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise ParamError(f'cannot read {args.file}: {exc}')
+            key = client.target.lstrip('/')
+            section = data.get(key) or data.get('/' + key) or data.get('/**') or {}
+            wanted = section.get('ros__parameters', {}) if isinstance(section, dict) else {}
+            if not wanted:
+                raise ParamError(f'{args.file} has no "{key}: ros__parameters:" section')
+            current = client.get(list(wanted))
+            changes = {k: coerce(v, current[k]) for k, v in wanted.items()
+                       if coerce(v, current[k]) != current[k]}
+            if not changes:
+                print('nothing to change')
+                return 0
+            failures = client.set(changes, atomic=True)
+            if failures:
+                raise ParamError('refused, nothing changed: ' + '; '.join(failures))
+            print(f'set {len(changes)} parameters: {", ".join(sorted(changes))}')
+        return 0
+    finally:
+        client.close()
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('param', help='list/get/set/dump/load parameters of a running node')
+    actions = p.add_subparsers(dest='action', required=True)
+    a = actions.add_parser('list')
+    a.add_argument('node')
+    a = actions.add_parser('get')
+    a.add_argument('node')
+    a.add_argument('name')
+    a = actions.add_parser('set')
+    a.add_argument('node')
+    a.add_argument('name')
+    a.add_argument('value')
+    a = actions.add_parser('dump')
+    a.add_argument('node')
+    a.add_argument('-o', '--output', default=None)
+    a = actions.add_parser('load')
+    a.add_argument('node')
+    a.add_argument('file')
+    p.set_defaults(func=run)

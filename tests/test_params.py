@@ -1,0 +1,93 @@
+"""Runtime tuning over the standard parameter services, from separate processes: the controller
+node runs as its own process, `cop-balance param ...` (same wire protocol as `ros2 param`) talks
+to it from others."""
+
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+NODE = '/cop_balance_controller'
+
+
+@pytest.fixture(scope='module')
+def controller():
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml')],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    yield proc
+    proc.terminate()
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode in (0, -15), out
+
+
+def param(*args):
+    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'param', *args],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_list_get_set(controller):
+    listed = param('list', NODE)
+    assert listed.returncode == 0, listed.stderr
+    assert 'kf: K_f of eq. (26), CoP integral gain [N m/(m s)]' in listed.stdout
+    assert 'x_f:' in listed.stdout and '(read-only)' in listed.stdout
+    assert param('set', NODE, 'kf', '300').returncode == 0  # an int for a double: coerced
+    got = param('get', NODE, 'kf')
+    assert got.returncode == 0 and got.stdout.strip() == '300.0'
+    assert param('set', NODE, 'kf', '787.5').returncode == 0
+
+
+@pytest.mark.parametrize('name,value,reason', [
+    ('kf', '-1.0', 'kf'),                       # below the declared range
+    ('kd', '.nan', 'kd'),                       # not finite
+    ('ankle_mode', 'both', 'ankle_mode'),       # not one of the choices
+    ('x_f', '0.2', 'x_f'),                      # read-only
+    # K_p below -dG/dphi = 11.69 N m/rad: the linearized loop has a pole in the right half plane
+    ('kp', '5.0', 'pole'),
+])
+def test_refusals_name_the_parameter_and_rule(controller, name, value, reason):
+    before = param('get', NODE, name).stdout
+    result = param('set', NODE, name, value)
+    assert result.returncode == 1
+    assert reason in result.stderr and 'Traceback' not in result.stderr
+    assert param('get', NODE, name).stdout == before
+
+
+def test_allow_unstable_gains_overrides(controller):
+    assert param('set', NODE, 'allow_unstable_gains', 'true').returncode == 0
+    assert param('set', NODE, 'kp', '5.0').returncode == 0
+    assert param('set', NODE, 'kp', '81.89').returncode == 0
+    assert param('set', NODE, 'allow_unstable_gains', 'false').returncode == 0
+
+
+def test_dump_load_round_trip_and_atomic_batch(controller, tmp_path):
+    dump = tmp_path / 'dump.yaml'
+    assert param('dump', NODE, '-o', str(dump)).returncode == 0
+    values = yaml.safe_load(dump.read_text())['cop_balance_controller']['ros__parameters']
+    assert values['kp'] == 81.89 and values['ankle_mode'] == 'distribute'
+    # Change kd, then load the dump: kd returns to the dumped value.
+    assert param('set', NODE, 'kd', '10.0').returncode == 0
+    loaded = param('load', NODE, str(dump))
+    assert loaded.returncode == 0, loaded.stderr
+    assert param('get', NODE, 'kd').stdout.strip() == '14.59'
+    # A batch with one invalid value is refused whole: kp stays.
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'kp': 90.0, 'kd': -5.0}}}))
+    refused = param('load', NODE, str(bad))
+    assert refused.returncode == 1 and 'nothing changed' in refused.stderr
+    assert param('get', NODE, 'kp').stdout.strip() == '81.89'
+    # The dump is also a valid --params-file for a node (standard layout).
+    assert set(yaml.safe_load(dump.read_text())) == {'cop_balance_controller'}
+
+
+def test_unknown_node_is_a_clear_error():
+    result = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'param', 'get',
+                             '/no_such_node', 'kp'], capture_output=True, text=True, timeout=60,
+                            env={**__import__('os').environ})
+    assert result.returncode == 1
+    assert 'not found' in result.stderr and 'Traceback' not in result.stderr
