@@ -124,7 +124,8 @@ def test_controller_computes_once_per_complete_sample(controller, ros):
     assert spin_until(ros, lambda: len(h.cops) == 1 and len(h.states) == 1)
     assert h.cops[0].point.x == pytest.approx(0.0, abs=1e-15)
     assert h.cops[0].header.stamp.nanosec == 2_000_000
-    assert list(h.states[0].name) == ['phi', 'cop_integral']
+    assert list(h.states[0].name) == ['phi', 'cop_integral', 'cop_desired']
+    assert h.states[0].position[2] == pytest.approx(0.01)
     assert h.states[0].position[1] == pytest.approx(1e-5)
 
 

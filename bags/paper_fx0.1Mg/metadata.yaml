@@ -157,7 +157,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 1001
+  - message_count: 1000
     topic_metadata:
       name: /cop/desired
       offered_qos_profiles:
@@ -272,7 +272,7 @@ rosbag2_bagfile_information:
       type: rcl_interfaces/msg/ParameterEvent
       type_description_hash: 
         RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
-  - message_count: 3
+  - message_count: 4
     topic_metadata:
       name: /rosout
       offered_qos_profiles:

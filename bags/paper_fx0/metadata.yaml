@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 91012
+    message_count: 91013
     path: paper_fx0.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 91012
+  message_count: 91013
   relative_file_paths:
   - paper_fx0.mcap
   ros_distro: rosbags
@@ -272,7 +272,7 @@ rosbag2_bagfile_information:
       type: rcl_interfaces/msg/ParameterEvent
       type_description_hash: 
         RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
-  - message_count: 3
+  - message_count: 4
     topic_metadata:
       name: /rosout
       offered_qos_profiles:

@@ -73,13 +73,83 @@ class BagWriter:
         self._writer.close()
 
 
+class BagError(Exception):
+    """A bag that cannot be read, with a one-line reason."""
+
+
+def check_bag_path(path) -> Path:
+    """The bag directory, or BagError saying what is wrong with it."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if path.is_file():
+        if path.name == 'metadata.yaml' or path.suffix in ('.mcap', '.db3'):
+            raise BagError(f'{path}: give the bag directory ({path.parent}), not a file in it')
+        raise BagError(f'{path}: not a rosbag2 directory')
+    if not (path / 'metadata.yaml').is_file():
+        raise BagError(f'{path}: no metadata.yaml (not a rosbag2 bag, or not closed properly)')
+    return path
+
+
+def open_reader(path) -> Reader:
+    """An opened rosbags Reader, every failure turned into BagError."""
+    path = check_bag_path(path)
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as exc:  # rosbags raises ReaderError, and others on corrupt files
+        raise BagError(f'{path}: cannot open bag: {exc}') from None
+    return reader
+
+
 def read_messages(path, topics: Optional[Sequence[str]] = None
                   ) -> Iterator[Tuple[str, str, int, bytes]]:
     """(topic, msgtype, log_time_ns, raw CDR) of every message, in log-time order."""
-    with Reader(Path(path)) as reader:
+    reader = open_reader(path)
+    try:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
-        for conn, t, data in reader.messages(connections=conns):
-            yield conn.topic, conn.msgtype, t, data
+        try:
+            for conn, t, data in reader.messages(connections=conns):
+                yield conn.topic, conn.msgtype, t, data
+        except BagError:
+            raise
+        except Exception as exc:
+            raise BagError(f'{path}: bag is damaged: {exc}') from None
+    finally:
+        reader.close()
+
+
+def bag_info(path) -> Dict:
+    """Topics (type, count, rate), duration and storage of a bag."""
+    reader = open_reader(path)
+    try:
+        duration = reader.duration * 1e-9 if reader.message_count else 0.0
+        topics = []
+        for c in sorted(reader.connections, key=lambda c: c.topic):
+            rate = (c.msgcount - 1) / duration if duration > 0 and c.msgcount > 1 else 0.0
+            topics.append({'topic': c.topic, 'type': c.msgtype, 'count': c.msgcount,
+                           'rate_hz': rate})
+        import yaml
+        meta = yaml.safe_load((Path(path) / 'metadata.yaml').read_text())
+        meta = meta.get('rosbag2_bagfile_information', {})
+        return {
+            'path': str(path), 'storage': meta.get('storage_identifier'),
+            'version': meta.get('version'), 'messages': reader.message_count,
+            'start_s': reader.start_time * 1e-9 if reader.message_count else 0.0,
+            'duration_s': duration, 'topics': topics,
+        }
+    finally:
+        reader.close()
+
+
+def offered_qos(path) -> Dict[str, List[Qos]]:
+    """The recorded offered QoS profiles per topic (empty list where none were recorded)."""
+    reader = open_reader(path)
+    try:
+        return {c.topic: list(getattr(c.ext, 'offered_qos_profiles', []) or [])
+                for c in reader.connections}
+    finally:
+        reader.close()
 
 
 def read_decoded(path, topics: Optional[Sequence[str]] = None
@@ -88,5 +158,11 @@ def read_decoded(path, topics: Optional[Sequence[str]] = None
     ts = typestore()
     out: Dict[str, List[Tuple[int, object]]] = {}
     for topic, msgtype, t, data in read_messages(path, topics):
-        out.setdefault(topic, []).append((t, ts.deserialize_cdr(data, msgtype)))
+        if msgtype not in ts.types:
+            raise BagError(f'{path}: unknown message type {msgtype} on {topic}')
+        try:
+            out.setdefault(topic, []).append((t, ts.deserialize_cdr(data, msgtype)))
+        except Exception as exc:
+            raise BagError(f'{path}: cannot decode a {msgtype} message on {topic}: {exc}') \
+                from None
     return out

@@ -13,6 +13,7 @@ import struct
 import sys
 import time
 
+from cop_balance_controller.bag import BagError
 from cop_balance_controller.param_client import ParamError
 from cop_balance_controller.launcher import (config_dir, node_args, Process, ros_environment,
                                              wait_until)
@@ -199,6 +200,48 @@ def cmd_gains(args) -> int:
     return 0
 
 
+def cmd_info(args) -> int:
+    from cop_balance_controller.bag import bag_info
+    info = bag_info(args.bag)
+    print(f"bag {info['path']}: {info['storage']} (rosbag2 v{info['version']}), "
+          f"{info['messages']} messages, {info['duration_s']:.3f} s from "
+          f"t = {info['start_s']:.3f} s")
+    width = max(len(t['topic']) for t in info['topics']) if info['topics'] else 10
+    for t in info['topics']:
+        print(f"  {t['topic']:<{width}}  {t['type']:<36} {t['count']:>8}  "
+              f"{t['rate_hz']:9.2f} Hz")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from cop_balance_controller.analysis import load_series, plot
+    from cop_balance_controller.bag import check_bag_path
+    bag = check_bag_path(args.bag)
+    out = Path(args.output or bag.parent / (bag.name + '.png'))
+    plot(load_series(bag), out, title=args.title or str(bag))
+    print(f'figure: {out}')
+    return 0
+
+
+def cmd_play(args) -> int:
+    from cop_balance_controller.replay import play
+    stats = play(args.bag, rate=args.rate, topics=args.topics, loop=args.loop, start=args.start,
+                 clock=args.clock, wait_subscribers=args.wait_subscribers)
+    print(f"published {stats['messages']} messages; timing error p50 "
+          f"{stats['lateness_p50_s'] * 1e3:.3f} ms, p99 {stats['lateness_p99_s'] * 1e3:.3f} ms")
+    return 0
+
+
+def cmd_replay_check(args) -> int:
+    from cop_balance_controller.replay import replay_check
+    r = replay_check(args.bag, args.params_file, tolerance=args.tolerance)
+    print(f"replayed {r['samples']} samples into a fresh controller: largest command "
+          f"difference {r['max_abs_difference']:.3g} N m (sample {r['worst_sample']}, "
+          f"t = {r['worst_stamp_s']:.3f} s); tolerance {r['tolerance']:g}: "
+          f"{'OK' if r['ok'] else 'MISMATCH'}")
+    return 0 if r['ok'] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -230,6 +273,31 @@ def build_parser() -> argparse.ArgumentParser:
     gains.set_defaults(func=cmd_gains)
     from cop_balance_controller.param_client import add_parser
     add_parser(sub)
+    info = sub.add_parser('info', help='topics, types, counts, duration and rates of a bag')
+    info.add_argument('bag')
+    info.set_defaults(func=cmd_info)
+    plot = sub.add_parser('plot', help="the paper's figure (desired vs measured CoP, phi)")
+    plot.add_argument('bag')
+    plot.add_argument('-o', '--output', default=None, help='PNG file (default BAG.png)')
+    plot.add_argument('--title', default='')
+    plot.set_defaults(func=cmd_plot)
+    play = sub.add_parser('play', help='publish a bag with its recorded timing and QoS')
+    play.add_argument('bag')
+    play.add_argument('--rate', type=float, default=1.0, help='time scale (2: twice as fast)')
+    play.add_argument('--topics', nargs='+', default=None, help='only these topics')
+    play.add_argument('--loop', action='store_true', help='start over at the end')
+    play.add_argument('--start', type=float, default=0.0, help='skip the first S seconds')
+    play.add_argument('--clock', action='store_true', help='publish /clock from the bag time')
+    play.add_argument('--wait-subscribers', type=int, default=0,
+                      help='wait until every topic has N subscribers before starting')
+    play.set_defaults(func=cmd_play)
+    rc = sub.add_parser('replay-check',
+                        help='feed a bag into a fresh controller; compare the commands')
+    rc.add_argument('bag')
+    rc.add_argument('--params-file', action='append', default=[],
+                    help='parameters of the recorded run, layered over the defaults')
+    rc.add_argument('--tolerance', type=float, default=1e-9, help='[N m]')
+    rc.set_defaults(func=cmd_replay_check)
     return parser
 
 
@@ -241,7 +309,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError,
-            ParamError) as exc:
+            ParamError, BagError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -11,7 +11,8 @@ import sys
 import time
 
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
-                                 NODE_CONTROLLER, STATE_JOINT_INTEGRAL, STATE_JOINT_PHI,
+                                 NODE_CONTROLLER, STATE_JOINT_DESIRED, STATE_JOINT_INTEGRAL,
+                                 STATE_JOINT_PHI,
                                  TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
                                  TOPIC_COP_MEASURED, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES,
                                  WORLD_FRAME)
@@ -114,7 +115,7 @@ class ControllerNode(Node):
         self._cop = PointStamped()
         self._cop.header.frame_id = WORLD_FRAME
         self._state = JointState()
-        self._state.name = [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL]
+        self._state.name = [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED]
 
     def _apply(self, values) -> None:
         params = core_params(values)
@@ -235,9 +236,9 @@ class ControllerNode(Node):
         st.header.stamp.sec, st.header.stamp.nanosec = sec, nsec
         phi = r.phi if math.isfinite(r.phi) else 0.0
         phi_dot = r.phi_dot if math.isfinite(r.phi_dot) else 0.0
-        st.position = [phi, r.integral]
-        st.velocity = [phi_dot, 0.0]
-        st.effort = [r.tau_phi, self._params.kf * r.integral]
+        st.position = [phi, r.integral, r.P_d]
+        st.velocity = [phi_dot, 0.0, 0.0]
+        st.effort = [r.tau_phi, self._params.kf * r.integral, 0.0]
         self.pub_state.publish(st)
         self.samples += 1
 

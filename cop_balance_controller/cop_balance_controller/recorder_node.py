@@ -18,7 +18,7 @@ from cop_balance_msgs_py.qos import qos_for_topic
 from cop_balance_msgs_py.runtime import run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cop_balance_controller.bag import BagWriter, known_type, qos_from_rclpy
 
@@ -65,6 +65,12 @@ class RecorderNode(Node):
             raise ValueError('bag_path must be set')
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile, contract=False) -> None:
+        offered = qos
+        # KEEP_ALL on the recorder's side: a reliable writer then waits for the recorder instead
+        # of overwriting samples it has not taken yet (bursts, fast replays). The bag keeps the
+        # QoS the publishers offer.
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=qos.reliability,
+                         durability=qos.durability)
         if not known_type(msgtype):
             self.get_logger().warning(f'not recording {topic}: no definition for {msgtype}')
             self._subs[topic] = None
@@ -75,7 +81,7 @@ class RecorderNode(Node):
             self.get_logger().warning(f'not recording {topic}: cannot import {msgtype}')
             self._subs[topic] = None
             return
-        self.queue.put(('topic', topic, msgtype, [qos_from_rclpy(qos)]))
+        self.queue.put(('topic', topic, msgtype, [qos_from_rclpy(offered)]))
         self.received[topic] = 0
         put, clock = self.queue.put, self.get_clock()
 

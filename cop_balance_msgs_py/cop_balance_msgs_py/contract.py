@@ -20,6 +20,7 @@ __all__ = [
     'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_TYPES',
     'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
     'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
+    'STATE_JOINT_DESIRED',
     'COMMAND_RATE_HZ',
 ]
 
@@ -50,9 +51,12 @@ TOPIC_CLOCK = '/clock'
 
 #: Names of the joints in the controller's state message (sensor_msgs/JointState):
 #: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
-#: 'cop_integral' carries position int(P_d - P_CoP) dt [m s] and effort K_f * integral [N m].
+#: 'cop_integral' carries position int(P_d - P_CoP) dt [m s] and effort K_f * integral [N m];
+#: 'cop_desired' carries position the desired CoP the step used, after clamping [m] (what a
+#: replay needs to reproduce the step exactly).
 STATE_JOINT_PHI = 'phi'
 STATE_JOINT_INTEGRAL = 'cop_integral'
+STATE_JOINT_DESIRED = 'cop_desired'
 
 #: Nominal sample rate of the sensor streams and of the command loop [Hz].
 COMMAND_RATE_HZ = 1000.0

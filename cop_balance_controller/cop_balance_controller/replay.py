@@ -1,0 +1,225 @@
+"""Bag replay without rosbag2_py: ``cop-balance play`` and ``cop-balance replay-check``.
+
+``play`` publishes a rosbag2 bag (MCAP or sqlite3) with its recorded timing scaled by ``rate``
+and its recorded QoS, raw CDR as recorded, optionally with /clock from the bag's log time, and
+waits at the end until every reliable subscriber has acknowledged every message.
+
+``replay-check`` drives a fresh controller node (its own process, as in a real run) with the
+recorded sensor samples in lockstep - one sample, then wait for its command - and compares the
+commands with the recorded ones.
+"""
+
+import importlib
+import math
+import struct
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional, Sequence
+
+from cop_balance_controller.bag import BagError, offered_qos, read_messages
+
+
+def message_class(msgtype: str):
+    """'pkg/msg/Name' -> the rclpy message class, or BagError if it is not installed."""
+    try:
+        pkg, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise BagError(f'unknown message type {msgtype}: no Python message package for it')
+
+
+def qos_profile(recorded):
+    """rclpy QoSProfile from the bag's offered QoS (reliable when none recorded).
+
+    Reliability and durability are the recorded ones; the history is KEEP_ALL so that a reliable
+    subscriber slower than the replay slows the replay down instead of losing messages.
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    if not recorded:
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+    q = recorded[0]
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy(q.reliability.value) if q.reliability.value in (1, 2)
+        else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy(q.durability.value) if q.durability.value in (1, 2)
+        else DurabilityPolicy.VOLATILE)
+
+
+def header_stamp_ns(data: bytes) -> int:
+    """header.stamp of a raw CDR message that starts with std_msgs/Header."""
+    sec, nsec = struct.unpack_from('<iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
+         start: float = 0.0, clock: bool = False, wait_subscribers: int = 0,
+         quiet: bool = False) -> Dict:
+    """Publish the bag; returns counts and the timing error statistics [s]."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from rosgraph_msgs.msg import Clock
+
+    if not rate > 0 or not math.isfinite(rate):
+        raise ValueError('--rate must be a positive number')
+    messages = list(read_messages(bag, topics))
+    if not messages:
+        raise BagError(f'{bag}: no messages' + (f' on {list(topics)}' if topics else ''))
+    qos = offered_qos(bag)
+    types = {}
+    for topic, msgtype, _, _ in messages:
+        types.setdefault(topic, msgtype)
+    classes = {topic: message_class(msgtype) for topic, msgtype in types.items()}
+    if clock:
+        messages = [m for m in messages if m[0] != '/clock']
+        classes.pop('/clock', None)
+    rclpy.init(args=['cop_balance_play'], signal_handler_options=SignalHandlerOptions.NO)
+    node = Node('cop_balance_player')
+    stats = {'published': {}, 'lateness': []}
+    try:
+        pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
+                for t, cls in classes.items()}
+        clock_pub = node.create_publisher(Clock, '/clock', 10) if clock else None
+        if wait_subscribers:
+            deadline = time.monotonic() + 30.0
+            while not all(p.get_subscription_count() >= wait_subscribers for p in pubs.values()):
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'fewer than {wait_subscribers} subscribers matched '
+                                       'within 30 s')
+                time.sleep(0.01)
+        t_first = messages[0][2] + int(start * 1e9)
+        messages = [m for m in messages if m[2] >= t_first]
+        clock_msg = Clock()
+        while True:
+            wall0 = time.perf_counter()
+            last_clock = None
+            for topic, _, t, data in messages:
+                target = wall0 + (t - t_first) * 1e-9 / rate
+                now = time.perf_counter()
+                if target - now > 0.002:
+                    time.sleep(target - now - 0.001)
+                while time.perf_counter() < target:
+                    pass
+                stats['lateness'].append(time.perf_counter() - target)
+                if clock_pub is not None and t != last_clock:
+                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t, 1_000_000_000)
+                    clock_pub.publish(clock_msg)
+                    last_clock = t
+                pubs[topic].publish(data)
+                stats['published'][topic] = stats['published'].get(topic, 0) + 1
+            if not loop:
+                break
+        for p in pubs.values():
+            p.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+    except KeyboardInterrupt:
+        if not quiet:
+            print('interrupted', file=sys.stderr)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    lat = sorted(stats['lateness'])
+    stats['lateness_p50_s'] = lat[len(lat) // 2] if lat else 0.0
+    stats['lateness_p99_s'] = lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else 0.0
+    stats['messages'] = len(lat)
+    del stats['lateness']
+    return stats
+
+
+def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
+                 timeout: float = 10.0) -> Dict:
+    """Feed the bag's sensor samples to a fresh controller node in lockstep; compare commands."""
+    import rclpy
+    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from rclpy.node import Node
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from cop_balance_controller.launcher import config_dir, ros_environment
+    from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_DESIRED, TOPIC_COMMANDS,
+                                     TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
+                                     TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+    from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+
+    sensor_topics = [TOPIC_JOINT_STATES] + [TOPIC_FOOT_FORCES[c] for c in CORNER_NAMES]
+    wanted = sensor_topics + [TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED]
+    samples: Dict[int, List[Optional[bytes]]] = {}
+    commands: List[List[float]] = []
+    used_desired: List[float] = []
+    desired_stream = []
+    for topic, _, _, data in read_messages(bag, wanted):
+        if topic in sensor_topics:
+            slot = samples.setdefault(header_stamp_ns(data), [None] * 5)
+            slot[sensor_topics.index(topic)] = data
+        elif topic == TOPIC_COMMANDS:
+            commands.append(list(deserialize_message(data, Float64MultiArray).data))
+        elif topic == TOPIC_CONTROLLER_STATE:
+            st = deserialize_message(data, JointState)
+            if STATE_JOINT_DESIRED in st.name:
+                used_desired.append(st.position[list(st.name).index(STATE_JOINT_DESIRED)])
+        elif topic == TOPIC_COP_DESIRED:
+            m = deserialize_message(data, PointStamped)
+            desired_stream.append((header_stamp_ns(data), m.point.x))
+    stamps = sorted(s for s, v in samples.items() if all(x is not None for x in v))
+    if not stamps or not commands:
+        raise BagError(f'{bag}: no complete sensor samples or no commands to compare')
+    n = min(len(stamps), len(commands))
+    if len(used_desired) < n:
+        # An older bag without the used P_d: latest desired stamped before the sample.
+        used_desired = []
+        for s in stamps[:n]:
+            before = [x for t, x in desired_stream if t < s]
+            used_desired.append(before[-1] if before else math.nan)
+
+    files = [config_dir() / 'cop_balance.yaml'] + list(params_files)
+    args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], [])
+    proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
+                             *args], env=ros_environment(), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    rclpy.init(args=['cop_balance_replay_check'])
+    node = Node('cop_balance_replay_check')
+    got: List[List[float]] = []
+    try:
+        pub_sensor = [node.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)] + [
+            node.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
+            for c in CORNER_NAMES]
+        pub_des = node.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+        node.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
+                                 lambda m: got.append(list(m.data)), COMMAND_QOS)
+
+        def spin_until(pred, what):
+            deadline = time.monotonic() + timeout
+            while not pred():
+                if proc.poll() is not None:
+                    raise RuntimeError(f'controller exited: {proc.stdout.read()[-2000:]}')
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'timed out waiting for {what}')
+                rclpy.spin_once(node, timeout_sec=0.01)
+        spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pub_sensor + [pub_des])
+                   and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
+        desired = PointStamped()
+        last = None
+        for k in range(n):
+            P_d = used_desired[k]
+            if math.isfinite(P_d) and P_d != last:
+                desired.point.x = P_d
+                pub_des.publish(desired)
+                last = P_d
+            for pub, data in zip(pub_sensor, samples[stamps[k]]):
+                pub.publish(data)
+            spin_until(lambda: len(got) > k, f'the command of sample {k}')
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.terminate()
+        proc.wait(timeout=30)
+    worst, worst_k = 0.0, 0
+    for k in range(n):
+        d = max(abs(a - b) for a, b in zip(got[k], commands[k]))
+        if d > worst:
+            worst, worst_k = d, k
+    return {'samples': n, 'max_abs_difference': worst, 'worst_sample': worst_k,
+            'worst_stamp_s': stamps[worst_k] * 1e-9, 'tolerance': tolerance,
+            'ok': worst <= tolerance}

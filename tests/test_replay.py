@@ -1,0 +1,131 @@
+"""Bag tools: info, plot, play (every message, same bytes), replay-check (deterministic
+regression on the committed bags) and clear errors for bad bags."""
+
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from cop_balance_controller.bag import bag_info, read_messages
+from cop_balance_msgs_py import TOPIC_TYPES
+
+ROOT = Path(__file__).resolve().parents[1]
+BAGS = ROOT / 'bags'
+CONTRACT = sorted(TOPIC_TYPES)
+
+
+def cli(*args, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_info_lists_topics_counts_rates():
+    r = cli('info', str(BAGS / 'paper_fx0'))
+    assert r.returncode == 0, r.stderr
+    # 10 s at 1 kHz: 10001 samples of each sensor stream.
+    line = [x for x in r.stdout.splitlines() if '/joint_states' in x][0]
+    assert '10001' in line and '1000.00 Hz' in line and 'sensor_msgs/msg/JointState' in line
+
+
+def test_plot_writes_png(tmp_path):
+    out = tmp_path / 'fig.png'
+    r = cli('plot', str(BAGS / 'paper_fx0.1Mg'), '-o', str(out))
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and out.stat().st_size > 10000
+
+
+@pytest.mark.parametrize('bag', ['paper_fx0', 'paper_fx0.1Mg'])
+def test_replay_check_reproduces_recorded_commands(bag):
+    # Same parameters as the recording (the fx bag differs only in the sim's external force,
+    # which the controller does not know): commands identical to 1e-9.
+    r = cli('replay-check', str(BAGS / bag))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'OK' in r.stdout and 'replayed 10001 samples' in r.stdout
+
+
+def test_replay_check_detects_other_parameters(tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('cop_balance_controller:\n  ros__parameters:\n    kf: 700.0\n')
+    r = cli('replay-check', str(BAGS / 'paper_fx0'), '--params-file', str(params))
+    assert r.returncode == 1 and 'MISMATCH' in r.stdout
+
+
+def test_play_while_recording_gives_same_messages(tmp_path):
+    # Record the replay of the contract topics at 5x speed: per topic the same count and the
+    # same payload bytes in the same order.
+    bag2 = tmp_path / 'rerecorded'
+    rec = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.recorder_node', '--ros-args',
+         '-p', f'bag_path:={bag2}', '-p', 'use_sim_time:=true'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        r = cli('play', str(BAGS / 'paper_fx0'), '--rate', '5', '--topics', *CONTRACT,
+                '--wait-subscribers', '1')
+        assert r.returncode == 0, r.stdout + r.stderr
+    finally:
+        rec.send_signal(signal.SIGINT)
+        out, _ = rec.communicate(timeout=60)
+    assert rec.returncode == 0, out
+    original, again = {}, {}
+    for topic, _, _, data in read_messages(BAGS / 'paper_fx0', CONTRACT):
+        original.setdefault(topic, []).append(bytes(data))
+    for topic, _, _, data in read_messages(bag2, CONTRACT):
+        again.setdefault(topic, []).append(bytes(data))
+    assert {t: len(v) for t, v in again.items()} == {t: len(v) for t, v in original.items()}
+    assert again == original
+
+
+def _bad_bags(tmp_path):
+    src = BAGS / 'paper_fx0'
+    bags = {}
+    missing = tmp_path / 'missing'
+    bags['missing'] = missing
+    trunc = tmp_path / 'truncated'
+    shutil.copytree(src, trunc)
+    mcap = next(trunc.glob('*.mcap'))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:len(data) // 2])
+    bags['truncated'] = trunc
+    garbage = tmp_path / 'not_mcap'
+    shutil.copytree(src, garbage)
+    next(garbage.glob('*.mcap')).write_bytes(os.urandom(4096))
+    bags['not_mcap'] = garbage
+    nometa = tmp_path / 'no_metadata'
+    shutil.copytree(src, nometa)
+    (nometa / 'metadata.yaml').unlink()
+    bags['no_metadata'] = nometa
+    bags['a_file'] = next(src.glob('*.mcap'))
+    return bags
+
+
+@pytest.mark.parametrize('command', ['info', 'plot', 'play', 'replay-check'])
+def test_bad_bags_give_one_line_errors(tmp_path, command):
+    for name, bag in _bad_bags(tmp_path).items():
+        extra = ['-o', str(tmp_path / 'x.png')] if command == 'plot' else []
+        r = cli(command, str(bag), *extra, timeout=120)
+        if command == 'info' and name == 'truncated' and r.returncode == 0:
+            continue  # the summary is at the end: info of a truncated bag may still be read
+        assert r.returncode != 0, (command, name, r.stdout)
+        assert 'Traceback' not in r.stderr, (command, name, r.stderr)
+        lines = [x for x in r.stderr.splitlines() if x.strip()]
+        assert len(lines) == 1 and lines[0].startswith('error:'), (command, name, r.stderr)
+
+
+def test_unknown_message_type_is_a_clear_error(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    bag = tmp_path / 'custom'
+    w = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    conn = w.add_connection('/custom', 'my_robot_msgs/msg/Thing', msgdef='float64 x\n',
+                            rihs01='RIHS01_' + '0' * 64)
+    w.write(conn, 1000, b'\x00\x01\x00\x00' + b'\x00' * 8)
+    w.close()
+    assert bag_info(bag)['topics'][0]['type'] == 'my_robot_msgs/msg/Thing'
+    for command in ('play', 'plot'):
+        r = cli(command, str(bag), timeout=120)
+        assert r.returncode == 1 and 'Traceback' not in r.stderr, (command, r.stderr)
+        assert 'my_robot_msgs/msg/Thing' in r.stderr or 'no /cop' in r.stderr, r.stderr
