@@ -7,6 +7,8 @@ are noisy, so every figure is measured side by side with its reference in the sa
    command published), from the node's own measurement during a recorded lockstep run.
 3. Lockstep rate through ROS (four processes, Fast DDS) with recording on, against the same
    without the recorder and with the SingleThreadedExecutor.
+4. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
+   messages delivered and inter-message timing error.
 
 Usage: python bench/bench.py [--duration S] [--repeat N]
 """
@@ -88,6 +90,32 @@ def run_system(duration, record=True, executor='events'):
     return rate, (float(lat.group(1)), float(lat.group(2))) if lat else (math.nan, math.nan)
 
 
+def bench_replay(rate):
+    """Play bags/paper_fx0 (contract topics) into a recorder; (delivered, sent, p50, p99 ms)."""
+    import signal
+    from cop_balance_controller.bag import read_messages
+    from cop_balance_msgs_py import TOPIC_TYPES
+    root = Path(__file__).resolve().parents[1]
+    bag = root / 'bags' / 'paper_fx0'
+    topics = sorted(TOPIC_TYPES)
+    out = Path(tempfile.mkdtemp(prefix='cop_bench_play_')) / 'bag'
+    rec = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.recorder_node',
+                            '--ros-args', '-p', f'bag_path:={out}'],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        proc = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'play',
+                               str(bag), '--rate', str(rate), '--topics', *topics,
+                               '--wait-subscribers', '1'], capture_output=True, text=True,
+                              timeout=600)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=60)
+    m = re.search(r'p50 ([\d.]+) ms, p99 ([\d.]+) ms', proc.stdout)
+    sent = sum(1 for _ in read_messages(bag, topics))
+    delivered = sum(1 for _ in read_messages(out, topics))
+    return delivered, sent, float(m.group(1)), float(m.group(2))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=10.0)
@@ -117,6 +145,13 @@ def main():
     norec = statistics.mean(results['no recorder, EventsExecutor']['rate_x_real_time'])
     print(f'summary: recording {base:.2f} x real time (target >= 1.5); without recorder '
           f'{norec:.2f} x; EventsExecutor / SingleThreadedExecutor = {base / single:.2f}')
+    for rate in (1.0, 5.0):
+        delivered, sent, p50, p99 = bench_replay(rate)
+        results[f'replay_rate_{rate:g}'] = {'delivered': delivered, 'sent': sent,
+                                            'timing_error_p50_ms': p50,
+                                            'timing_error_p99_ms': p99}
+        print(f'replay at --rate {rate:g}: {delivered} of {sent} messages recorded again; '
+              f'timing error p50 {p50:.3f} ms, p99 {p99:.3f} ms (target p99 <= 1 ms at rate 1)')
     print(json.dumps(results))
 
 

@@ -67,3 +67,16 @@ def test_config_defaults_match_declared_parameters():
         for spec in specs:
             if spec.name in values:
                 assert values[spec.name] == spec.default, (node, spec.name)
+
+
+def test_ros2_control_template_matches_contract():
+    from cop_balance_msgs_py import CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES
+    cfg = yaml.safe_load((ROOT / 'config' / 'ros2_control_controllers.yaml').read_text())
+    assert cfg['effort_controller']['ros__parameters']['joints'] == list(JOINT_NAMES)
+    types = cfg['controller_manager']['ros__parameters']
+    assert types['effort_controller']['type'] == \
+        'effort_controllers/JointGroupEffortController'
+    for corner, frame in zip(CORNER_NAMES, CORNER_FRAMES):
+        p = cfg[f'{corner}_broadcaster']['ros__parameters']
+        assert p['frame_id'] == frame
+        assert p['interface_names']['force']['z'] == f'{frame}/force.z'

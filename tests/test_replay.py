@@ -7,6 +7,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -129,3 +130,50 @@ def test_unknown_message_type_is_a_clear_error(tmp_path):
         r = cli(command, str(bag), timeout=120)
         assert r.returncode == 1 and 'Traceback' not in r.stderr, (command, r.stderr)
         assert 'my_robot_msgs/msg/Thing' in r.stderr or 'no /cop' in r.stderr, r.stderr
+
+
+def test_controller_runs_unchanged_against_play_as_driver():
+    # The swap: `cop-balance play` replays the recorded sensor streams (and P_d) as a driver
+    # would publish them, at the recorded 1 kHz; the unchanged controller node computes one
+    # command per complete sample: 2 s of the bag (--start 8), about 2001 samples; a sample
+    # whose five messages were not all logged after 8 s is not complete in the replay.
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from cop_balance_msgs_py import (SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_COP_DESIRED)
+    from cop_balance_msgs_py.qos import COMMAND_QOS
+    ctrl = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'), '-p',
+         'use_sim_time:=false'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    node = Node('test_command_counter')
+    got = []
+    node.create_subscription(Float64MultiArray, TOPIC_COMMANDS, lambda m: got.append(m.data),
+                             COMMAND_QOS)
+    try:
+        deadline = time.monotonic() + 20
+        while node.count_publishers(TOPIC_COMMANDS) < 1 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        player = subprocess.Popen(
+            [sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(BAGS / 'paper_fx0'),
+             '--start', '8', '--topics', *SENSOR_TOPICS, TOPIC_COP_DESIRED,
+             '--wait-subscribers', '1'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True)
+        while player.poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        deadline = time.monotonic() + 10
+        while len(got) < 2000 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        assert player.returncode == 0, player.stdout.read()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        ctrl.terminate()
+        ctrl.communicate(timeout=30)
+    from replay_helpers import complete_samples_after
+    expected = complete_samples_after(BAGS / 'paper_fx0', 8.0)
+    assert expected in (2000, 2001)
+    assert len(got) == expected
+    assert all(len(c) == 4 for c in got)

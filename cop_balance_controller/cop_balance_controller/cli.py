@@ -242,6 +242,13 @@ def cmd_replay_check(args) -> int:
     return 0 if r['ok'] else 1
 
 
+def cmd_check_driver(args) -> int:
+    from cop_balance_controller.driver_check import check_driver, print_table
+    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass)
+    print_table(checks)
+    return 0 if all(c[1] for c in checks) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -291,6 +298,11 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument('--wait-subscribers', type=int, default=0,
                       help='wait until every topic has N subscribers before starting')
     play.set_defaults(func=cmd_play)
+    cd = sub.add_parser('check-driver', help='check a live driver against the topic contract')
+    cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
+    cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
+    cd.add_argument('--mass', type=float, default=5.0, help='robot mass [kg]')
+    cd.set_defaults(func=cmd_check_driver)
     rc = sub.add_parser('replay-check',
                         help='feed a bag into a fresh controller; compare the commands')
     rc.add_argument('bag')
