@@ -177,3 +177,54 @@ def test_controller_runs_unchanged_against_play_as_driver():
     assert expected in (2000, 2001)
     assert len(got) == expected
     assert all(len(c) == 4 for c in got)
+
+
+def test_sqlite3_bag_info_and_play(tmp_path):
+    # A rosbag2 sqlite3 bag (the other storage of ros2 bag record), written with rosbags from
+    # the first second of the sample bag: info reads it, play publishes every message of it.
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from cop_balance_controller.bag import typestore
+    src = list(read_messages(BAGS / 'paper_fx0', ['/cop/measured', '/joint_states']))
+    src = [m for m in src if m[2] < 1_000_000_000]
+    bag = tmp_path / 'sqlite_bag'
+    w = Writer(bag, version=8, storage_plugin=StoragePlugin.SQLITE3)
+    w.open()
+    conns = {}
+    for topic, msgtype, t, data in src:
+        if topic not in conns:
+            conns[topic] = w.add_connection(topic, msgtype, typestore=typestore())
+        w.write(conns[topic], t, data)
+    w.close()
+    info = cli('info', str(bag))
+    assert info.returncode == 0 and 'sqlite3' in info.stdout, info.stdout + info.stderr
+    r = cli('play', str(bag), '--rate', '4')
+    assert r.returncode == 0, r.stderr
+    assert f'published {len(src)} messages' in r.stdout
+
+
+def test_play_clock_and_ctrl_c():
+    import rclpy
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    rclpy.init()
+    node = Node('test_clock_listener')
+    clocks = []
+    node.create_subscription(Clock, '/clock',
+                             lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
+    player = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(BAGS / 'paper_fx0'),
+         '--clock', '--start', '9', '--topics', '/cop/desired', '--loop',
+         '--wait-subscribers', '0'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while len(clocks) < 50 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        player.send_signal(signal.SIGINT)
+        out, err = player.communicate(timeout=30)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    # /clock carries the bag's time: the played window starts 9 s into the bag.
+    assert len(clocks) >= 50
+    assert all(8.99 <= c <= 10.0 for c in clocks)
+    assert player.returncode == 0 and 'interrupted' in err and 'Traceback' not in err
