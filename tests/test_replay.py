@@ -141,31 +141,37 @@ def test_controller_runs_unchanged_against_play_as_driver():
     from rclpy.node import Node
     from std_msgs.msg import Float64MultiArray
 
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     from cop_balance_msgs_py import (SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_COP_DESIRED)
-    from cop_balance_msgs_py.qos import COMMAND_QOS
+    from cop_balance_msgs_py.runtime import make_executor
     ctrl = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
          '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'), '-p',
          'use_sim_time:=false'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     node = Node('test_command_counter')
+    executor = make_executor()
+    executor.add_node(node)
     got = []
+    # KEEP_ALL and the fast executor: this counter must not be the one that loses messages.
     node.create_subscription(Float64MultiArray, TOPIC_COMMANDS, lambda m: got.append(m.data),
-                             COMMAND_QOS)
+                             QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                        reliability=ReliabilityPolicy.RELIABLE))
     try:
         deadline = time.monotonic() + 20
         while node.count_publishers(TOPIC_COMMANDS) < 1 and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         player = subprocess.Popen(
             [sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(BAGS / 'paper_fx0'),
              '--start', '8', '--topics', *SENSOR_TOPICS, TOPIC_COP_DESIRED,
              '--wait-subscribers', '1'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True)
         while player.poll() is None:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         deadline = time.monotonic() + 10
         while len(got) < 2000 and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         assert player.returncode == 0, player.stdout.read()
     finally:
         node.destroy_node()

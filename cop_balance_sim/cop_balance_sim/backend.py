@@ -11,6 +11,7 @@ same as tilting the ground under the robot and lets the slope change while runni
 cells then measure the force normal to the sole, as real ones do.
 """
 
+import abc
 from dataclasses import dataclass
 import math
 import os
@@ -56,20 +57,24 @@ class Observation:
     foot_positions: Tuple[Tuple[float, float, float], ...]  # right, left ankle positions [m]
 
 
-class SimBackend:
-    """Interface every simulator (or replay) backend implements."""
+class SimBackend(abc.ABC):
+    """Interface every simulator backend implements (upkie-style)."""
 
+    @abc.abstractmethod
     def reset(self) -> Observation:
-        raise NotImplementedError
+        """Back to the initial posture at t = 0; returns the first observation."""
 
+    @abc.abstractmethod
     def step(self, tau: Sequence[float]) -> Observation:
-        raise NotImplementedError
+        """Apply joint efforts [N m] for one time step; returns the new observation."""
 
+    @abc.abstractmethod
     def observe(self) -> Observation:
-        raise NotImplementedError
+        """The present observation, without stepping."""
 
+    @abc.abstractmethod
     def close(self) -> None:
-        raise NotImplementedError
+        """Release the simulator."""
 
 
 class PybulletBackend(SimBackend):
