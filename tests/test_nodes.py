@@ -253,3 +253,63 @@ def test_trajectory_follows_clock(ros):
     assert [m.point.x for m in got] == [0.0, 0.0, 0.04, -0.04]
     node.destroy_node()
     h.destroy_node()
+
+
+def test_live_kf_change_in_running_sim_shortens_rise_time(ros):
+    # The real sim, controller and trajectory nodes in lockstep; K_f is raised 1.5x through the
+    # parameter service while the robot stands at +0.04 m. The linear model (eqs. 42-43 with
+    # law 26) predicts the 90 % rise time of each step; both must match within 30 %.
+    from cop_balance_controller.model import closed_loop_matrix, linearize
+    from rcl_interfaces.srv import SetParameters as SetParams
+    sim = SimNode()
+    ctrl = ControllerNode()
+    traj = TrajectoryNode(parameter_overrides=[
+        Parameter('use_sim_time', value=True),
+        Parameter('schedule_times', value=[0.0, 0.5, 3.5]),
+        Parameter('schedule_positions', value=[0.0, 0.04, 0.0])])
+    probe = Node('test_probe')
+    cops = []
+    probe.create_subscription(PointStamped, TOPIC_COP_MEASURED,
+                              lambda m: cops.append((m.header.stamp.sec
+                                                     + m.header.stamp.nanosec * 1e-9,
+                                                     m.point.x)), STATUS_QOS)
+    setter = probe.create_client(SetParams, f'/{NODE_CONTROLLER}/set_parameters')
+    for n in (sim, ctrl, traj, probe):
+        ros.add_node(n)
+    try:
+        assert spin_until(ros, lambda: sim.obs.t >= 3.0, timeout=120)
+        fut = setter.call_async(SetParams.Request(
+            parameters=[Parameter('kf', value=1.5 * 787.5).to_parameter_msg()]))
+        assert spin_until(ros, fut.done, timeout=30) and fut.result().results[0].successful
+        changed_at = sim.obs.t
+        assert changed_at < 3.5
+        assert spin_until(ros, lambda: sim.obs.t >= 5.0, timeout=120)
+    finally:
+        for n in (sim, ctrl, traj, probe):
+            ros.remove_node(n)
+        sim.backend.close()
+        for n in (sim, ctrl, traj, probe):
+            n.destroy_node()
+    t = np.array([c[0] for c in cops])
+    P = np.array([c[1] for c in cops])
+
+    def rise(t0, P0, P1):
+        hit = (t >= t0) & ((P - P0) / (P1 - P0) >= 0.9)
+        return float(t[hit][0] - t0)
+    lin = linearize(MODEL, 0.0)
+
+    def predicted(kf):
+        A = closed_loop_matrix(lin, 81.89, 14.59, kf)
+        x, s = np.zeros(3), 0.0
+        while lin['a'] * x[0] + lin['c'] * (A[1] @ x) < 0.9:
+            x = x + 1e-4 * (A @ x + np.array([0.0, 0.0, 1.0]))
+            s += 1e-4
+        return s
+    # The desired CoP reaches the controller one sample after its stamp (it is published on the
+    # clock tick that follows the sample): the step starts at t0 + 1 ms.
+    r1, r2 = rise(0.501, 0.0, 0.04), rise(3.501, 0.04, 0.0)
+    print(f'rise times: measured {r1:.4f} s, {r2:.4f} s; '
+          f'model {predicted(787.5):.4f} s, {predicted(1.5 * 787.5):.4f} s')
+    assert r2 < r1
+    assert r1 == pytest.approx(predicted(787.5), rel=0.3)
+    assert r2 == pytest.approx(predicted(1.5 * 787.5), rel=0.3)
