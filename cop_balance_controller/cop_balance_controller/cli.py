@@ -55,7 +55,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
 
     from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
                                      TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
-                                     TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+                                     TOPIC_COP_DESIRED, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import STATUS_QOS
     from cop_balance_msgs_py.runtime import make_executor
 
@@ -96,6 +96,9 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
                                                           [f'bag_path:={bag}']), log_dir, env))
         readers = 2 if record else 1
+        # /clock readers: the time sources of controller and trajectory, and the recorder's
+        # time source and recording subscription.
+        clock_readers = 2 + 2 * record
         procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
                              log_dir, env))
         procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
@@ -109,9 +112,12 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             sensor_topics = [TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values()]
             return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
                     and node.count_publishers(TOPIC_COMMANDS) >= 1
-                    and node.count_subscribers(TOPIC_CLOCK) >= 2 + 2 * record)
+                    and node.count_publishers(TOPIC_COP_DESIRED) >= 1
+                    and node.count_subscribers(TOPIC_COP_DESIRED) >= readers
+                    and node.count_subscribers(TOPIC_CLOCK) >= clock_readers)
         wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
-        sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}']
+        sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
+                    f'min_clock_subscribers:={clock_readers}']
         if gui:
             sim_over.append('gui:=true')
         procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))

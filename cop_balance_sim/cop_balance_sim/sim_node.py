@@ -5,7 +5,8 @@ applies /effort_controller/commands. Two timing modes:
 
 * ``lockstep`` (default): one physics step per received command, then the next sample - as fast
   as the loop allows and deterministic. The first sample goes out once the command publisher and
-  ``min_subscribers`` subscribers of every sensor topic are matched (no sleeping and hoping).
+  ``min_subscribers`` subscribers of every sensor topic and ``min_clock_subscribers`` of /clock
+  are matched (no sleeping and hoping).
 * ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware.
 
 The sim is the clock source: it stamps with its own simulation time and does not use /clock.
@@ -53,6 +54,9 @@ PARAMS = (
               (0.0, 1.0e6)),
     ParamSpec('min_subscribers', 1, 'lockstep: subscribers each sensor topic needs before the '
               'first sample', '', (0, 100), read_only=True),
+    ParamSpec('min_clock_subscribers', 0, 'lockstep: subscribers /clock needs before the first '
+              'sample (the sim-time nodes: a trajectory that misses the first ticks would start '
+              'its schedule late)', '', (0, 100), read_only=True),
 )
 
 
@@ -110,14 +114,16 @@ class SimNode(Node):
 
     # -- lockstep ----------------------------------------------------------------------------
     def _try_start(self) -> None:
-        need = self.table.values['min_subscribers']
+        v = self.table.values
+        need = v['min_subscribers']
         ready = self.count_publishers(TOPIC_COMMANDS) >= 1 and all(
-            p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner)
+            p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner) \
+            and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
         if not ready:
             return
         self._start_timer.cancel()
-        self.get_logger().info('lockstep: command publisher and sensor subscribers matched, '
-                               'starting')
+        self.get_logger().info('lockstep: command publisher, sensor and clock subscribers '
+                               'matched, starting')
         self._publish(self.obs)
         self.awaiting_command = True
 
