@@ -150,6 +150,43 @@ def test_invalid_input_gives_zero_effort_and_keeps_integral():
     assert r.status == INVALID_INPUT
 
 
+def test_implausible_values_are_invalid_input():
+    # Bounds of ControllerParams: corner force <= 1000 N (about 20x the robot's 49 N weight),
+    # |q_dot| <= 100 rad/s, |q| <= 2 pi. Just inside passes, just outside is a sensor fault.
+    c = CopBalanceController(params())
+    q = q_from_theta(MODEL.initial_theta())
+    assert c.step(0.001, q, [0.0] * 4, [999.0, 10, 10, 10], 0.0).status == OK
+    for F in ([1001.0, 10, 10, 10], [1e30, 10, 10, 10]):
+        assert c.step(0.001, q, [0.0] * 4, F, 0.0).status == INVALID_INPUT
+    assert c.step(0.001, q, [0.0, 0.0, 101.0, 0.0], [10.0] * 4, 0.0).status == INVALID_INPUT
+    assert c.step(0.001, [7.0] + q[1:], [0.0] * 4, [10.0] * 4, 0.0).status == INVALID_INPUT
+    assert c.step(0.001, q, [0.0] * 4, [10.0] * 3, 0.0).status == INVALID_INPUT
+    assert c.step(0.001, q, [0.0] * 4, [10.0] * 4, math.nan).status == INVALID_INPUT
+
+
+def test_restart_from_measured_effort_is_bumpless():
+    # A controller that applied tau_1 and then restarts fresh from (q, q_dot, tau_1): its first
+    # command must equal tau_1 up to one integration step K_f * error * dt and the ankle split.
+    # Derivation: restart_from sets K_f I = J^T tau + K_d phi_dot - K_p (phi_d - phi), so law (26)
+    # gives back J^T tau; with ankles off ('free') the hip split of eq. (35) is unique.
+    rng = np.random.default_rng(7)
+    theta = np.asarray(MODEL.initial_theta())
+    q = q_from_theta(theta + rng.normal(0.0, 0.01, 4) * [1, 0, 0, 1])
+    q_dot = list(rng.normal(0.0, 0.05, 4))
+    F = [12.0, 11.0, 13.0, 14.0]
+    first = CopBalanceController(params(ankle_mode='free'))
+    first.reset(0.004)
+    applied = first.step(0.001, q, q_dot, F, 0.01)
+    fresh = CopBalanceController(params(ankle_mode='free'))
+    fresh.restart_from(q, q_dot, applied.tau)
+    again = fresh.step(1e-12, q, q_dot, F, 0.01)   # dt ~ 0: no integration
+    np.testing.assert_allclose(again.tau, applied.tau, atol=1e-9)
+    assert fresh.integral == pytest.approx(0.004 + 0.001 * (0.01 - applied.P_cop), abs=1e-9)
+    # Bad measured effort (empty, NaN): integral 0, no exception.
+    assert fresh.restart_from(q, q_dot, []) == 0.0
+    assert fresh.restart_from(q, q_dot, [math.nan] * 4) == 0.0
+
+
 def test_low_load_damps_only_and_freezes_integral():
     # F_all = 4 N < 5 N: no integration; tau_phi = -K_d phi_dot = -10 * 0.2 = -2 N m.
     c = CopBalanceController(params(kd=10.0))

@@ -46,6 +46,9 @@ class ControllerParams:
     integral_limit: float = 0.05      # |int (P_d - P_CoP) dt| [m s]
     min_total_force: float = 5.0      # F_all below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d is clamped this far inside the support polygon [m]
+    max_corner_force: float = 1000.0  # a corner force beyond this is a sensor fault [N]
+    max_joint_speed: float = 100.0    # a joint speed beyond this is a sensor fault [rad/s]
+    max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
     x_f: float = 0.0969929            # ankle distance from the origin [m]
     l_f: float = 0.03                 # ankle to the side edge of the foot [m]
     L: float = 0.34                   # leg length [m]
@@ -55,7 +58,7 @@ class ControllerParams:
         problems = []
         for name in ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
                      'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
-                     'phi_desired'):
+                     'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 problems.append(f'{name} must be a finite number, got {value!r}')
@@ -174,8 +177,11 @@ class StepResult(NamedTuple):
 class CopBalanceController:
     """Stateful controller: holds the CoP-error integral of eq. (26).
 
-    ``step`` never returns a non-finite torque: invalid input yields zero effort and leaves the
-    integral untouched; a low total load yields damping only and no integration.
+    ``step`` never returns a non-finite torque: invalid input (non-finite, negative or
+    implausibly large values, dt <= 0) yields zero effort and leaves the integral untouched; a
+    low total load yields damping only and no integration. After a low-load episode the integral
+    is re-initialized from the state (:meth:`restart_from`) by the caller, so the torque does
+    not jump when the load returns.
     """
 
     def __init__(self, params: ControllerParams) -> None:
@@ -185,6 +191,32 @@ class CopBalanceController:
     def reset(self, integral: float = 0.0) -> None:
         """Reset the integral state [m s]."""
         self.integral = float(integral)
+
+    def restart_from(self, q: Sequence[float], q_dot: Sequence[float],
+                     tau_measured: Sequence[float]) -> float:
+        """Bumpless (re)start: choose the integral so that law (26) reproduces the generalized
+        force the joints apply now, tau_phi = J(theta)^T tau (eq. 34), i.e.
+        K_f I = tau_phi + K_d phi_dot - K_p (phi_d - phi), capped at integral_limit.
+
+        q, q_dot, tau_measured in /joint_states convention [rad, rad/s, N m]. Non-finite input
+        or K_f = 0 leaves the integral at 0. Returns the new integral [m s].
+        """
+        p = self.params
+        s, o = p.joint_sign, p.joint_offset
+        try:
+            theta = [s[i] * q[i] + o[i] for i in range(4)]
+            phi = 0.5 * (theta[0] - theta[3])
+            phi_dot = 0.5 * (s[0] * q_dot[0] - s[3] * q_dot[3])
+            J = jacobian(theta, p.L, p.l_B)
+            tau_phi = sum(J[i] * s[i] * tau_measured[i] for i in range(4))
+            value = (tau_phi + p.kd * phi_dot - p.kp * (p.phi_desired - phi)) / p.kf
+        except (TypeError, ValueError, IndexError, ZeroDivisionError):
+            value = math.nan
+        if not math.isfinite(value):
+            value = 0.0
+        lim = p.integral_limit
+        self.integral = lim if value > lim else (-lim if value < -lim else value)
+        return self.integral
 
     def set_params(self, params: ControllerParams) -> None:
         """Swap parameters between steps, bumplessly: when K_f changes the integral is rescaled
@@ -213,8 +245,12 @@ class CopBalanceController:
             # One sum is non-finite iff any term is NaN/inf (or so huge that it overflows,
             # which is a bad input too): a cheaper test than 14 isfinite calls.
             total = dt + P_d + q0 + q1 + q2 + q3 + w0 + w1 + w2 + w3 + F_RO + F_RI + F_LI + F_LO
-            valid = math.isfinite(total) and dt > 0.0 and F_RO >= 0.0 and F_RI >= 0.0 \
-                and F_LI >= 0.0 and F_LO >= 0.0
+            f, v, a = p.max_corner_force, p.max_joint_speed, p.max_joint_angle
+            valid = math.isfinite(total) and dt > 0.0 \
+                and 0.0 <= F_RO <= f and 0.0 <= F_RI <= f and 0.0 <= F_LI <= f \
+                and 0.0 <= F_LO <= f and -v <= w0 <= v and -v <= w1 <= v and -v <= w2 <= v \
+                and -v <= w3 <= v and -a <= q0 <= a and -a <= q1 <= a and -a <= q2 <= a \
+                and -a <= q3 <= a
         except (TypeError, ValueError):  # wrong lengths or not numbers
             valid = False
         if not valid:
