@@ -140,7 +140,10 @@ def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):
     missing = ('right_ankle', 'right_hip', 'left_hip', 'left_knee')
     h.sample(2_000_000, q=Q0, names=missing)
     spin_for(ros, 0.3)
-    assert len(h.commands) == 1
+    # The sample is never computed; after sensor_timeout (0.1 s) without a complete sample the
+    # node enters safe mode and sends one zero command.
+    assert node.samples == 1 and node.rejected['joint_names'] == 1
+    assert h.commands[1:] == [[0.0] * 4] and node.safe_commands == 1
 
 
 def test_non_finite_sample_gives_zero_effort(controller, ros):

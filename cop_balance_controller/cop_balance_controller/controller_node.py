@@ -4,23 +4,44 @@ Subscribes /joint_states (matched by joint name) and the four /foot_forces/* wre
 once per complete same-stamp sample set, and publishes the effort command, the measured CoP and
 the generalized state (phi, phi_dot, tau_phi, integral). Outputs carry the stamp of the sample
 they were computed from.
+
+Faults and their reactions (each logged once when it starts and once when it ends, and reported
+on /diagnostics with its level and reason):
+
+* bad sample (non-finite, negative or implausible value, missing or duplicate joint, arrays of
+  mismatched length, stale or jumping stamp): rejected; a sample whose values are bad is answered
+  with zero effort (ERROR), one that cannot be assembled gets no command;
+* total vertical force below ``min_total_force``: damping only, integral frozen (WARN); when the
+  load returns the integral restarts from the state, so the torque does not jump;
+* no complete sample for ``sensor_timeout`` of node time (ROS time: the sim clock with
+  use_sim_time): SAFE MODE - one zero-effort command, ERROR naming the silent streams; the first
+  sample after it restarts bumplessly. If the sim clock stops too (lockstep sim waiting, paused),
+  nothing is commanded and a WARN says so;
+* desired CoP outside the support polygon less ``cop_margin``: clamped (WARN);
+* effort limits cutting the torques: integral held (conditional integration), WARN.
+
+Every (re)start - the first sample, after low load, after safe mode, after a driver time-base
+change - initializes the integral from the measured joint efforts (core.restart_from).
 """
 
 import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
                                  NODE_CONTROLLER, STATE_JOINT_DESIRED, STATE_JOINT_INTEGRAL,
                                  STATE_JOINT_PHI,
                                  TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
-                                 TOPIC_COP_MEASURED, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES,
-                                 WORLD_FRAME)
+                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
+                                 TOPIC_JOINT_STATES, WORLD_FRAME)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -59,10 +80,24 @@ PARAMS = (
               'accept gains whose linearized closed loop is unstable (experiments only)'),
     ParamSpec('nominal_rate_hz', 1000.0, 'expected sample rate (dt of the first sample)', 'Hz',
               (1.0, 100000.0), read_only=True),
+    ParamSpec('max_corner_force', 1000.0, 'a corner force beyond this is a sensor fault', 'N',
+              (1.0, 1.0e6)),
+    ParamSpec('max_joint_speed', 100.0, 'a joint speed beyond this is a sensor fault', 'rad/s',
+              (0.1, 1.0e4)),
+    ParamSpec('max_joint_angle', 6.2832, 'a |joint angle| beyond this is a sensor fault', 'rad',
+              (0.1, 100.0)),
+    ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
+              (0.005, 60.0)),
+    ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
+              '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
+    ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
+              's', (0.05, 60.0), read_only=True),
+    ParamSpec('episode_hold', 0.5, 'a condition counts as ended after this long without it '
+              '(one log line per episode, not per sample)', 's', (0.0, 60.0)),
 )
 CORE_FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin', 'hip_effort_limit',
                'ankle_effort_limit', 'integral_limit', 'min_total_force', 'cop_margin', 'x_f',
-               'l_f', 'L', 'l_B')
+               'l_f', 'L', 'l_B', 'max_corner_force', 'max_joint_speed', 'max_joint_angle')
 
 
 def core_params(values) -> ControllerParams:
@@ -85,6 +120,48 @@ def stability_report(values, phi: float):
             'max_real': float(worst.real), 'det': controllability_determinant(lin)}
 
 
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR'}
+
+
+class Episodes:
+    """Conditions that start and end: logged once at each edge, reported with a level.
+
+    A condition starts at once and ends only after ``hold`` s (node time) without it, so a
+    condition that flickers from sample to sample is one episode, one log line.
+    """
+
+    def __init__(self, logger) -> None:
+        self.logger = logger
+        self.active = {}        # key -> (level, text)
+        self.last_seen = {}     # key -> time [s]
+        self.count = {}         # key -> number of episodes
+        self.changed = False
+
+    def update(self, key: str, present: bool, now: float, hold: float, level: int = 1,
+               text: str = '') -> None:
+        if present:
+            self.last_seen[key] = now
+            if key not in self.active:
+                self.active[key] = (level, text)
+                self.count[key] = self.count.get(key, 0) + 1
+                (self.logger.error if level >= 2 else self.logger.warning)(text)
+                self.changed = True
+        elif key in self.active and now - self.last_seen.get(key, now) >= hold:
+            del self.active[key]
+            self.logger.info(f'recovered: {key}')
+            self.changed = True
+
+    def end(self, key: str) -> None:
+        """End a condition at once (its cause is known to be gone)."""
+        if key in self.active:
+            del self.active[key]
+            self.logger.info(f'recovered: {key}')
+            self.changed = True
+
+    def level(self) -> int:
+        return max((lv for lv, _ in self.active.values()), default=0)
+
+
 class ControllerNode(Node):
 
     def __init__(self) -> None:
@@ -93,19 +170,36 @@ class ControllerNode(Node):
         self._phi_now = 0.0
         self._allow_unstable = False
         self.table = ParameterTable(self, PARAMS, self._apply)
+        v = self.table.values
         self.controller = CopBalanceController(self._params)
-        self.nominal_dt = 1.0 / self.table.values['nominal_rate_hz']
-        self.assembler = SampleAssembler(1 + len(CORNER_NAMES))
+        self.nominal_dt = 1.0 / v['nominal_rate_hz']
+        self.assembler = SampleAssembler(1 + len(CORNER_NAMES),
+                                         max_jump_ns=int(v['max_stamp_jump'] * 1e9))
         self.P_d = None
         self._last_stamp = None
         self._name_order = None
         self._index = None
         self.samples = 0
         self.latencies = []
-        self._episodes = {}
+        self.episodes = Episodes(self.get_logger())
+        # Rejected inputs by kind, commands by kind: the numbers /diagnostics reports.
+        self.rejected = {'invalid_values': 0, 'joint_names': 0, 'array_lengths': 0,
+                         'desired_invalid': 0}
+        self.safe_commands = 0
+        self.nonfinite_commands = 0
+        self.restarts = 0
+        self._need_restart = True        # the first sample starts from the measured effort
+        self._time_bases = 0
+        self._safe = False
+        self._clock = self.get_clock()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._sample_ros = None           # node time of the last complete sample [ns]
+        self._sample_wall = None          # steady time of the last complete sample [s]
+        self._arrival = [None] * (1 + len(CORNER_NAMES))  # steady time of each stream's last
         self.pub_cmd = self.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
         self.pub_cop = self.create_publisher(PointStamped, TOPIC_COP_MEASURED, STATUS_QOS)
         self.pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE, STATUS_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
         self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS)
         for k, corner in enumerate(CORNER_NAMES):
             self.create_subscription(WrenchStamped, TOPIC_FOOT_FORCES[corner],
@@ -116,6 +210,8 @@ class ControllerNode(Node):
         self._cop.header.frame_id = WORLD_FRAME
         self._state = JointState()
         self._state.name = [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED]
+        self._diag_due = 0.0
+        self.create_timer(0.02, self._watchdog, clock=self._steady)
 
     def _apply(self, values) -> None:
         params = core_params(values)
@@ -138,23 +234,103 @@ class ControllerNode(Node):
         if self.controller is not None:
             self.controller.set_params(params)
 
-    def _episode(self, key: str, active: bool, text: str) -> None:
-        """Log a condition once when it starts and once when it ends."""
-        was = self._episodes.get(key, False)
-        if active and not was:
-            self.get_logger().warning(text)
-        elif was and not active:
-            self.get_logger().info(f'recovered: {key}')
-        self._episodes[key] = active
+    # -- episodes and diagnostics --------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self._clock.now().nanoseconds * 1e-9
 
-    def _on_desired(self, msg: PointStamped) -> None:
-        if math.isfinite(msg.point.x):
-            self.P_d = msg.point.x
-            self._episode('desired_invalid', False, '')
+    def _flag(self, key: str, present: bool, level: int = 1, text: str = '',
+              now: float = None) -> None:
+        if present or key in self.episodes.active:
+            self.episodes.update(key, present, self._now_s() if now is None else now,
+                                 self.table.values['episode_hold'], level, text)
+
+    def _watchdog(self) -> None:
+        """Steady 50 Hz: sensor timeout / safe mode, episode ends, /diagnostics."""
+        v = self.table.values
+        wall = time.monotonic()
+        now = self._now_s()
+        timeout = v['sensor_timeout']
+        if self._sample_wall is not None:
+            silent_ros = now - self._sample_ros * 1e-9
+            silent_wall = wall - self._sample_wall
+            if silent_ros > timeout:
+                if not self._safe:
+                    self._enter_safe_mode(silent_ros, wall)
+                self.episodes.end('clock_stopped')
+            elif silent_wall > timeout and not self._safe:
+                self._flag('clock_stopped', True, 1,
+                           f'no sensor sample for {silent_wall:.2f} s while the node clock '
+                           'stands still too (simulation paused or a lockstep sim waiting): '
+                           'nothing commanded', now)
+            else:
+                self.episodes.end('clock_stopped')
+        for key in [k for k in self.episodes.active if k not in ('sensor_timeout',
+                                                                  'clock_stopped')]:
+            self.episodes.update(key, False, now, v['episode_hold'])
+        if self.episodes.changed or wall >= self._diag_due:
+            self._publish_diagnostics(wall)
+
+    def _enter_safe_mode(self, silent: float, wall: float) -> None:
+        timeout = self.table.values['sensor_timeout']
+        names = ['joint_states'] + list(CORNER_NAMES)
+        quiet = [n for n, t in zip(names, self._arrival) if t is None or wall - t > timeout]
+        why = (f'streams silent: {", ".join(quiet)}' if quiet
+               else 'messages arrive but no complete valid sample')
+        self._safe = True
+        self._need_restart = True
+        self._cmd.data = [0.0, 0.0, 0.0, 0.0]
+        self.pub_cmd.publish(self._cmd)
+        self.safe_commands += 1
+        self._flag('sensor_timeout', True, 2,
+                   f'SAFE MODE: no complete sensor sample for {silent:.3f} s ({why}); '
+                   'commanded zero effort', self._now_s())
+
+    def _publish_diagnostics(self, wall: float) -> None:
+        ep = self.episodes
+        ep.changed = False
+        self._diag_due = wall + self.table.values['diagnostics_period']
+        level = ep.level()
+        st = DiagnosticStatus()
+        st.name = f'{NODE_CONTROLLER}: balance'
+        st.hardware_id = 'cop_balance'
+        st.level = bytes([level])
+        if ep.active:
+            st.message = '; '.join(f'{k}: {t}' for k, (lv, t) in sorted(ep.active.items()))
+        elif self._sample_wall is None:
+            st.message = 'waiting for the first complete sensor sample'
         else:
-            self._episode('desired_invalid', True, 'ignoring non-finite desired CoP')
+            st.message = 'balancing'
+        a = self.assembler
+        values = {'samples': self.samples, 'safe_mode': self._safe,
+                  'safe_commands': self.safe_commands,
+                  'nonfinite_commands': self.nonfinite_commands,
+                  'bumpless_restarts': self.restarts,
+                  'rejected_stale_stamps': a.rejected_stale,
+                  'rejected_stamp_jumps': a.rejected_jump,
+                  'time_base_changes': a.time_base_changes,
+                  'dropped_incomplete': a.dropped_incomplete,
+                  'integral_m_s': f'{self.controller.integral:.6g}',
+                  **{f'rejected_{k}': n for k, n in self.rejected.items()},
+                  **{f'episodes_{k}': n for k, n in sorted(ep.count.items())}}
+        st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self._clock.now().to_msg()
+        msg.status = [st]
+        self.pub_diag.publish(msg)
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_desired(self, msg: PointStamped) -> None:
+        x = msg.point.x
+        if math.isfinite(x):
+            self.P_d = x
+            self._flag('desired_invalid', False)
+        else:
+            self.rejected['desired_invalid'] += 1
+            self._flag('desired_invalid', True, 1, f'ignoring non-finite desired CoP {x}; '
+                       f'keeping {self.P_d}')
 
     def _on_joints(self, msg: JointState) -> None:
+        self._arrival[0] = time.monotonic()
         names = tuple(msg.name)
         if names != self._name_order:
             try:
@@ -162,25 +338,30 @@ class ControllerNode(Node):
                     raise ValueError('duplicate joint names')
                 index = tuple(names.index(j) for j in JOINT_NAMES)
             except ValueError as exc:
-                self._episode('joint_names', True,
-                              f'rejecting joint states: need joints {JOINT_NAMES}, got {names} '
-                              f'({exc})')
+                self.rejected['joint_names'] += 1
+                self._flag('joint_names', True, 2,
+                           f'rejecting joint states: need joints {JOINT_NAMES}, got {names} '
+                           f'({exc})')
                 return
             self._name_order, self._index = names, index
-            self._episode('joint_names', False, '')
+            self._flag('joint_names', False)
         n = len(names)
-        if len(msg.position) != n or len(msg.velocity) != n:
-            self._episode('joint_lengths', True, 'rejecting joint states: position/velocity '
-                          'arrays do not match the names')
+        eff = msg.effort
+        if len(msg.position) != n or len(msg.velocity) != n or len(eff) not in (0, n):
+            self.rejected['array_lengths'] += 1
+            self._flag('array_lengths', True, 2,
+                       f'rejecting joint states: {n} names but {len(msg.position)} positions, '
+                       f'{len(msg.velocity)} velocities, {len(eff)} efforts')
             return
-        self._episode('joint_lengths', False, '')
         pos, vel = msg.position, msg.velocity
         i = self._index
         value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
-                 (vel[i[0]], vel[i[1]], vel[i[2]], vel[i[3]]))
+                 (vel[i[0]], vel[i[1]], vel[i[2]], vel[i[3]]),
+                 (eff[i[0]], eff[i[1]], eff[i[2]], eff[i[3]]) if len(eff) else ())
         self._add(stamp_to_ns(msg.header.stamp), 0, value)
 
     def _on_wrench(self, k: int, msg: WrenchStamped) -> None:
+        self._arrival[1 + k] = time.monotonic()
         self._add(stamp_to_ns(msg.header.stamp), 1 + k, msg.wrench.force.z)
 
     def _add(self, stamp: int, source: int, value) -> None:
@@ -194,10 +375,11 @@ class ControllerNode(Node):
                 raise
             # SIGINT/SIGTERM shut the context down while this sample was in flight.
 
+    # -- the control step ------------------------------------------------------------------
     def _compute(self, done) -> None:
         t0 = time.perf_counter()
         stamp, values = done
-        (q, q_dot) = values[0]
+        (q, q_dot, tau_meas) = values[0]
         F = values[1:]
         dt = self.nominal_dt
         if self._last_stamp is not None:
@@ -205,23 +387,28 @@ class ControllerNode(Node):
             if 0.0 < gap <= 0.1:
                 dt = gap
         self._last_stamp = stamp
+        if self.assembler.time_base_changes != self._time_bases:
+            self._time_bases = self.assembler.time_base_changes
+            self._need_restart = True
         P_d = self.P_d
+        ctrl = self.controller
         if P_d is None:  # no desired CoP yet: hold the present CoP (no integration)
             F_all = sum(F)
             p = self._params
             P_d = (((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
                    if F_all > p.min_total_force else 0.0)
-        r = self.controller.step(dt, q, q_dot, F, P_d)
-        if r.phi == r.phi:  # not NaN
-            self._phi_now = r.phi
-        self._episode('invalid_input', r.status == INVALID_INPUT,
-                      'invalid sensor sample (non-finite, negative force or bad dt): '
-                      'commanding zero effort')
-        self._episode('low_load', r.status == LOW_LOAD,
-                      f'total vertical force {r.F_all:.2f} N below min_total_force: CoP '
-                      'undefined, damping only')
+        if self._need_restart:
+            ctrl.restart_from(q, q_dot, tau_meas)
+        r = ctrl.step(dt, q, q_dot, F, P_d)
+        if self._need_restart and r.status != INVALID_INPUT:
+            self._need_restart = False
+            self.restarts += 1
+        tau = r.tau
+        if not math.isfinite(tau[0] + tau[1] + tau[2] + tau[3]):  # never sent: the core's
+            self.nonfinite_commands += 1                           # promise, checked anyway
+            tau = (0.0, 0.0, 0.0, 0.0)
         cmd = self._cmd
-        cmd.data = list(r.tau)
+        cmd.data = list(tau)
         self.pub_cmd.publish(cmd)
         self.latencies.append(time.perf_counter() - t0)
         if len(self.latencies) > 200000:
@@ -241,6 +428,43 @@ class ControllerNode(Node):
         st.effort = [r.tau_phi, self._params.kf * r.integral, 0.0]
         self.pub_state.publish(st)
         self.samples += 1
+        self._after_step(r, P_d)
+
+    def _after_step(self, r, P_d_requested: float) -> None:
+        """Bookkeeping off the latency path: timing, episodes."""
+        now_ns = self._clock.now().nanoseconds
+        self._sample_ros, self._sample_wall = now_ns, time.monotonic()
+        now = now_ns * 1e-9
+        if r.phi == r.phi:  # not NaN
+            self._phi_now = r.phi
+        if self._safe:
+            self._safe = False
+            self.episodes.end('sensor_timeout')
+        invalid = r.status == INVALID_INPUT
+        if invalid:
+            self.rejected['invalid_values'] += 1
+        self._flag('invalid_input', invalid, 2,
+                   'invalid sensor sample (non-finite, negative or implausible value, or bad '
+                   'dt): commanding zero effort', now)
+        low = r.status == LOW_LOAD
+        if low:
+            self._need_restart = True
+        self._flag('low_load', low, 1,
+                   f'total vertical force {r.F_all:.2f} N below min_total_force: CoP '
+                   'undefined, damping only, integral frozen', now)
+        clamped = not invalid and P_d_requested != r.P_d
+        self._flag('desired_clamped', clamped, 1,
+                   f'desired CoP {P_d_requested:+.4f} m outside the support polygon: clamped '
+                   f'to {r.P_d:+.4f} m', now)
+        self._flag('effort_saturated', r.clipped, 1,
+                   'effort limits cut the joint torques: integral held (anti-windup)', now)
+        a = self.assembler
+        self._flag('stamps', a.rejected_jump + a.rejected_stale > self._stamp_rejects, 1,
+                   f'rejected samples with stale or jumping stamps (stale '
+                   f'{a.rejected_stale}, jumps {a.rejected_jump})', now)
+        self._stamp_rejects = a.rejected_jump + a.rejected_stale
+
+    _stamp_rejects = 0
 
 
 def _summary(node: ControllerNode) -> None:

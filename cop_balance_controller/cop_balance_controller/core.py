@@ -172,6 +172,7 @@ class StepResult(NamedTuple):
     integral: float     # int (P_d - P_CoP) dt [m s]
     status: str         # OK, LOW_LOAD or INVALID_INPUT
     saturated: bool     # an effort or ankle limit was active
+    clipped: bool = False  # an effort limit cut the torques (the integral was held)
 
 
 class CopBalanceController:
@@ -285,7 +286,7 @@ class CopBalanceController:
             # and the error would drive them further.
             candidate = self.integral
         self.integral = candidate
-        return self._finish(tau_t, P_cop, P_d, F_all, phi, phi_dot, OK, saturated, J)
+        return self._finish(tau_t, P_cop, P_d, F_all, phi, phi_dot, OK, saturated, J, clipped)
 
     def _clip(self, tau_t):
         p = self.params
@@ -294,9 +295,10 @@ class CopBalanceController:
                min(max(tau_t[2], -h), h), min(max(tau_t[3], -a), a))
         return out, out != tuple(tau_t)
 
-    def _finish(self, tau_t, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J):
+    def _finish(self, tau_t, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J,
+                clipped=False):
         s = self.params.joint_sign
         tau_phi = J[0] * tau_t[0] + J[1] * tau_t[1] + J[2] * tau_t[2] + J[3] * tau_t[3]
         tau_q = (s[0] * tau_t[0], s[1] * tau_t[1], s[2] * tau_t[2], s[3] * tau_t[3])
         return StepResult(tau_q, P_cop, P_d, F_all, phi, phi_dot, tau_phi, self.integral, status,
-                          saturated)
+                          saturated, clipped)

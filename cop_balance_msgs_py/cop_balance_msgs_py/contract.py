@@ -17,7 +17,8 @@ import math
 __all__ = [
     'NODE_SIM', 'NODE_CONTROLLER', 'NODE_TRAJECTORY', 'NODE_RECORDER', 'NODE_NAMES',
     'TOPIC_JOINT_STATES', 'TOPIC_FOOT_FORCES', 'TOPIC_COMMANDS', 'TOPIC_COP_DESIRED',
-    'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_TYPES',
+    'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_DIAGNOSTICS',
+    'TOPIC_TYPES',
     'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
     'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
     'STATE_JOINT_DESIRED',
@@ -48,6 +49,8 @@ TOPIC_COP_DESIRED = '/cop/desired'
 TOPIC_COP_MEASURED = '/cop/measured'
 TOPIC_CONTROLLER_STATE = '/cop_balance_controller/state'
 TOPIC_CLOCK = '/clock'
+#: diagnostic_msgs/DiagnosticArray of the nodes (faults, safe modes, counts), as on any ROS robot.
+TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: Names of the joints in the controller's state message (sensor_msgs/JointState):
 #: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
@@ -69,6 +72,7 @@ TOPIC_TYPES = {
     TOPIC_COP_MEASURED: 'geometry_msgs/msg/PointStamped',
     TOPIC_CONTROLLER_STATE: 'sensor_msgs/msg/JointState',
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
+    TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
 #: The five streams of one sensor sample; all carry the same header.stamp.

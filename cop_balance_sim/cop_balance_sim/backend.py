@@ -76,6 +76,10 @@ class SimBackend(abc.ABC):
     def close(self) -> None:
         """Release the simulator."""
 
+    @abc.abstractmethod
+    def effort_limits(self) -> Tuple[float, float, float, float]:
+        """|effort| limits [N m] in JOINTS order; step() clamps efforts to them."""
+
 
 class PybulletBackend(SimBackend):
     """Torque-controlled pybullet model of the biped (DIRECT mode unless ``gui``)."""
@@ -139,6 +143,12 @@ class PybulletBackend(SimBackend):
         self._effort = (0.0, 0.0, 0.0, 0.0)
         self._t = 0.0
         return self.observe()
+
+    def effort_limits(self) -> Tuple[float, float, float, float]:
+        """|effort| limits [N m] in JOINTS order; step() clamps to them."""
+        cfg = self.config
+        return (cfg.effort_limit_ankle, cfg.effort_limit_hip, cfg.effort_limit_hip,
+                cfg.effort_limit_ankle)
 
     def step(self, tau: Sequence[float]) -> Observation:
         """Apply joint efforts tau [N m] (JOINTS order) for one physics step and observe."""

@@ -7,7 +7,13 @@ applies /effort_controller/commands. Two timing modes:
   as the loop allows and deterministic. The first sample goes out once the command publisher and
   ``min_subscribers`` subscribers of every sensor topic and ``min_clock_subscribers`` of /clock
   are matched (no sleeping and hoping).
-* ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware.
+* ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware,
+  but only for ``command_timeout``: after that without a command (controller dead) the watchdog
+  applies zero effort until commands return. In lockstep a missing command stops the clock; the
+  node says so every ``wait_log_period``.
+
+Commands of the wrong length or with non-finite values are refused; efforts beyond the URDF
+limits are clamped. Both are logged once per episode (and counted).
 
 The sim is the clock source: it stamps with its own simulation time and does not use /clock.
 """
@@ -54,6 +60,10 @@ PARAMS = (
               (0.0, 1.0e6)),
     ParamSpec('min_subscribers', 1, 'lockstep: subscribers each sensor topic needs before the '
               'first sample', '', (0, 100), read_only=True),
+    ParamSpec('command_timeout', 0.1, 'realtime: hold the last command this long, then apply '
+              'zero effort (watchdog)', 's', (0.001, 60.0)),
+    ParamSpec('wait_log_period', 5.0, 'lockstep: log a waiting message after this long without '
+              'a command, and again every period', 's', (0.1, 3600.0)),
     ParamSpec('min_clock_subscribers', 0, 'lockstep: subscribers /clock needs before the first '
               'sample (the sim-time nodes: a trajectory that misses the first ticks would start '
               'its schedule late)', '', (0, 100), read_only=True),
@@ -97,7 +107,14 @@ class SimNode(Node):
         # command (controller + transport).
         self.physics_time = self.publish_time = self.wait_time = 0.0
         self._t_published = None
+        self.clamped = 0
+        self._clamping = False
+        self._cmd_wall = None          # steady time of the last accepted command
+        self._watchdog_on = False
+        self.watchdog_steps = 0
+        self._waiting_logged = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.5, self._wait_check, clock=steady)
         if v['mode'] == 'lockstep':
             self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         else:
@@ -137,8 +154,24 @@ class SimNode(Node):
                     f'the order {JOINTS}, got {list(data)}')
             return
         cmd = tuple(data)
+        lim = self.backend.effort_limits()
+        beyond = any(abs(x) > m for x, m in zip(cmd, lim))
+        if beyond:
+            self.clamped += 1
+            if not self._clamping:
+                self.get_logger().warning(
+                    f'clamping commands to the effort limits {lim} N m (first: {list(cmd)})')
+        elif self._clamping:
+            self.get_logger().info(f'commands within the effort limits again ({self.clamped} '
+                                   'clamped so far)')
+        self._clamping = beyond
+        self._cmd_wall = time.monotonic()
+        self._waiting_logged = 0.0
         if self.table.values['mode'] == 'realtime':
             self._last_cmd = cmd
+            if self._watchdog_on:
+                self._watchdog_on = False
+                self.get_logger().info('commands resumed: watchdog released')
             return
         if not self.awaiting_command:
             if not self.finished:
@@ -151,8 +184,32 @@ class SimNode(Node):
 
     # -- realtime -------------------------------------------------------------------------
     def _realtime_tick(self) -> None:
-        if not self.finished:
-            self._advance(self._last_cmd)
+        if self.finished:
+            return
+        cmd = self._last_cmd
+        if self._cmd_wall is not None and \
+                time.monotonic() - self._cmd_wall > self.table.values['command_timeout']:
+            if not self._watchdog_on:
+                self._watchdog_on = True
+                self.get_logger().error(
+                    f'watchdog: no command for {time.monotonic() - self._cmd_wall:.3f} s '
+                    f'(command_timeout {self.table.values["command_timeout"]} s): applying '
+                    'zero effort')
+            cmd = (0.0, 0.0, 0.0, 0.0)
+            self.watchdog_steps += 1
+        self._advance(cmd)
+
+    def _wait_check(self) -> None:
+        """Lockstep: say so when the loop stands still waiting for the controller."""
+        if not self.awaiting_command or self.finished or self._t_published is None:
+            return
+        waited = time.perf_counter() - self._t_published
+        period = self.table.values['wait_log_period']
+        if waited >= self._waiting_logged + period:
+            self._waiting_logged = waited
+            self.get_logger().warning(
+                f'lockstep: waiting {waited:.1f} s for a command at t = {self.obs.t:.3f} s '
+                f'(is the controller running?); sim time stands still')
 
     # -- common -----------------------------------------------------------------------------
     def _advance(self, cmd) -> None:
@@ -199,8 +256,9 @@ class SimNode(Node):
 def _close(node: SimNode) -> None:
     n = max(node.steps, 1)
     node.get_logger().info(
-        f'{node.steps} steps, {node.refused} commands refused, {node.extra_commands} extra '
-        f'commands ignored; per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
+        f'{node.steps} steps, {node.refused} commands refused, {node.clamped} clamped, '
+        f'{node.extra_commands} extra commands ignored, {node.watchdog_steps} watchdog steps; '
+        f'per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
         f'{node.publish_time / n * 1e6:.0f} us, wait for command '
         f'{node.wait_time / n * 1e6:.0f} us')
     node.backend.close()
