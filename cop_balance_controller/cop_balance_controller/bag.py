@@ -68,6 +68,21 @@ class BagWriter:
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
         self._writer.write(self._connections[topic], int(log_time_ns), data)
         self.counts[topic] += 1
+        self.pending += 1
+
+    pending = 0  # messages written since the last flush
+
+    def flush(self) -> None:
+        """Close the open chunk and push it to the disk, so a crash (SIGKILL, power loss)
+        loses at most what came after this call. ``cop-balance bag recover`` makes a bag
+        whose writer died readable again. (rosbags' MCAP storage would otherwise keep 1 MiB,
+        about 0.5 s of the 1 kHz graph, in memory.)"""
+        storage = getattr(self._writer, 'storage', None)
+        if storage is None or not self.pending:
+            return
+        storage.close_chunk()
+        storage.bio.flush()
+        self.pending = 0
 
     def close(self) -> None:
         self._writer.close()
@@ -166,3 +181,77 @@ def read_decoded(path, topics: Optional[Sequence[str]] = None
             raise BagError(f'{path}: cannot decode a {msgtype} message on {topic}: {exc}') \
                 from None
     return out
+
+
+def recover_bag(path) -> Dict:
+    """Rebuild a bag whose writer died (SIGKILL, power loss, full disk): read every complete
+    record of its MCAP file (schemas, channels, messages of each complete chunk; a chunk cut
+    off mid-write is lost), write a new MCAP with summary and a fresh metadata.yaml, and keep
+    the original next to it as ``<name>.mcap.unrecovered``. Returns counts; raises BagError."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2.metadata import parse_qos
+    import shutil
+
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f'{path}: no such bag directory')
+    files = sorted(path.glob('*.mcap'))
+    if len(files) != 1:
+        raise BagError(f'{path}: expected one .mcap file, found {len(files)}')
+    src = files[0]
+    schemas, channels, messages = {}, {}, []
+    truncated = None
+    try:
+        with open(src, 'rb') as f:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append((record.channel_id, record.log_time, record.data))
+    except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # the cut-off end
+        truncated = f'{type(exc).__name__}: {exc}'
+    if not channels:
+        raise BagError(f'{src}: no readable channel records: nothing to recover')
+    tmp_root = path.parent / f'.{path.name}.recover'
+    if tmp_root.exists():
+        shutil.rmtree(tmp_root)
+    tmp_root.mkdir()
+    tmp = tmp_root / path.name
+    writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    writer.open()
+    ts = typestore()
+    conns, skipped = {}, {}
+    for cid, ch in channels.items():
+        msgtype = schemas[ch.schema_id].name if ch.schema_id in schemas else ''
+        if msgtype not in ts.types:
+            skipped[ch.topic] = msgtype
+            continue
+        qos = ch.metadata.get('offered_qos_profiles', '')
+        try:
+            offered = parse_qos(qos) if qos else []
+        except Exception:
+            offered = []
+        conns[cid] = writer.add_connection(ch.topic, msgtype, typestore=ts,
+                                           serialization_format=ch.message_encoding,
+                                           offered_qos_profiles=offered)
+    counts: Dict[str, int] = {}
+    for cid, t, data in messages:
+        if cid in conns:
+            writer.write(conns[cid], t, data)
+            topic = channels[cid].topic
+            counts[topic] = counts.get(topic, 0) + 1
+    writer.close()
+    old_meta = path / 'metadata.yaml'
+    if old_meta.exists():
+        old_meta.rename(path / 'metadata.yaml.unrecovered')
+    src.rename(src.with_name(src.name + '.unrecovered'))
+    for f in tmp.iterdir():
+        f.rename(path / f.name)
+    shutil.rmtree(tmp_root)
+    return {'messages': sum(counts.values()), 'counts': counts, 'skipped': skipped,
+            'truncated': truncated, 'end_ns': max((t for _, t, _ in messages), default=0)}

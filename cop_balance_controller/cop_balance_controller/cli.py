@@ -255,6 +255,19 @@ def cmd_check_driver(args) -> int:
     return 0 if all(c[1] for c in checks) else 1
 
 
+def cmd_bag_recover(args) -> int:
+    from cop_balance_controller.bag import recover_bag
+    r = recover_bag(args.bag)
+    print(f"recovered {args.bag}: {r['messages']} messages on {len(r['counts'])} topics, up to "
+          f"t = {r['end_ns'] * 1e-9:.3f} s; the original is kept as *.mcap.unrecovered")
+    if r['truncated']:
+        print(f"  the original ended in a cut-off record ({r['truncated']}); data after the "
+              'last complete chunk is lost')
+    for topic, msgtype in r['skipped'].items():
+        print(f'  not recovered: {topic} ({msgtype or "no schema"}: unknown message type)')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -316,6 +329,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help='parameters of the recorded run, layered over the defaults')
     rc.add_argument('--tolerance', type=float, default=1e-9, help='[N m]')
     rc.set_defaults(func=cmd_replay_check)
+    bag = sub.add_parser('bag', help='bag maintenance')
+    bag_sub = bag.add_subparsers(dest='bag_command', required=True)
+    rec = bag_sub.add_parser('recover', help='rebuild metadata.yaml and the MCAP summary of a '
+                             'bag whose recorder was killed')
+    rec.add_argument('bag')
+    rec.set_defaults(func=cmd_bag_recover)
     return parser
 
 

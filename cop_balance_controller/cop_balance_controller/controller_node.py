@@ -47,7 +47,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.core import (ANKLE_MODES, CopBalanceController, ControllerParams,
-                                         INVALID_INPUT, LOW_LOAD)
+                                         INVALID_INPUT, LOW_LOAD, OK)
 from cop_balance_controller.model import (BipedModel, closed_loop_poles,
                                           controllability_determinant, linearize)
 from cop_balance_controller.sampling import SampleAssembler
@@ -144,7 +144,11 @@ class Episodes:
             if key not in self.active:
                 self.active[key] = (level, text)
                 self.count[key] = self.count.get(key, 0) + 1
-                (self.logger.error if level >= 2 else self.logger.warning)(text)
+                # Two call sites: rclpy refuses one call site logging at two severities.
+                if level >= 2:
+                    self.logger.error(text)
+                else:
+                    self.logger.warning(text)
                 self.changed = True
         elif key in self.active and now - self.last_seen.get(key, now) >= hold:
             del self.active[key]
@@ -397,10 +401,13 @@ class ControllerNode(Node):
             p = self._params
             P_d = (((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
                    if F_all > p.min_total_force else 0.0)
-        if self._need_restart:
+        # (Re)start bumplessly once the robot stands loaded again (the integral stays frozen
+        # through a low-load episode).
+        restart = self._need_restart and F[0] + F[1] + F[2] + F[3] >= self._params.min_total_force
+        if restart:
             ctrl.restart_from(q, q_dot, tau_meas)
         r = ctrl.step(dt, q, q_dot, F, P_d)
-        if self._need_restart and r.status != INVALID_INPUT:
+        if restart and r.status == OK:
             self._need_restart = False
             self.restarts += 1
         tau = r.tau

@@ -5,18 +5,27 @@ executor never waits on compression or disk. The contract topics are subscribed 
 nothing from the first sample on is missed; other topics are discovered periodically. Log times
 are the node clock (simulation time with use_sim_time). SIGINT/SIGTERM drain the queue and close
 the bag (metadata.yaml is written on close).
+
+Crash safety: the writer closes a chunk and flushes it to the disk every ``flush_period`` (wall
+time), so SIGKILL loses at most that much plus what is still queued; ``cop-balance bag recover``
+then rebuilds the summary and metadata.yaml. A write error (full disk, file size limit) stops
+writing, is logged once with the number of messages that could not be stored, and makes the
+node exit non-zero; what was flushed before stays recoverable. Messages the middleware reports
+lost (QoS message-lost events) are counted per topic and logged.
 """
 
 import importlib
 import queue
 import sys
 import threading
+import time
 
 from cop_balance_msgs_py import NODE_RECORDER, TOPIC_TYPES
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import qos_for_topic
 from cop_balance_msgs_py.runtime import run_node
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -29,6 +38,8 @@ PARAMS = (
               read_only=True),
     ParamSpec('discovery_period', 0.5, 'period of the topic discovery', 's', (0.01, 60.0),
               read_only=True),
+    ParamSpec('flush_period', 0.05, 'close the open chunk and flush it to disk this often '
+              '(bounds what a crash loses)', 's', (0.001, 60.0), read_only=True),
 )
 
 
@@ -48,6 +59,9 @@ class RecorderNode(Node):
         self.bag = BagWriter(v['bag_path'])
         self.queue = queue.SimpleQueue()
         self.received = {}
+        self.lost = {}        # topic -> messages the middleware reported lost
+        self.unwritten = 0    # messages received but not stored (write error)
+        self.flush_period = v['flush_period']
         self._subs = {}
         self._thread = threading.Thread(target=self._write_loop, name='bag_writer', daemon=True)
         self.write_error = None
@@ -88,7 +102,14 @@ class RecorderNode(Node):
         def callback(data, topic=topic):
             put(('msg', topic, clock.now().nanoseconds, data))
             self.received[topic] += 1
-        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
+        def on_lost(info, topic=topic):
+            n = info.total_count_change
+            self.lost[topic] = self.lost.get(topic, 0) + n
+            self.get_logger().warning(f'{topic}: middleware reports {n} messages lost '
+                                      f'({self.lost[topic]} in total)')
+        events = SubscriptionEventCallbacks(message_lost=on_lost)
+        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True,
+                                                     event_callbacks=events)
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -108,19 +129,34 @@ class RecorderNode(Node):
             self._subscribe(topic, types[0], qos)
 
     def _write_loop(self) -> None:
+        period = self.flush_period
+        next_flush = time.monotonic() + period
         while True:
-            item = self.queue.get()
+            try:
+                item = self.queue.get(timeout=period)
+            except queue.Empty:
+                item = ()
             if item is None:
                 break
+            if self.write_error is not None:
+                self.unwritten += item[0] == 'msg' if item else 0
+                continue
             try:
-                if item[0] == 'msg':
+                if item and item[0] == 'msg':
                     self.bag.write(item[1], item[2], item[3])
-                else:
+                elif item:
                     self.bag.add_topic(item[1], item[2], item[3])
-            except Exception as exc:  # keep draining; report once
-                if self.write_error is None:
-                    self.write_error = exc
-                    print(f'recorder: write failed: {exc}', file=sys.stderr, flush=True)
+                now = time.monotonic()
+                if now >= next_flush:
+                    self.bag.flush()
+                    next_flush = now + period
+            except Exception as exc:  # full disk, size limit, ...: stop writing, say so once
+                self.write_error = exc
+                self.unwritten += 1 if item and item[0] == 'msg' else 0
+                self.get_logger().error(
+                    f'writing {self.bag.path} failed: {exc}; no further messages are stored '
+                    '(what was flushed before is kept: cop-balance bag recover '
+                    f'{self.bag.path})')
 
     def close(self) -> None:
         for sub in self._subs.values():
@@ -129,10 +165,23 @@ class RecorderNode(Node):
         self._subs = {}
         self.queue.put(None)
         self._thread.join()
-        self.bag.close()
         total = sum(self.bag.counts.values())
+        lost = sum(self.lost.values())
+        if self.write_error is None:
+            try:
+                self.bag.close()
+            except Exception as exc:
+                self.write_error = exc
+        if self.write_error is not None:
+            self.get_logger().error(
+                f'bag {self.bag.path} incomplete: {self.write_error}; {total} messages '
+                f'written, {self.unwritten} received but not stored; run cop-balance bag '
+                f'recover {self.bag.path}')
+            return 1
         self.get_logger().info(f'closed {self.bag.path}: {total} messages '
-                               f'({len(self.bag.counts)} topics)')
+                               f'({len(self.bag.counts)} topics), {lost} reported lost by the '
+                               'middleware')
+        return 0
 
 
 def main(args=None) -> int:

@@ -44,7 +44,8 @@ def run_node(factory: Callable[[], Node], args=None,
     """init, build the node, spin until SIGINT/SIGTERM, clean up; returns an exit code.
 
     rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down, which ends
-    spin(); ``on_shutdown`` then runs (e.g. to close a bag) before the node is destroyed.
+    spin(); ``on_shutdown`` then runs (e.g. to close a bag) before the node is destroyed; a
+    non-zero int it returns becomes the exit code.
     """
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
@@ -62,7 +63,9 @@ def run_node(factory: Callable[[], Node], args=None,
         pass
     finally:
         if node is not None and on_shutdown is not None:
-            on_shutdown(node)
+            rc = on_shutdown(node)
+            if isinstance(rc, int) and rc and not code:
+                code = rc  # e.g. the recorder could not complete its bag
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
