@@ -352,6 +352,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print('interrupted', file=sys.stderr)
         return 130
+    except Exception as exc:
+        # SIGTERM: rclpy's handler shut the context down (the nodes were stopped on the way
+        # out, the recorder last, so the bag is complete).
+        if type(exc).__name__ == 'ExternalShutdownException':
+            print('terminated', file=sys.stderr)
+            return 143
+        raise
 
 
 if __name__ == '__main__':

@@ -268,8 +268,8 @@ class ControllerNode(Node):
                            'nothing commanded', now)
             else:
                 self.episodes.end('clock_stopped')
-        for key in [k for k in self.episodes.active if k not in ('sensor_timeout',
-                                                                  'clock_stopped')]:
+        timed = ('sensor_timeout', 'clock_stopped')
+        for key in [k for k in self.episodes.active if k not in timed]:
             self.episodes.update(key, False, now, v['episode_hold'])
         if self.episodes.changed or wall >= self._diag_due:
             self._publish_diagnostics(wall)

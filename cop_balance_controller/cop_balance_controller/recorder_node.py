@@ -102,6 +102,7 @@ class RecorderNode(Node):
         def callback(data, topic=topic):
             put(('msg', topic, clock.now().nanoseconds, data))
             self.received[topic] += 1
+
         def on_lost(info, topic=topic):
             n = info.total_count_change
             self.lost[topic] = self.lost.get(topic, 0) + n

@@ -10,7 +10,8 @@ applies /effort_controller/commands. Two timing modes:
 * ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware,
   but only for ``command_timeout``: after that without a command (controller dead) the watchdog
   applies zero effort until commands return. In lockstep a missing command stops the clock; the
-  node says so every ``wait_log_period``.
+  node says so every ``wait_log_period`` and offers the pending sample again every
+  ``resend_period`` (for a restarted controller).
 
 Commands of the wrong length or with non-finite values are refused; efforts beyond the URDF
 limits are clamped. Both are logged once per episode (and counted).
@@ -64,6 +65,8 @@ PARAMS = (
               'zero effort (watchdog)', 's', (0.001, 60.0)),
     ParamSpec('wait_log_period', 5.0, 'lockstep: log a waiting message after this long without '
               'a command, and again every period', 's', (0.1, 3600.0)),
+    ParamSpec('resend_period', 0.5, 'lockstep: publish the pending sample again after this '
+              'long without a command (a restarted controller missed it)', 's', (0.05, 3600.0)),
     ParamSpec('min_clock_subscribers', 0, 'lockstep: subscribers /clock needs before the first '
               'sample (the sim-time nodes: a trajectory that misses the first ticks would start '
               'its schedule late)', '', (0, 100), read_only=True),
@@ -113,8 +116,11 @@ class SimNode(Node):
         self._watchdog_on = False
         self.watchdog_steps = 0
         self._waiting_logged = 0.0
+        self._resent = 0.0
+        self.resent = 0
+        self._t_start_published = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.5, self._wait_check, clock=steady)
+        self.create_timer(0.1, self._wait_check, clock=steady)
         if v['mode'] == 'lockstep':
             self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         else:
@@ -142,6 +148,7 @@ class SimNode(Node):
         self.get_logger().info('lockstep: command publisher, sensor and clock subscribers '
                                'matched, starting')
         self._publish(self.obs)
+        self._t_start_published = time.perf_counter()
         self.awaiting_command = True
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -166,7 +173,7 @@ class SimNode(Node):
                                    'clamped so far)')
         self._clamping = beyond
         self._cmd_wall = time.monotonic()
-        self._waiting_logged = 0.0
+        self._waiting_logged = self._resent = 0.0
         if self.table.values['mode'] == 'realtime':
             self._last_cmd = cmd
             if self._watchdog_on:
@@ -200,16 +207,25 @@ class SimNode(Node):
         self._advance(cmd)
 
     def _wait_check(self) -> None:
-        """Lockstep: say so when the loop stands still waiting for the controller."""
-        if not self.awaiting_command or self.finished or self._t_published is None:
+        """Lockstep: say so when the loop stands still waiting for the controller, and offer
+        the pending sample again every ``resend_period`` - a controller started after it was
+        sent (a restart) never got it. A controller that did get it rejects the repeat by its
+        stamp, so no sample is computed twice."""
+        if not self.awaiting_command or self.finished:
             return
-        waited = time.perf_counter() - self._t_published
-        period = self.table.values['wait_log_period']
-        if waited >= self._waiting_logged + period:
+        v = self.table.values
+        since = self._t_published if self._t_published is not None else self._t_start_published
+        waited = time.perf_counter() - since
+        if waited >= self._waiting_logged + v['wait_log_period']:
             self._waiting_logged = waited
             self.get_logger().warning(
                 f'lockstep: waiting {waited:.1f} s for a command at t = {self.obs.t:.3f} s '
                 f'(is the controller running?); sim time stands still')
+        if waited >= self._resent + v['resend_period'] and \
+                self.count_publishers(TOPIC_COMMANDS) >= 1:
+            self._resent = waited
+            self.resent += 1
+            self._publish(self.obs)
 
     # -- common -----------------------------------------------------------------------------
     def _advance(self, cmd) -> None:
@@ -257,7 +273,8 @@ def _close(node: SimNode) -> None:
     n = max(node.steps, 1)
     node.get_logger().info(
         f'{node.steps} steps, {node.refused} commands refused, {node.clamped} clamped, '
-        f'{node.extra_commands} extra commands ignored, {node.watchdog_steps} watchdog steps; '
+        f'{node.extra_commands} extra commands ignored, {node.watchdog_steps} watchdog steps, '
+        f'{node.resent} samples resent; '
         f'per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
         f'{node.publish_time / n * 1e6:.0f} us, wait for command '
         f'{node.wait_time / n * 1e6:.0f} us')

@@ -1,0 +1,248 @@
+"""Fault-injection matrix, recording and bags: signals and SIGKILL to the recorder and to
+`cop-balance run`, a full disk (file size limit), an unwritable path, and a 10x burst."""
+
+import os
+from pathlib import Path
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from cop_balance_controller.bag import bag_info, read_messages
+from cop_balance_msgs_py import TOPIC_COP_DESIRED
+from cop_balance_msgs_py.qos import STATUS_QOS
+from fault_tools import report, spin_until, stop, write_report
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def ros():
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
+    executor = SingleThreadedExecutor()
+    yield executor
+    executor.shutdown()
+    rclpy.try_shutdown()
+    write_report()
+
+
+def recorder(bag, log, *params, preexec_fn=None):
+    args = [sys.executable, '-m', 'cop_balance_controller.recorder_node', '--ros-args',
+            '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=false',
+            '-p', f'topics:=[{TOPIC_COP_DESIRED}]']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, stdout=open(log, 'w'), stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, preexec_fn=preexec_fn)
+
+
+class Source(Node):
+    """Publishes PointStamped on /cop/desired stamped with the system time, point.x = index."""
+
+    def __init__(self):
+        super().__init__('fault_source')
+        self.pub = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+        self.sent = []   # system time [ns] of each message
+
+    def burst(self, rate, seconds):
+        """Paced by perf_counter: ``rate`` Hz for ``seconds`` s (busy-waits between)."""
+        n = int(rate * seconds)
+        t0 = time.perf_counter()
+        msg = PointStamped()
+        clock = self.get_clock()
+        for k in range(n):
+            while time.perf_counter() < t0 + k / rate:
+                pass
+            now = clock.now()
+            msg.header.stamp = now.to_msg()
+            msg.point.x = float(len(self.sent))
+            self.pub.publish(msg)
+            self.sent.append(now.nanoseconds)
+        return time.perf_counter() - t0
+
+
+def stamps_in(bag):
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    out = []
+    for _, msgtype, _, data in read_messages(bag, [TOPIC_COP_DESIRED]):
+        m = ts.deserialize_cdr(data, msgtype)
+        out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, int(m.point.x)))
+    return out
+
+
+def start(ros, src, rec, log):
+    assert spin_until(ros, lambda: src.pub.get_subscription_count() >= 1, 30), \
+        Path(log).read_text()
+    # The recorder's side of discovery: until it has matched us, messages may not reach it.
+    src.burst(100, 0.5)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_recorder_gives_a_complete_bag(ros, tmp_path, sig):
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    rec = recorder(bag, log)
+    src = Source()
+    ros.add_node(src)
+    try:
+        start(ros, src, rec, log)
+        src.burst(1000, 2.0)
+        spin_until(ros, lambda: False, 0.3)
+    finally:
+        code = stop(rec, sig)
+        ros.remove_node(src)
+        src.destroy_node()
+    assert code == 0, log.read_text()
+    info = bag_info(bag)
+    got = stamps_in(bag)
+    # Everything from the first message the recorder saw to the last one sent: no gap.
+    first = got[0][1]
+    assert [i for _, i in got] == list(range(first, len(src.sent)))
+    assert {t['topic']: t['count'] for t in info['topics']}[TOPIC_COP_DESIRED] == len(got)
+    report('recording and bags', f'{signal.Signals(sig).name} to the recorder', 1,
+           'complete bag (metadata.yaml, summary)', True, messages=len(got), lost=0)
+
+
+def test_sigkill_loses_at_most_100_ms_and_bag_recover_rebuilds(ros, tmp_path):
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    rec = recorder(bag, log)
+    src = Source()
+    ros.add_node(src)
+    try:
+        start(ros, src, rec, log)
+        src.burst(1000, 2.0)
+        t_kill = src.get_clock().now().nanoseconds
+        rec.send_signal(signal.SIGKILL)
+        rec.wait()
+    finally:
+        ros.remove_node(src)
+        src.destroy_node()
+    assert not (bag / 'metadata.yaml').exists()
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'info', str(bag)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and 'metadata.yaml' in r.stderr and 'Traceback' not in r.stderr
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'bag', 'recover',
+                        str(bag)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    got = stamps_in(bag)
+    assert [i for _, i in got] == list(range(got[0][1], got[-1][1] + 1))  # no hole
+    lost_ms = (t_kill - got[-1][0]) * 1e-6
+    # flush_period 50 ms: the data written before the last flush survives.
+    assert lost_ms <= 100.0
+    assert list(bag.glob('*.mcap.unrecovered'))
+    # The recovered bag replays.
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(bag),
+                        '--rate', '20'], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    report('recording and bags', 'SIGKILL to the recorder', 1,
+           'last flushed chunk kept; bag recover rebuilds metadata and summary', True,
+           lost_ms=round(lost_ms, 1), recovered=len(got))
+
+
+def test_full_disk_is_reported_and_the_written_part_recovers(ros, tmp_path):
+    # A file size limit (RLIMIT_FSIZE) stands in for a full disk: the write fails with EFBIG
+    # (Python ignores SIGXFSZ) exactly where ENOSPC would.
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    limit = 64 * 1024
+    rec = recorder(bag, log, preexec_fn=lambda: resource.setrlimit(
+        resource.RLIMIT_FSIZE, (limit, limit)))
+    src = Source()
+    ros.add_node(src)
+    try:
+        start(ros, src, rec, log)
+        src.burst(2000, 4.0)      # 8000 messages: well beyond 64 KiB even zstd-compressed
+        spin_until(ros, lambda: 'failed' in log.read_text(), 5)
+    finally:
+        code = stop(rec)
+        ros.remove_node(src)
+        src.destroy_node()
+    text = log.read_text()
+    assert code == 1, text
+    assert 'File too large' in text and 'bag recover' in text and 'Traceback' not in text
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'bag', 'recover',
+                        str(bag)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    got = stamps_in(bag)
+    assert len(got) > 100
+    assert [i for _, i in got] == list(range(got[0][1], got[-1][1] + 1))
+    report('recording and bags', 'disk full while recording', 1,
+           'ERROR at the failure, exit 1; the written part recovers', True,
+           recovered=len(got), sent=len(src.sent))
+
+
+def test_unwritable_bag_path_is_a_clear_error(tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('not a directory')
+    log = tmp_path / 'rec.log'
+    rec = recorder(blocker / 'bag', log)
+    assert rec.wait(60) == 2
+    lines = [ln for ln in log.read_text().splitlines() if ln.startswith('error:')]
+    assert len(lines) == 1 and 'a_file' in lines[0], log.read_text()
+    assert 'Traceback' not in log.read_text()
+    report('recording and bags', 'unwritable bag path', 1, 'one-line error at start, exit 2',
+           True)
+
+
+def test_burst_of_ten_times_the_rate_loses_nothing(ros, tmp_path):
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    rec = recorder(bag, log)
+    src = Source()
+    ros.add_node(src)
+    try:
+        start(ros, src, rec, log)
+        n0 = len(src.sent)
+        took = src.burst(10000, 5.0)   # 10 kHz: ten times the contract's 1 kHz, for 5 s
+        spin_until(ros, lambda: False, 1.0)
+    finally:
+        code = stop(rec)
+        ros.remove_node(src)
+        src.destroy_node()
+    assert code == 0, log.read_text()
+    got = [i for _, i in stamps_in(bag)]
+    burst = [i for i in got if i >= n0]
+    lost = 50000 - len(burst)
+    text = log.read_text()
+    reported = 'reported lost by the middleware' in text and ', 0 reported lost' not in text
+    assert lost == 0 or reported
+    assert burst == list(range(n0, n0 + 50000))
+    report('recording and bags', 'burst 10x rate for 5 s', 50000,
+           'everything stored (or counted as lost)', True, lost=lost,
+           achieved_rate_hz=round(50000 / took))
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_run_leaves_a_complete_bag(tmp_path, sig):
+    out = tmp_path / 'run'
+    env = dict(os.environ)
+    p = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+                          str(out), '--duration', '120'], cwd=ROOT, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 120
+    sim_log = out / 'logs' / 'cop_balance_sim.log'
+    while time.monotonic() < deadline:
+        if sim_log.exists() and 'starting' in sim_log.read_text():
+            break
+        time.sleep(0.1)
+    time.sleep(2.0)   # let it run: about 2 s of sim time
+    p.send_signal(sig)
+    text, _ = p.communicate(timeout=120)
+    assert p.returncode == 128 + sig, text
+    assert 'Traceback' not in text
+    info = bag_info(out / 'bag')
+    counts = {t['topic']: t['count'] for t in info['topics']}
+    n = counts['/joint_states']
+    assert n > 500
+    # Every sample the sim sent is in the bag with its four wrenches and its clock tick.
+    assert all(counts[f'/foot_forces/{c}'] == n for c in
+               ('right_outer', 'right_inner', 'left_inner', 'left_outer'))
+    assert abs(counts['/clock'] - n) <= 1
+    report('recording and bags', f'{signal.Signals(sig).name} to cop-balance run', 1,
+           'all nodes stopped, recorder last: complete bag', True, samples=n)
+

@@ -1,0 +1,246 @@
+"""Fault-injection matrix, simulator and commands: the real sim and controller processes;
+this process sends bad commands, kills and restarts the controller, and watches /joint_states
+(whose effort field is what the sim applied during the last step)."""
+
+import math
+import signal
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cop_balance_msgs_py import TOPIC_COMMANDS, TOPIC_COP_DESIRED, TOPIC_JOINT_STATES
+from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from fault_tools import all_finite, node_process, report, spin_for, spin_until, stop, \
+    write_report
+
+LIMITS = [5.0, 20.0, 20.0, 5.0]  # URDF effort limits: ankles 5 N m, hips 20 N m
+
+
+@pytest.fixture
+def ros():
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
+    executor = SingleThreadedExecutor()
+    yield executor
+    executor.shutdown()
+    rclpy.try_shutdown()
+    write_report()
+
+
+class Watcher(Node):
+    def __init__(self):
+        super().__init__('fault_watcher')
+        self.joints = []     # (wall, t, effort)
+        self.commands = []   # (wall, data)
+        self.pub_cmd = self.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
+        self.pub_des = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+        self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_js, SENSOR_QOS)
+        self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_cmd, COMMAND_QOS)
+
+    def _on_js(self, m):
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        self.joints.append((time.monotonic(), t, list(m.effort)))
+
+    def _on_cmd(self, m):
+        self.commands.append((time.monotonic(), list(m.data)))
+
+    def send(self, data):
+        self.pub_cmd.publish(Float64MultiArray(data=[float(x) for x in data]))
+
+    def effort(self):
+        return self.joints[-1][2] if self.joints else None
+
+
+def test_sim_refuses_or_clamps_bad_commands(ros, tmp_path):
+    log = tmp_path / 'sim.log'
+    sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=30.0',
+                       log=log)
+    w = Watcher()
+    ros.add_node(w)
+    try:
+        assert spin_until(ros, lambda: w.pub_cmd.get_subscription_count() >= 1
+                          and len(w.joints) > 10, 30), log.read_text()
+
+        def applied_after(data, n=1):
+            for _ in range(n):
+                w.send(data)
+            k = len(w.joints)
+            assert spin_until(ros, lambda: len(w.joints) > k + 20)
+            return w.effort()
+        good = [0.1, -0.2, 0.2, -0.1]
+        # Until the sim has matched this publisher too (discovery is asymmetric), resend.
+        assert spin_until(ros, lambda: w.send(good) or w.effort() == pytest.approx(good), 10)
+        assert applied_after(good) == pytest.approx(good)
+        assert applied_after([1.0, 2.0, 3.0], 10) == pytest.approx(good)    # wrong length
+        assert applied_after([1.0, 2.0, 3.0, 4.0, 5.0], 10) == pytest.approx(good)
+        assert applied_after([math.nan, 0, 0, 0], 10) == pytest.approx(good)  # non-finite
+        assert applied_after([math.inf, 0, 0, 0], 10) == pytest.approx(good)
+        # Beyond the limits: clamped to +/- the URDF limits.
+        assert applied_after([100.0, -100.0, 100.0, -100.0], 10) == \
+            pytest.approx([5.0, -20.0, 20.0, -5.0])
+        assert applied_after(good) == pytest.approx(good)
+        assert all(all_finite(e) for _, _, e in w.joints)
+    finally:
+        ros.remove_node(w)
+        w.destroy_node()
+        assert stop(sim) in (0, -2)
+    text = log.read_text()
+    # 40 refused commands: logged at the first (and every 1000th), one clamping episode.
+    assert text.count('refusing command') == 1
+    assert text.count('clamping commands') == 1
+    assert '40 commands refused, 10 clamped' in text
+    report('simulator and commands', 'wrong length / NaN / inf / beyond limits', 50,
+           'refused (effort unchanged) or clamped to the URDF limits, logged once', True,
+           refused=40, clamped=10)
+
+
+def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
+    sim_log, ctrl_log = tmp_path / 'sim.log', tmp_path / 'ctrl.log'
+    sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=0.1',
+                       'use_sim_time:=false', log=sim_log)
+    ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
+                        log=ctrl_log)
+    w = Watcher()
+    ros.add_node(w)
+    try:
+        assert spin_until(ros, lambda: len(w.commands) > 300, 60), ctrl_log.read_text()
+        assert any(abs(x) > 1e-6 for x in w.effort())
+        ctrl.send_signal(signal.SIGKILL)
+        ctrl.wait()
+        t_kill = time.monotonic()
+        assert spin_until(ros, lambda: w.effort() == [0.0] * 4, 5), sim_log.read_text()
+        t_zero = next(wall for wall, _, e in w.joints if wall > t_kill and e == [0.0] * 4)
+        n = len(w.joints)
+        spin_for(ros, 0.3)
+        assert all(e == [0.0] * 4 for _, _, e in w.joints[n:])   # zero is held
+    finally:
+        ros.remove_node(w)
+        w.destroy_node()
+        stop(ctrl)
+        stop(sim)
+    reaction = t_zero - t_kill
+    # command_timeout 0.1 s after the last command (which left before the kill), one 1 ms
+    # step and the /joint_states delivery: between ~0.09 and 0.1 + 0.05 s.
+    assert 0.05 <= reaction <= 0.15
+    assert sim_log.read_text().count('watchdog: no command') == 1
+    report('simulator and commands', 'controller SIGKILL, realtime', 1,
+           'last command held for command_timeout, then zero effort', True,
+           reaction_s=round(reaction, 3))
+
+
+def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_path):
+    sim_log = tmp_path / 'sim.log'
+    sim = node_process('cop_balance_sim.sim_node', 'wait_log_period:=0.5', log=sim_log)
+    logs = [tmp_path / 'ctrl1.log', tmp_path / 'ctrl2.log']
+    ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
+                        log=logs[0])
+    w = Watcher()
+    ros.add_node(w)
+    try:
+        assert spin_until(ros, lambda: w.pub_des.get_subscription_count() >= 1, 30)
+        w.pub_des.publish(PointStamped())      # P_d = 0
+        assert spin_until(ros, lambda: w.joints and w.joints[-1][1] >= 0.3, 60)
+        msg = PointStamped()
+        msg.point.x = 0.03                     # a weight shift in progress when it dies
+        w.pub_des.publish(msg)
+        assert spin_until(ros, lambda: w.joints[-1][1] >= 0.6, 60)
+        ctrl.send_signal(signal.SIGKILL)
+        ctrl.wait()
+        spin_for(ros, 0.3)
+        last_cmd = w.commands[-1][1]
+        t_frozen = w.joints[-1][1]
+        n = len(w.joints)
+        spin_for(ros, 1.2)
+        # Sim time stands still: no step without a command; the pending sample is offered
+        # again every resend_period (0.5 s) with its old stamp.
+        assert {t for _, t, _ in w.joints[n:]} <= {t_frozen}
+        resent = len(w.joints) - n
+        assert 1 <= resent <= 3
+        assert w.effort() == pytest.approx(last_cmd)
+        k = len(w.commands)
+        ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
+                            log=logs[1])
+        assert spin_until(ros, lambda: len(w.commands) > k, 60), logs[1].read_text()
+        first_cmd = w.commands[k][1]
+        w.pub_des.publish(msg)
+        assert spin_until(ros, lambda: w.joints[-1][1] >= t_frozen + 1.5, 60)
+    finally:
+        ros.remove_node(w)
+        w.destroy_node()
+        stop(ctrl)
+        stop(sim)
+    jump = max(abs(a - b) for a, b in zip(first_cmd, last_cmd))
+    # The new controller restarts from the measured effort (the last command, still applied):
+    # its first torques differ only by one step of the state and of the integral,
+    # K_f * |P_d - P_CoP| * dt <= 787.5 * 0.03 * 0.001 = 0.024 N m in tau_phi. The CoP target
+    # then comes back from the new controller's desired: it holds until the shift resumes.
+    assert jump <= 0.05
+    text = sim_log.read_text()
+    assert 'lockstep: waiting' in text and 'is the controller running?' in text
+    assert all(all_finite(c) for _, c in w.commands)
+    report('simulator and commands', 'controller SIGKILL + restart, lockstep', 1,
+           'sim waits and says so; restart from the measured effort', True,
+           torque_jump_Nm=float(f"{jump:.2e}"), last_command=[round(x, 4) for x in last_cmd],
+           samples_resent=resent)
+
+
+def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
+    # Effort limits just above the holding torques (hips 0.49 N m, ankles 0.40 N m at
+    # P_d = +/-0.04 m, from bags/paper_fx0) cut the transients of both weight shifts: the
+    # integral must not wind up, so the CoP settles like an unsaturated run.
+    from cop_balance_controller.bag import read_decoded
+    import json
+    import numpy as np
+    import subprocess
+    import sys
+    hip, ankle = 0.6, 0.45
+    params = tmp_path / 'sat.yaml'
+    params.write_text(
+        'cop_balance_controller:\n  ros__parameters:\n'
+        f'    hip_effort_limit: {hip}\n    ankle_effort_limit: {ankle}\n'
+        'cop_balance_trajectory:\n  ros__parameters:\n'
+        '    schedule_times: [0.0, 0.5, 2.5]\n    schedule_positions: [0.0, 0.04, -0.04]\n')
+    out = tmp_path / 'run'
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+                        str(out), '--duration', '5', '--params-file', str(params)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    d = read_decoded(out / 'bag', ['/effort_controller/commands', '/cop/measured',
+                                   '/cop_balance_controller/state', '/diagnostics'])
+    cmd = np.array([m.data for _, m in d['/effort_controller/commands']])
+    lim = np.array([ankle, hip, hip, ankle])
+    clipped = np.any(np.abs(cmd) >= lim - 1e-12, axis=1)
+    assert clipped.sum() >= 20 and np.all(np.abs(cmd) <= lim + 1e-12)
+    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                  for _, m in d['/cop/measured']])
+    P = np.array([m.point.x for _, m in d['/cop/measured']])
+    I = np.array([m.position[1] for _, m in d['/cop_balance_controller/state']])
+    recover = []
+    for t0, t1, P_d in ((0.5, 2.5, 0.04), (2.5, 5.0, -0.04)):
+        seg = (np.arange(len(clipped)) * 0.001 >= t0) & (np.arange(len(clipped)) * 0.001 < t1)
+        last_clip = np.nonzero(clipped & seg)[0]
+        t_last = last_clip[-1] * 0.001 if len(last_clip) else t0
+        inside = (t >= t0) & (t < t1)
+        err = np.abs(P[inside] - P_d)
+        out_of_band = t[inside][err > 0.002]
+        settled = (out_of_band[-1] if len(out_of_band) else t0) - t_last
+        recover.append(max(settled, 0.0))
+        # Overshoot beyond the target: a wound-up integral would carry the CoP past it.
+        assert np.max(np.sign(P_d) * (P[inside] - P_d)) <= 0.002
+        # The integral never exceeds its final (holding) value by more than 10 %.
+        hold = I[int(t1 * 1000) - 1]
+        assert np.max(np.abs(I[int(t0 * 1000):int(t1 * 1000)])) <= 1.1 * abs(hold)
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert not metrics['fell']
+    assert max(recover) <= 1.0
+    texts = [st.message for _, m in d['/diagnostics'] for st in m.status]
+    assert any('effort_saturated' in x for x in texts)
+    report('controller inputs', 'effort and ankle-limit saturation', int(clipped.sum()),
+           'integral held while clipped; CoP settles after saturation; WARN', True,
+           clipped_samples=int(clipped.sum()),
+           settle_after_saturation_s=[round(x, 3) for x in recover])
