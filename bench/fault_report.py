@@ -1,6 +1,7 @@
-"""Run the fault-injection matrix (tests/test_faults*.py and test_isolation.py: real node processes over
-DDS) and
-print its summary: what was tried, how many times, the reaction, and the measured numbers.
+"""Run the fault-injection matrix and print its summary.
+
+The matrix is tests/test_faults*.py and tests/test_isolation.py (real node processes over DDS);
+the summary says what was tried, how many times, the reaction, and the measured numbers.
 
     .venv/bin/python bench/fault_report.py [--json out/faults.json]
 

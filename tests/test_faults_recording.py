@@ -245,4 +245,3 @@ def test_signal_to_run_leaves_a_complete_bag(tmp_path, sig):
     assert abs(counts['/clock'] - n) <= 1
     report('recording and bags', f'{signal.Signals(sig).name} to cop-balance run', 1,
            'all nodes stopped, recorder last: complete bag', True, samples=n)
-

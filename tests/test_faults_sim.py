@@ -219,7 +219,7 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
     t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
                   for _, m in d['/cop/measured']])
     P = np.array([m.point.x for _, m in d['/cop/measured']])
-    I = np.array([m.position[1] for _, m in d['/cop_balance_controller/state']])
+    integral = np.array([m.position[1] for _, m in d['/cop_balance_controller/state']])
     recover = []
     for t0, t1, P_d in ((0.5, 2.5, 0.04), (2.5, 5.0, -0.04)):
         seg = (np.arange(len(clipped)) * 0.001 >= t0) & (np.arange(len(clipped)) * 0.001 < t1)
@@ -233,8 +233,8 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
         # Overshoot beyond the target: a wound-up integral would carry the CoP past it.
         assert np.max(np.sign(P_d) * (P[inside] - P_d)) <= 0.002
         # The integral never exceeds its final (holding) value by more than 10 %.
-        hold = I[int(t1 * 1000) - 1]
-        assert np.max(np.abs(I[int(t0 * 1000):int(t1 * 1000)])) <= 1.1 * abs(hold)
+        hold = integral[int(t1 * 1000) - 1]
+        assert np.max(np.abs(integral[int(t0 * 1000):int(t1 * 1000)])) <= 1.1 * abs(hold)
     metrics = json.loads((out / 'metrics.json').read_text())
     assert not metrics['fell']
     assert max(recover) <= 1.0
