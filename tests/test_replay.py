@@ -181,7 +181,12 @@ def test_controller_runs_unchanged_against_play_as_driver():
     from replay_helpers import complete_samples_after
     expected = complete_samples_after(BAGS / 'paper_fx0', 8.0)
     assert expected in (2000, 2001)
-    assert len(got) == expected
+    # When the replay ends, the controller's sensor timeout (0.1 s) sends its one safe-mode
+    # zero command; every other command answers a replayed sample (none is zero: the robot
+    # holds 0.4 N m at the ankles then).
+    computed = [c for c in got if list(c) != [0.0] * 4]
+    assert len(computed) == expected
+    assert len(got) - len(computed) <= 1
     assert all(len(c) == 4 for c in got)
 
 

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 91013
+    message_count: 91039
     path: paper_fx0.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 91013
+  message_count: 91039
   relative_file_paths:
   - paper_fx0.mcap
   ros_distro: rosbags
@@ -249,6 +249,29 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
+  - message_count: 26
+    topic_metadata:
+      name: /diagnostics
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 1000
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: diagnostic_msgs/msg/DiagnosticArray
+      type_description_hash: 
+        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
   - message_count: 0
     topic_metadata:
       name: /parameter_events
