@@ -27,8 +27,21 @@ def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
     A spin_once loop with a constant timeout: EventsExecutor.spin() of rclpy 7.1.6 busy-waits
     at 100 % CPU and does not return on shutdown here, while spin_once returns promptly.
     """
+    errors = 0
     while rclpy.ok() and not (until is not None and until()):
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError as exc:
+            # rclpy 7.1.6's EventsExecutor occasionally fails to hand a callback its argument
+            # ("Unable to convert call argument '0' to Python object"), seen once in a
+            # benchmark run. During shutdown that is harmless; while running, one callback is
+            # lost (a lockstep sim re-offers its sample), so say so and go on - but not forever.
+            if not rclpy.ok():
+                return
+            errors += 1
+            print(f'executor error #{errors} (continuing): {exc}', file=sys.stderr, flush=True)
+            if errors >= 100:
+                raise
 
 
 def stamp_to_ns(stamp) -> int:
