@@ -10,7 +10,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/urdf', ['cop_balance_sim/urdf/cop_biped.urdf']),
+        ('share/' + package_name + '/urdf',
+         ['cop_balance_sim/urdf/cop_biped.urdf', 'cop_balance_sim/urdf/upright_biped.urdf']),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

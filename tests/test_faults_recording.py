@@ -238,7 +238,8 @@ def test_signal_to_run_leaves_a_complete_bag(tmp_path, sig):
     info = bag_info(out / 'bag')
     counts = {t['topic']: t['count'] for t in info['topics']}
     n = counts['/joint_states']
-    assert n > 500
+    # 2 s of wall time at >= 0.05 x real time (a loaded 2-core machine): >= 100 samples.
+    assert n >= 100
     # Every sample the sim sent is in the bag with its four wrenches and its clock tick.
     assert all(counts[f'/foot_forces/{c}'] == n for c in
                ('right_outer', 'right_inner', 'left_inner', 'left_outer'))

@@ -12,9 +12,9 @@ from typing import Dict
 
 import numpy as np
 
-from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_PHI, TOPIC_CONTROLLER_STATE,
-                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_FOOT_FORCES,
-                                 TOPIC_JOINT_STATES)
+from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_PHI, STATE_JOINT_THETA,
+                                 TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, UPRIGHT_CORNER_NAMES)
 
 from cop_balance_controller.bag import read_decoded
 
@@ -41,15 +41,20 @@ def load_series(bag) -> Dict[str, np.ndarray]:
     out['t_des'] = np.array([_stamp(m) for _, m in des])
     out['P_des'] = np.array([m.point.x for _, m in des])
     st = data.get(TOPIC_CONTROLLER_STATE, [])
-    phi_index = [list(m.name).index(STATE_JOINT_PHI) for _, m in st]
+    # The upright model (section 2) reports theta where the double support reports phi.
+    upright = bool(st) and STATE_JOINT_THETA in list(st[0][1].name)
+    out['model'] = 'upright' if upright else 'double_support'
+    key = STATE_JOINT_THETA if upright else STATE_JOINT_PHI
+    phi_index = [list(m.name).index(key) for _, m in st]
     out['t_state'] = np.array([_stamp(m) for _, m in st])
     out['phi'] = np.array([m.position[i] for (_, m), i in zip(st, phi_index)])
     out['tau_phi'] = np.array([m.effort[i] for (_, m), i in zip(st, phi_index)])
-    corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in CORNER_NAMES]
+    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
     by_stamp = [dict((_stamp(m), m.wrench.force.z) for _, m in series) for series in corners]
     common = sorted(set(by_stamp[0]).intersection(*by_stamp[1:])) if corners[0] else []
     out['t_force'] = np.array(common)
-    out['F'] = np.array([[d[t] for d in by_stamp] for t in common]).reshape(-1, 4)
+    out['F'] = np.array([[d[t] for d in by_stamp] for t in common]).reshape(-1, len(names))
     out['n_joint_states'] = np.array(len(data.get(TOPIC_JOINT_STATES, [])))
     return out
 
@@ -102,8 +107,21 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     F_all = F.sum(axis=1) if len(F) else np.array([])
     rest = s['t_force'] < (changes[0] if changes else float(s['t_force'][-1]) + 1)
     rest &= s['t_force'] >= min(0.2, changes[0] / 2 if changes else 0.2)
-    F_right, F_left = (F[:, 0] + F[:, 1], F[:, 2] + F[:, 3]) if len(F) else ([], [])
-    min_foot = float(min(np.min(F_right), np.min(F_left))) if len(F) else math.nan
+    upright = s.get('model') == 'upright'
+    if upright:   # heel and toe of one foot: the smaller end load
+        min_foot = float(np.min(F)) if len(F) else math.nan
+    else:
+        F_right, F_left = (F[:, 0] + F[:, 1], F[:, 2] + F[:, 3]) if len(F) else ([], [])
+        min_foot = float(min(np.min(F_right), np.min(F_left))) if len(F) else math.nan
+    extra = {}
+    if upright and len(F):
+        end = s['t_force'] >= s['t_force'][-1] - TAIL
+        end_state = s['t_state'] >= s['t_state'][-1] - TAIL
+        extra = {'model': 'upright',
+                 'theta_final': float(np.mean(s['phi'][end_state])),
+                 'heel_toe_imbalance_final': float(np.mean((F[end, 0] - F[end, 1])
+                                                           / F_all[end])),
+                 'total_force_final_N': float(np.mean(F_all[end]))}
     change_segments = [g for g in segments if g['is_change']]
     return {
         'samples': int(len(t)),
@@ -124,6 +142,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
                                                / ROBOT_WEIGHT * 100) if np.any(rest) else None,
         'min_foot_load_N': min_foot,
         'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * ROBOT_WEIGHT),
+        **extra,
     }
 
 
@@ -136,12 +155,18 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     P_d = desired_at(s['t_cop'], s['t_des'], s['P_des'])
     ax1.plot(s['t_cop'], P_d * 100, 'k--', label='desired $P_d$')
     ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C0', label='measured $P_{CoP}$')
-    ax1.set_ylabel('CoP x [cm] (+ left)')
+    upright = s.get('model') == 'upright'
+    ax1.set_ylabel('CoP x [cm] (+ toe)' if upright else 'CoP x [cm] (+ left)')
     ax1.legend(loc='lower right')
     ax1.grid(True, alpha=0.3)
-    ax1.set_title(title or 'CoP weight shift (Ito et al. 2003, Figs. 2-4)')
-    ax2.plot(s['t_state'], s['phi'], 'C1', label=r'sway $\phi$')
-    ax2.set_ylabel(r'$\phi$ [rad]')
+    ax1.set_title(title or ('Upright posture control (Ito et al. 2003, section 2)' if upright
+                            else 'CoP weight shift (Ito et al. 2003, Figs. 2-4)'))
+    if upright:
+        ax2.plot(s['t_state'], s['phi'], 'C1', label=r'body lean $\theta$')
+        ax2.set_ylabel(r'$\theta$ [rad]')
+    else:
+        ax2.plot(s['t_state'], s['phi'], 'C1', label=r'sway $\phi$')
+        ax2.set_ylabel(r'$\phi$ [rad]')
     ax2.set_xlabel('time [s]')
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc='lower right')

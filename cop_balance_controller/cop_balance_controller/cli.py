@@ -39,10 +39,29 @@ def _print_metrics(m) -> None:
     if m['phi_asymmetry'] is not None:
         print(f"phi plateaus left {m['phi_left_plateau']:+.5f} / right "
               f"{m['phi_right_plateau']:+.5f} rad, asymmetry {m['phi_asymmetry'] * 100:.2f} %")
-    if m['total_force_at_rest_N'] is not None:
+    if m.get('model') == 'upright':
+        print(f"upright model: theta over the last 0.5 s {m['theta_final']:+.5f} rad, "
+              f"(F_H - F_T) / (F_H + F_T) {m['heel_toe_imbalance_final'] * 100:+.4f} %, "
+              f"F_H + F_T {m['total_force_final_N']:.3f} N; min end load "
+              f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
+    elif m['total_force_at_rest_N'] is not None:
         print(f"total vertical force at rest {m['total_force_at_rest_N']:.3f} N "
               f"({m['total_force_error_at_rest_pct']:.3f} % from 49.05 N); min foot load "
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
+
+
+def model_of(files) -> str:
+    """The `model` parameter the nodes will get from these parameter files (last wins)."""
+    import yaml
+    from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT, NODE_CONTROLLER
+    model = MODEL_DOUBLE_SUPPORT
+    for f in files:
+        doc = yaml.safe_load(Path(f).read_text()) or {}
+        for node in (NODE_CONTROLLER, '/' + NODE_CONTROLLER, '/**'):
+            value = ((doc.get(node) or {}).get('ros__parameters') or {}).get('model')
+            if value is not None:
+                model = value
+    return model
 
 
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
@@ -55,7 +74,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
 
     from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
                                      TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
-                                     TOPIC_COP_DESIRED, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+                                     TOPIC_COP_DESIRED, model_streams)
     from cop_balance_msgs_py.qos import STATUS_QOS
     from cop_balance_msgs_py.runtime import make_executor
 
@@ -66,6 +85,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     for f in files:
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
+    streams = model_streams(model_of(files))
     log_dir = out / 'logs'
     log_dir.mkdir(exist_ok=True)
     env = ros_environment()
@@ -109,7 +129,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             if not {NODE_CONTROLLER, NODE_TRAJECTORY} | ({NODE_RECORDER} if record else set()) \
                     <= names:
                 return False
-            sensor_topics = [TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values()]
+            sensor_topics = streams.sensor_topics
             return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
                     and node.count_publishers(TOPIC_COMMANDS) >= 1
                     and node.count_publishers(TOPIC_COP_DESIRED) >= 1
@@ -181,6 +201,8 @@ def cmd_gains(args) -> int:
     from cop_balance_controller.model import (BipedModel, closed_loop_poles,
                                               controllability_determinant, design_gains,
                                               linearize, lqr_gains)
+    if args.model == 'upright':
+        return _gains_upright(args)
     lin = linearize(BipedModel(), 0.0)
     if args.q is not None or args.r is not None:
         if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
@@ -203,6 +225,32 @@ def cmd_gains(args) -> int:
         print('# WARNING: unstable closed loop')
     print('cop_balance_controller:\n  ros__parameters:')
     print(f'    kp: {kp:.4f}\n    kd: {kd:.4f}\n    kf: {kf:.4f}')
+    return 0
+
+
+def _gains_upright(args) -> int:
+    import math
+
+    from cop_balance_controller import upright
+    if args.q is not None or args.r is not None:
+        raise ValueError('--q/--r (LQR) is for the double-support model; the upright model '
+                         'uses --pole or --bandwidth')
+    pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
+    if pole <= 0:
+        raise ValueError('the pole / bandwidth must be > 0')
+    M, L, I, l_ = args.body_mass, args.body_com_height, args.body_inertia, args.foot_half_length
+    A = M * 9.81
+    kp, kd, kf = upright.design_gains(I, L, l_, A, pole)
+    r = upright.stability_report(A, L, I, l_, kp, kd, kf)
+    print(f'# upright model (section 2): M = {M} kg, L = {L} m, I = {I} kg m^2, l = {l_} m, '
+          f'A = M g = {A:.4f} N (eq. 2 without external force)')
+    print(f'# design: pole placement, triple pole at s = -{pole:.4g} 1/s on I l s^3 + '
+          '(l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f')
+    print(f'# closed-loop poles: {", ".join(f"{p.real:.3f}{p.imag:+.3f}j" for p in r["poles"])}')
+    print('# theorem conditions: ' + ', '.join(f'({k}) {"holds" if v else "VIOLATED"}'
+                                               for k, v in r['conditions'].items()))
+    print('cop_balance_controller:\n  ros__parameters:\n    model: upright')
+    print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
     return 0
 
 
@@ -296,6 +344,13 @@ def build_parser() -> argparse.ArgumentParser:
     gains.add_argument('--q', type=float, nargs=3, default=None,
                        help='LQR state weights on phi, phi_dot and the CoP-error integral')
     gains.add_argument('--r', type=float, default=None, help='LQR input weight on tau_phi')
+    gains.add_argument('--model', choices=('double_support', 'upright'),
+                       default='double_support', help='which model (default double_support)')
+    gains.add_argument('--body-mass', type=float, default=4.5, help='upright: M [kg]')
+    gains.add_argument('--body-com-height', type=float, default=0.30, help='upright: L [m]')
+    gains.add_argument('--body-inertia', type=float, default=0.465,
+                       help='upright: I about the ankle [kg m^2]')
+    gains.add_argument('--foot-half-length', type=float, default=0.06, help='upright: l [m]')
     gains.set_defaults(func=cmd_gains)
     from cop_balance_controller.param_client import add_parser
     add_parser(sub)

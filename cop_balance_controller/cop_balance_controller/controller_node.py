@@ -30,12 +30,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
-                                 NODE_CONTROLLER, STATE_JOINT_DESIRED, STATE_JOINT_INTEGRAL,
-                                 STATE_JOINT_PHI,
+from cop_balance_msgs_py import (JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
+                                 MODELS, model_streams, NODE_CONTROLLER,
                                  TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
-                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
-                                 TOPIC_JOINT_STATES, WORLD_FRAME)
+                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES,
+                                 WORLD_FRAME)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
@@ -51,8 +50,12 @@ from cop_balance_controller.core import (ANKLE_MODES, CopBalanceController, Cont
 from cop_balance_controller.model import (BipedModel, closed_loop_poles,
                                           controllability_determinant, linearize)
 from cop_balance_controller.sampling import SampleAssembler
+from cop_balance_controller import upright
 
 PARAMS = (
+    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: law (26) on the frontal biped; '
+              'upright: law (4)/(17) on the sagittal body-on-foot model of section 2',
+              choices=MODELS, read_only=True),
     ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
     ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
     ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),
@@ -64,7 +67,8 @@ PARAMS = (
               (0.0, 1.0)),
     ParamSpec('hip_effort_limit', 20.0, 'hip effort limit', 'N m', (0.0, 200.0)),
     ParamSpec('ankle_effort_limit', 5.0, 'ankle effort limit', 'N m', (0.0, 200.0)),
-    ParamSpec('integral_limit', 0.05, 'cap of the CoP-error integral', 'm s', (0.0, 10.0)),
+    ParamSpec('integral_limit', 0.05, 'cap of the integral (double_support: of the CoP error '
+              '[m s]; upright: of F_H - F_T [N s])', '', (0.0, 1000.0)),
     ParamSpec('min_total_force', 5.0, 'below this total vertical force the CoP is undefined',
               'N', (0.0, 1000.0)),
     ParamSpec('cop_margin', 0.005, 'desired CoP kept this far inside the support polygon', 'm',
@@ -92,6 +96,15 @@ PARAMS = (
               '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
               's', (0.05, 60.0), read_only=True),
+    ParamSpec('theta_desired', 0.0, 'upright: theta_d of eq. (4)', 'rad', (-0.5, 0.5)),
+    ParamSpec('body_mass', 4.5, 'upright: body mass M (stability check)', 'kg', (0.01, 1000.0),
+              read_only=True),
+    ParamSpec('body_com_height', 0.30, 'upright: ankle to body CoG L', 'm', (0.01, 10.0),
+              read_only=True),
+    ParamSpec('body_inertia', 0.465, 'upright: body inertia I about the ankle', 'kg m^2',
+              (1e-4, 1000.0), read_only=True),
+    ParamSpec('foot_half_length', 0.06, 'upright: ankle to heel / toe l', 'm', (0.001, 1.0),
+              read_only=True),
     ParamSpec('episode_hold', 0.5, 'a condition counts as ended after this long without it '
               '(one log line per episode, not per sample)', 's', (0.0, 60.0)),
 )
@@ -100,24 +113,50 @@ CORE_FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin', 'h
                'l_f', 'L', 'l_B', 'max_corner_force', 'max_joint_speed', 'max_joint_angle')
 
 
-def core_params(values) -> ControllerParams:
+def core_params(values):
     """The frozen core dataclass from a parameter dict (raises ValueError with the reason)."""
+    if values['model'] == MODEL_UPRIGHT:
+        return upright.UprightParams(
+            kp=values['kp'], kd=values['kd'], kf=values['kf'],
+            theta_desired=values['theta_desired'], effort_limit=values['ankle_effort_limit'],
+            integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
+            cop_margin=values['cop_margin'], l=values['foot_half_length'],
+            max_force=values['max_corner_force'], max_speed=values['max_joint_speed'],
+            max_angle=values['max_joint_angle'])
     return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET,
                             **{k: values[k] for k in CORE_FIELDS})
 
 
+def make_core(params):
+    if isinstance(params, upright.UprightParams):
+        return upright.UprightController(params)
+    return CopBalanceController(params)
+
+
 def stability_report(values, phi: float):
     """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway phi and the
-    controllability determinant (eq. 45), for the geometry in ``values``."""
+    controllability determinant (eq. 45), for the geometry in ``values``; for the upright model
+    the roots of its characteristic polynomial (theorem of section 2, A = M g) and conditions
+    (5)-(7)."""
+    fmt = lambda z: f'{z.real:.3f}{z.imag:+.3f}j'  # noqa: E731
+    if values['model'] == MODEL_UPRIGHT:
+        r = upright.stability_report(values['body_mass'] * 9.81, values['body_com_height'],
+                                     values['body_inertia'], values['foot_half_length'],
+                                     values['kp'], values['kd'], values['kf'])
+        held = ', '.join(f'({k}) {"holds" if v else "violated"}'
+                         for k, v in r['conditions'].items())
+        return {'poles': ', '.join(fmt(z) for z in r['poles']), 'worst': fmt(r['worst']),
+                'max_real': r['max_real'], 'extra': f'theorem conditions {held}'}
     L, l_B = values['L'], values['l_B']
     model = BipedModel(L=L, l_B=l_B, l_f=values['l_f'],
                        theta_A0=math.asin(min(max((values['x_f'] - l_B) / L, -1.0), 1.0)))
     lin = linearize(model, phi)
     poles = closed_loop_poles(lin, values['kp'], values['kd'], values['kf'])
     worst = max(poles, key=lambda z: z.real)
-    fmt = lambda z: f'{z.real:.3f}{z.imag:+.3f}j'  # noqa: E731
+    det = controllability_determinant(lin)
     return {'poles': ', '.join(fmt(z) for z in poles), 'worst': fmt(worst),
-            'max_real': float(worst.real), 'det': controllability_determinant(lin)}
+            'max_real': float(worst.real), 'det': det,
+            'extra': f'controllability determinant (eq. 45) {det:.4g}'}
 
 
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR'}
@@ -175,9 +214,12 @@ class ControllerNode(Node):
         self._allow_unstable = False
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
-        self.controller = CopBalanceController(self._params)
+        self.model = v['model']
+        self.streams = model_streams(self.model)
+        n_joints = len(self.streams.joints)
+        self.controller = make_core(self._params)
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
-        self.assembler = SampleAssembler(1 + len(CORNER_NAMES),
+        self.assembler = SampleAssembler(1 + len(self.streams.corners),
                                          max_jump_ns=int(v['max_stamp_jump'] * 1e9))
         self.P_d = None
         self._last_stamp = None
@@ -199,21 +241,23 @@ class ControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._sample_ros = None           # node time of the last complete sample [ns]
         self._sample_wall = None          # steady time of the last complete sample [s]
-        self._arrival = [None] * (1 + len(CORNER_NAMES))  # steady time of each stream's last
+        # steady time of each stream's last message
+        self._arrival = [None] * (1 + len(self.streams.corners))
         self.pub_cmd = self.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
         self.pub_cop = self.create_publisher(PointStamped, TOPIC_COP_MEASURED, STATUS_QOS)
         self.pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE, STATUS_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
         self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS)
-        for k, corner in enumerate(CORNER_NAMES):
-            self.create_subscription(WrenchStamped, TOPIC_FOOT_FORCES[corner],
+        for k, topic in enumerate(self.streams.corner_topics):
+            self.create_subscription(WrenchStamped, topic,
                                      lambda msg, k=k: self._on_wrench(k, msg), SENSOR_QOS)
         self.create_subscription(PointStamped, TOPIC_COP_DESIRED, self._on_desired, STATUS_QOS)
         self._cmd = Float64MultiArray()
         self._cop = PointStamped()
         self._cop.header.frame_id = WORLD_FRAME
         self._state = JointState()
-        self._state.name = [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED]
+        self._state.name = list(self.streams.state_names)
+        self._zero = [0.0] * n_joints
         self._diag_due = 0.0
         self.create_timer(0.02, self._watchdog, clock=self._steady)
 
@@ -231,8 +275,7 @@ class ControllerNode(Node):
                     f'(set allow_unstable_gains to override)')
             self.get_logger().info(
                 f'gains kp={params.kp} kd={params.kd} kf={params.kf}: closed-loop poles '
-                f'{report["poles"]} at phi={self._phi_now:.4f} rad; controllability '
-                f'determinant (eq. 45) {report["det"]:.4g}')
+                f'{report["poles"]} at phi={self._phi_now:.4f} rad; {report["extra"]}')
         self._allow_unstable = values['allow_unstable_gains']
         self._params = params
         if self.controller is not None:
@@ -276,13 +319,13 @@ class ControllerNode(Node):
 
     def _enter_safe_mode(self, silent: float, wall: float) -> None:
         timeout = self.table.values['sensor_timeout']
-        names = ['joint_states'] + list(CORNER_NAMES)
+        names = ['joint_states'] + list(self.streams.corners)
         quiet = [n for n, t in zip(names, self._arrival) if t is None or wall - t > timeout]
         why = (f'streams silent: {", ".join(quiet)}' if quiet
                else 'messages arrive but no complete valid sample')
         self._safe = True
         self._need_restart = True
-        self._cmd.data = [0.0, 0.0, 0.0, 0.0]
+        self._cmd.data = list(self._zero)
         self.pub_cmd.publish(self._cmd)
         self.safe_commands += 1
         self._flag('sensor_timeout', True, 2,
@@ -340,11 +383,12 @@ class ControllerNode(Node):
             try:
                 if len(set(names)) != len(names):
                     raise ValueError('duplicate joint names')
-                index = tuple(names.index(j) for j in JOINT_NAMES)
+                index = tuple(names.index(j) for j in self.streams.joints)
             except ValueError as exc:
                 self.rejected['joint_names'] += 1
                 self._flag('joint_names', True, 2,
-                           f'rejecting joint states: need joints {JOINT_NAMES}, got {names} '
+                           f'rejecting joint states: need joints {self.streams.joints}, got '
+                           f'{names} '
                            f'({exc})')
                 return
             self._name_order, self._index = names, index
@@ -359,9 +403,13 @@ class ControllerNode(Node):
             return
         pos, vel = msg.position, msg.velocity
         i = self._index
-        value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
-                 (vel[i[0]], vel[i[1]], vel[i[2]], vel[i[3]]),
-                 (eff[i[0]], eff[i[1]], eff[i[2]], eff[i[3]]) if len(eff) else ())
+        if len(i) == 4:  # the double-support hot path, unrolled
+            value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
+                     (vel[i[0]], vel[i[1]], vel[i[2]], vel[i[3]]),
+                     (eff[i[0]], eff[i[1]], eff[i[2]], eff[i[3]]) if len(eff) else ())
+        else:
+            value = (tuple(pos[k] for k in i), tuple(vel[k] for k in i),
+                     tuple(eff[k] for k in i) if len(eff) else ())
         self._add(stamp_to_ns(msg.header.stamp), 0, value)
 
     def _on_wrench(self, k: int, msg: WrenchStamped) -> None:
@@ -397,13 +445,10 @@ class ControllerNode(Node):
         P_d = self.P_d
         ctrl = self.controller
         if P_d is None:  # no desired CoP yet: hold the present CoP (no integration)
-            F_all = sum(F)
-            p = self._params
-            P_d = (((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
-                   if F_all > p.min_total_force else 0.0)
+            P_d = ctrl.cop(F)
         # (Re)start bumplessly once the robot stands loaded again (the integral stays frozen
         # through a low-load episode).
-        restart = self._need_restart and F[0] + F[1] + F[2] + F[3] >= self._params.min_total_force
+        restart = self._need_restart and sum(F) >= self._params.min_total_force
         if restart:
             ctrl.restart_from(q, q_dot, tau_meas)
         r = ctrl.step(dt, q, q_dot, F, P_d)
@@ -411,9 +456,9 @@ class ControllerNode(Node):
             self._need_restart = False
             self.restarts += 1
         tau = r.tau
-        if not math.isfinite(tau[0] + tau[1] + tau[2] + tau[3]):  # never sent: the core's
-            self.nonfinite_commands += 1                           # promise, checked anyway
-            tau = (0.0, 0.0, 0.0, 0.0)
+        if not math.isfinite(sum(tau)):    # never sent: the core's promise, checked anyway
+            self.nonfinite_commands += 1
+            tau = self._zero
         cmd = self._cmd
         cmd.data = list(tau)
         self.pub_cmd.publish(cmd)

@@ -193,6 +193,14 @@ class CopBalanceController:
         """Reset the integral state [m s]."""
         self.integral = float(integral)
 
+    def cop(self, F: Sequence[float]) -> float:
+        """P_CoP of eq. (18) for F = (F_RO, F_RI, F_LI, F_LO), or 0 below min_total_force."""
+        p = self.params
+        F_all = F[0] + F[1] + F[2] + F[3]
+        if not F_all > p.min_total_force:
+            return 0.0
+        return ((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
+
     def restart_from(self, q: Sequence[float], q_dot: Sequence[float],
                      tau_measured: Sequence[float]) -> float:
         """Bumpless (re)start: choose the integral so that law (26) reproduces the generalized

@@ -138,12 +138,20 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     from std_msgs.msg import Float64MultiArray
 
     from cop_balance_controller.launcher import config_dir, ros_environment
-    from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_DESIRED, TOPIC_COMMANDS,
+    from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
+                                     STATE_JOINT_DESIRED, STATE_JOINT_THETA, TOPIC_COMMANDS,
                                      TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
-                                     TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+                                     TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 
-    sensor_topics = [TOPIC_JOINT_STATES] + [TOPIC_FOOT_FORCES[c] for c in CORNER_NAMES]
+    # The model the bag was recorded with: the upright controller's state has 'theta'.
+    model = MODEL_DOUBLE_SUPPORT
+    for topic, _, _, data in read_messages(bag, [TOPIC_CONTROLLER_STATE]):
+        if STATE_JOINT_THETA in deserialize_message(data, JointState).name:
+            model = MODEL_UPRIGHT
+        break
+    streams = model_streams(model)
+    sensor_topics = list(streams.sensor_topics)
     wanted = sensor_topics + [TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED]
     samples: Dict[int, List[Optional[bytes]]] = {}
     commands: List[List[float]] = []
@@ -151,7 +159,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     desired_stream = []
     for topic, _, _, data in read_messages(bag, wanted):
         if topic in sensor_topics:
-            slot = samples.setdefault(header_stamp_ns(data), [None] * 5)
+            slot = samples.setdefault(header_stamp_ns(data), [None] * len(sensor_topics))
             slot[sensor_topics.index(topic)] = data
         elif topic == TOPIC_COMMANDS:
             commands.append(list(deserialize_message(data, Float64MultiArray).data))
@@ -174,7 +182,10 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
             used_desired.append(before[-1] if before else math.nan)
 
     files = [config_dir() / 'cop_balance.yaml'] + list(params_files)
-    args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], [])
+    # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
+    # fresh controller computes exactly the recorded samples (no safe-mode command between).
+    args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \
+        ['-p', f'model:={model}', '-p', 'sensor_timeout:=60.0']
     proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
                              *args], env=ros_environment(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
@@ -183,8 +194,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     got: List[List[float]] = []
     try:
         pub_sensor = [node.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)] + [
-            node.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
-            for c in CORNER_NAMES]
+            node.create_publisher(WrenchStamped, t, SENSOR_QOS) for t in streams.corner_topics]
         pub_des = node.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
         node.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
                                  lambda m: got.append(list(m.data)), COMMAND_QOS)

@@ -22,7 +22,10 @@ __all__ = [
     'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
     'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
     'STATE_JOINT_DESIRED',
-    'COMMAND_RATE_HZ',
+    'COMMAND_RATE_HZ', 'MODEL_DOUBLE_SUPPORT', 'MODEL_UPRIGHT', 'MODELS',
+    'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
+    'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
+
 ]
 
 NODE_SIM = 'cop_balance_sim'
@@ -42,8 +45,21 @@ CORNER_NAMES = ('right_outer', 'right_inner', 'left_inner', 'left_outer')
 CORNER_FRAMES = tuple(name + '_load_cell' for name in CORNER_NAMES)
 WORLD_FRAME = 'world'
 
+#: Models: the frontal-plane double support of sections 3-4 (default) and the sagittal
+#: upright posture of section 2 (one joint 'ankle', heel and toe load cells). Both sim and
+#: controller take it as their read-only `model` parameter.
+MODEL_DOUBLE_SUPPORT = 'double_support'
+MODEL_UPRIGHT = 'upright'
+MODELS = (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT)
+#: Upright model: theta = the 'ankle' joint angle (body lean, + towards the toe), effort the
+#: ankle torque; x of /cop/* is then the sagittal CoP from the ankle, + towards the toe (eq. 14).
+UPRIGHT_JOINT_NAMES = ('ankle',)
+UPRIGHT_CORNER_NAMES = ('heel', 'toe')
+UPRIGHT_CORNER_FRAMES = tuple(name + '_load_cell' for name in UPRIGHT_CORNER_NAMES)
+
 TOPIC_JOINT_STATES = '/joint_states'
-TOPIC_FOOT_FORCES = {name: '/foot_forces/' + name for name in CORNER_NAMES}
+TOPIC_FOOT_FORCES = {name: '/foot_forces/' + name
+                     for name in CORNER_NAMES + UPRIGHT_CORNER_NAMES}
 TOPIC_COMMANDS = '/effort_controller/commands'
 TOPIC_COP_DESIRED = '/cop/desired'
 TOPIC_COP_MEASURED = '/cop/measured'
@@ -60,6 +76,10 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 STATE_JOINT_PHI = 'phi'
 STATE_JOINT_INTEGRAL = 'cop_integral'
 STATE_JOINT_DESIRED = 'cop_desired'
+#: Upright model: 'theta' (position theta, velocity theta_dot, effort tau) and 'force_integral'
+#: (position tau_f = int (F_H - F_T - D_d) dt [N s] of eq. 8, effort K_f tau_f [N m]).
+STATE_JOINT_THETA = 'theta'
+STATE_JOINT_FORCE_INTEGRAL = 'force_integral'
 
 #: Nominal sample rate of the sensor streams and of the command loop [Hz].
 COMMAND_RATE_HZ = 1000.0
@@ -77,3 +97,25 @@ TOPIC_TYPES = {
 
 #: The five streams of one sensor sample; all carry the same header.stamp.
 SENSOR_TOPICS = (TOPIC_JOINT_STATES,) + tuple(TOPIC_FOOT_FORCES[c] for c in CORNER_NAMES)
+
+
+class ModelStreams:
+    """The joints, load cells and state names of one model."""
+
+    def __init__(self, joints, corners, frames, state_names) -> None:
+        self.joints = tuple(joints)
+        self.corners = tuple(corners)
+        self.frames = tuple(frames)
+        self.state_names = list(state_names)
+        self.corner_topics = tuple(TOPIC_FOOT_FORCES[c] for c in self.corners)
+        self.sensor_topics = (TOPIC_JOINT_STATES,) + self.corner_topics
+
+
+def model_streams(model: str) -> ModelStreams:
+    if model == MODEL_DOUBLE_SUPPORT:
+        return ModelStreams(JOINT_NAMES, CORNER_NAMES, CORNER_FRAMES,
+                            [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED])
+    if model == MODEL_UPRIGHT:
+        return ModelStreams(UPRIGHT_JOINT_NAMES, UPRIGHT_CORNER_NAMES, UPRIGHT_CORNER_FRAMES,
+                            [STATE_JOINT_THETA, STATE_JOINT_FORCE_INTEGRAL, STATE_JOINT_DESIRED])
+    raise ValueError(f'model must be one of {MODELS}, got {model!r}')

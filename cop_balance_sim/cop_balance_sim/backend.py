@@ -84,6 +84,8 @@ class SimBackend(abc.ABC):
 class PybulletBackend(SimBackend):
     """Torque-controlled pybullet model of the biped (DIRECT mode unless ``gui``)."""
 
+    joint_names = JOINTS
+
     def __init__(self, config: SimConfig = SimConfig()) -> None:
         import pybullet
         self._p = pybullet

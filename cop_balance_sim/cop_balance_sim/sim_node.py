@@ -23,9 +23,8 @@ import math
 import sys
 import time
 
-from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, NODE_SIM,
-                                 TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
-                                 TOPIC_JOINT_STATES)
+from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
+                                 NODE_SIM, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from cop_balance_msgs_py.runtime import run_node
@@ -37,9 +36,15 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cop_balance_sim.backend import JOINTS, PybulletBackend, SimConfig
+from cop_balance_sim.backend import PybulletBackend, SimConfig
+from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
 
 PARAMS = (
+    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
+              'upright: the sagittal body on one foot of section 2', choices=MODELS,
+              read_only=True),
+    ParamSpec('theta0', 0.0, 'upright model: initial ankle angle', 'rad', (-0.5, 0.5),
+              read_only=True),
     ParamSpec('mode', 'lockstep', 'lockstep: one step per command; realtime: fixed rate',
               choices=('lockstep', 'realtime'), read_only=True),
     ParamSpec('rate_hz', 1000.0, 'physics and sample rate', 'Hz', (10.0, 10000.0),
@@ -51,7 +56,8 @@ PARAMS = (
     ParamSpec('theta_A0', 0.05, 'initial ankle angles theta_RA = theta_LA', 'rad', (-0.5, 0.5),
               read_only=True),
     ParamSpec('gui', False, 'show the pybullet window', read_only=True),
-    ParamSpec('external_force_x', 0.0, 'lateral external force on the body CoG (+ left)', 'N',
+    ParamSpec('external_force_x', 0.0, 'horizontal external force on the body CoG (+ left; '
+              'upright model: + forward)', 'N',
               (-100.0, 100.0)),
     ParamSpec('external_force_y', 0.0, 'vertical external force on the body CoG (+ up)', 'N',
               (-100.0, 100.0)),
@@ -81,21 +87,30 @@ class SimNode(Node):
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
         self.dt = 1.0 / v['rate_hz']
-        self.backend = PybulletBackend(SimConfig(
-            time_step=self.dt, solver_iterations=v['solver_iterations'],
-            friction=v['friction'], theta_A0=v['theta_A0'], gui=v['gui'] or gui))
+        self.streams = model_streams(v['model'])
+        if v['model'] == MODEL_UPRIGHT:
+            if v['ground_slope'] != 0.0:
+                raise ValueError('ground_slope: the upright model stands on level ground')
+            self.backend = UprightBackend(UprightConfig(
+                time_step=self.dt, solver_iterations=v['solver_iterations'],
+                friction=v['friction'], theta0=v['theta0'], gui=v['gui'] or gui))
+        else:
+            self.backend = PybulletBackend(SimConfig(
+                time_step=self.dt, solver_iterations=v['solver_iterations'],
+                friction=v['friction'], theta_A0=v['theta_A0'], gui=v['gui'] or gui))
+        self.joints = self.backend.joint_names
         self._apply(v)
         self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS)
         self.pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
-        self.pub_corner = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
-                           for c in CORNER_NAMES]
+        self.pub_corner = [self.create_publisher(WrenchStamped, t, SENSOR_QOS)
+                           for t in self.streams.corner_topics]
         self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,
                                  COMMAND_QOS)
         self._clock_msg = ClockMsg()
         self._js = JointState()
-        self._js.name = list(JOINT_NAMES)
+        self._js.name = list(self.streams.joints)
         self._wrench = []
-        for frame in CORNER_FRAMES:
+        for frame in self.streams.frames:
             w = WrenchStamped()
             w.header.frame_id = frame
             self._wrench.append(w)
@@ -105,7 +120,8 @@ class SimNode(Node):
         self.steps = 0
         self.refused = 0
         self.extra_commands = 0
-        self._last_cmd = (0.0, 0.0, 0.0, 0.0)
+        self._zero = (0.0,) * len(self.joints)
+        self._last_cmd = self._zero
         # Where a lockstep step's wall time goes [s]: physics, publishing, waiting for the
         # command (controller + transport).
         self.physics_time = self.publish_time = self.wait_time = 0.0
@@ -153,12 +169,12 @@ class SimNode(Node):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         data = msg.data
-        if len(data) != len(JOINTS) or not all(math.isfinite(x) for x in data):
+        if len(data) != len(self.joints) or not all(math.isfinite(x) for x in data):
             self.refused += 1
             if self.refused == 1 or self.refused % 1000 == 0:
                 self.get_logger().error(
-                    f'refusing command #{self.refused}: need {len(JOINTS)} finite efforts in '
-                    f'the order {JOINTS}, got {list(data)}')
+                    f'refusing command #{self.refused}: need {len(self.joints)} finite efforts '
+                    f'in the order {self.joints}, got {list(data)}')
             return
         cmd = tuple(data)
         lim = self.backend.effort_limits()
@@ -202,7 +218,7 @@ class SimNode(Node):
                     f'watchdog: no command for {time.monotonic() - self._cmd_wall:.3f} s '
                     f'(command_timeout {self.table.values["command_timeout"]} s): applying '
                     'zero effort')
-            cmd = (0.0, 0.0, 0.0, 0.0)
+            cmd = self._zero
             self.watchdog_steps += 1
         self._advance(cmd)
 

@@ -1,0 +1,23 @@
+# The upright posture control of section 2 on the sagittal body-on-foot model
+# (cop_balance_sim/urdf/upright_biped.urdf: M = 4.5 kg, m = 0.5 kg, L = 0.30 m,
+# I = 0.465 kg m^2, l = 0.06 m). Layer over cop_balance.yaml:
+#   cop-balance run --params-file config/upright.yaml
+# Gains: `cop-balance gains --model upright --pole 4` (triple pole at -4 1/s, A = M g); they
+# satisfy the theorem's conditions (5)-(7).
+cop_balance_sim:
+  ros__parameters:
+    model: upright
+cop_balance_controller:
+  ros__parameters:
+    model: upright
+    kp: 35.5635               # [N m/rad]
+    kd: 6.62492               # [N m s/rad]
+    kf: 0.134828              # [m/s] on int (F_H - F_T) dt
+    theta_desired: 0.0        # [rad]
+    ankle_effort_limit: 20.0  # [N m] (the URDF limit)
+    integral_limit: 50.0      # [N s]
+    max_joint_angle: 1.5      # [rad]
+cop_balance_trajectory:
+  ros__parameters:
+    schedule_times: [0.0]     # P_d = 0: F_H = F_T, eq. (4)
+    schedule_positions: [0.0]

@@ -1,0 +1,184 @@
+"""Upright posture control of section 2 (Ito et al., IFAC 2003) - the functional core.
+
+Sagittal model (Fig. 1a): a body (mass M, inertia I about the ankle, CoG at L above it) on a
+symmetric foot (mass m, ankle at its middle at zero height, heel and toe at -l and +l) with two
+load cells F_H, F_T, the ankle torque tau as input and an unknown constant external force
+(F_x, F_y) on the body. theta is the body lean from the vertical, positive towards the toe; a
+positive tau accelerates theta positive (eq. 1).
+
+Control law eq. (4), tau = -K_d theta_dot + K_p (theta_d - theta) + K_f int (F_H - F_T) dt,
+written for a desired CoP P_d as in eq. (17): with P_CoP = l (F_T - F_H) / (F_H + F_T)
+(eq. 14) the integrand is (F_H - F_T) - (F_H - F_T)_d, (F_H - F_T)_d = -P_d (F_H + F_T) / l, so
+P_d = 0 is eq. (4) exactly and any P_d is eq. (17) with K'_f = K_f / K_w. No ROS, no numpy on
+the hot path; same step / restart_from / set_params interface as the double-support core.
+Units: rad, rad/s, N, m, N m, s; K_p [N m/rad], K_d [N m s/rad], K_f [m/s].
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Sequence, Tuple
+
+import numpy as np
+
+from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK, StepResult
+from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
+
+
+@dataclass(frozen=True)
+class UprightParams:
+    """Gains, limits and geometry of the upright controller (copied from ROS parameters)."""
+
+    kp: float = 35.56           # K_p [N m/rad]
+    kd: float = 6.626           # K_d [N m s/rad]
+    kf: float = 0.1349          # K_f [m/s] on int (F_H - F_T) dt [N s]
+    theta_desired: float = 0.0  # theta_d [rad]
+    effort_limit: float = 20.0  # |tau| [N m]
+    integral_limit: float = 50.0      # |int (F_H - F_T) dt| [N s]
+    min_total_force: float = 5.0      # F_H + F_T below this: CoP undefined [N]
+    cop_margin: float = 0.005         # P_d kept this far inside [-l, l] [m]
+    l: float = 0.06                   # ankle to heel / toe [m]
+    max_force: float = 1000.0         # a load cell beyond this is a sensor fault [N]
+    max_speed: float = 100.0          # |theta_dot| beyond this is a sensor fault [rad/s]
+    max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
+                     'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed',
+                     'max_angle'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                problems.append(f'{name} must be a finite number, got {value!r}')
+            elif name != 'theta_desired' and value < 0.0:
+                problems.append(f'{name} must be >= 0, got {value!r}')
+        if not problems and self.l <= 0.0:
+            problems.append('l must be > 0')
+        if problems:
+            raise ValueError('; '.join(problems))
+
+
+def cop_heel_toe(F_H: float, F_T: float, l: float) -> Tuple[float, float]:
+    """P_CoP [m] of eq. (14) (from the ankle, + towards the toe) and F_H + F_T [N]."""
+    F_all = F_H + F_T
+    return l * (F_T - F_H) / F_all, F_all
+
+
+def load_amplitude(M: float, g: float, F_x: float, F_y: float) -> float:
+    """A of eq. (2): sqrt((M g - F_y)^2 + F_x^2) [N]."""
+    return math.hypot(M * g - F_y, F_x)
+
+
+def theta_f(M: float, g: float, F_x: float, F_y: float) -> float:
+    """The balanced lean of eq. (3): sin theta_f = -F_x / A, cos theta_f = (M g - F_y) / A."""
+    return math.atan2(-F_x, M * g - F_y)
+
+
+def design_gains(I: float, L: float, l: float, A: float, pole: float
+                 ) -> Tuple[float, float, float]:
+    """K_p, K_d, K_f placing a triple pole at s = -pole [1/s] on the characteristic polynomial
+    I l s^3 + (l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f (matching s^3 + 3a s^2 + 3a^2 s +
+    a^3 after dividing by I l): K_f = a^3 I l / (A L), K_p = A L + 3 a^2 I,
+    K_d = I (3 a + K_f / l)."""
+    a = float(pole)
+    kf = a ** 3 * I * l / (A * L)
+    kp = A * L + 3.0 * a * a * I
+    kd = I * (3.0 * a + kf / l)
+    return kp, kd, kf
+
+
+def poles(A: float, L: float, I: float, l: float, kp: float, kd: float, kf: float
+          ) -> np.ndarray:
+    """Roots of the characteristic polynomial of the linearized loop (9), (12)."""
+    return np.roots(upright_characteristic_polynomial(A, L, I, l, kp, kd, kf))
+
+
+def stability_report(A: float, L: float, I: float, l: float, kp: float, kd: float,
+                     kf: float) -> Dict:
+    """Poles, the dominant one, and conditions (5)-(7) for one gain set."""
+    p = poles(A, L, I, l, kp, kd, kf)
+    worst = max(p, key=lambda z: z.real)
+    return {'poles': p, 'worst': complex(worst), 'max_real': float(worst.real),
+            'conditions': upright_conditions(A, L, I, l, kp, kd, kf)}
+
+
+class UprightController:
+    """Stateful controller for eq. (4)/(17): holds tau_f = int (F_H - F_T - D_d) dt (eq. 8).
+
+    step(dt, q, q_dot, F, P_d) with q = (theta,), q_dot = (theta_dot,), F = (F_H, F_T), like
+    the double-support core; invalid input gives zero torque, low load damping only.
+    """
+
+    def __init__(self, params: UprightParams) -> None:
+        self.integral = 0.0
+        self.set_params(params)
+
+    def reset(self, integral: float = 0.0) -> None:
+        self.integral = float(integral)
+
+    def set_params(self, params: UprightParams) -> None:
+        """Between steps; a change of K_f rescales tau_f so that K_f tau_f stays (bumpless)."""
+        old = getattr(self, 'params', None)
+        if old is not None and params.kf != old.kf and params.kf > 0.0:
+            self.integral = self._cap(self.integral * old.kf / params.kf, params)
+        self.params = params
+        self._cop_limit = max(params.l - params.cop_margin, 0.0)
+
+    @staticmethod
+    def _cap(value: float, p: UprightParams) -> float:
+        lim = p.integral_limit
+        return lim if value > lim else (-lim if value < -lim else value)
+
+    def cop(self, F: Sequence[float]) -> float:
+        """P_CoP of eq. (14) for F = (F_H, F_T), or 0 below min_total_force."""
+        F_H, F_T = F
+        F_all = F_H + F_T
+        return self.params.l * (F_T - F_H) / F_all if F_all > self.params.min_total_force \
+            else 0.0
+
+    def restart_from(self, q: Sequence[float], q_dot: Sequence[float],
+                     tau_measured: Sequence[float]) -> float:
+        """Bumpless (re)start: K_f tau_f = tau + K_d theta_dot - K_p (theta_d - theta)."""
+        p = self.params
+        try:
+            value = (tau_measured[0] + p.kd * q_dot[0] - p.kp * (p.theta_desired - q[0])) / p.kf
+        except (TypeError, ValueError, IndexError, ZeroDivisionError):
+            value = math.nan
+        self.integral = self._cap(value if math.isfinite(value) else 0.0, p)
+        return self.integral
+
+    def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
+             F: Sequence[float], P_d: float) -> StepResult:
+        p = self.params
+        try:
+            (theta,), (theta_dot,), (F_H, F_T) = q, q_dot, F
+            total = dt + P_d + theta + theta_dot + F_H + F_T
+            valid = math.isfinite(total) and dt > 0.0 and 0.0 <= F_H <= p.max_force \
+                and 0.0 <= F_T <= p.max_force and abs(theta_dot) <= p.max_speed \
+                and abs(theta) <= p.max_angle
+        except (TypeError, ValueError):
+            valid = False
+        if not valid:
+            return StepResult((0.0,), math.nan, P_d, math.nan, math.nan, math.nan, 0.0,
+                              self.integral, INVALID_INPUT, False)
+        lim = self._cop_limit
+        P_d = lim if P_d > lim else (-lim if P_d < -lim else P_d)
+        F_all = F_H + F_T
+        if F_all < p.min_total_force:
+            tau, clipped = self._clip(-p.kd * theta_dot)
+            return StepResult((tau,), math.nan, P_d, F_all, theta, theta_dot, tau,
+                              self.integral, LOW_LOAD, clipped, clipped)
+        P_cop = p.l * (F_T - F_H) / F_all                       # eq. (14)
+        error = (F_H - F_T) + P_d * F_all / p.l                 # (F_H - F_T) - (F_H - F_T)_d
+        candidate = self._cap(self.integral + error * dt, p)
+        tau = -p.kd * theta_dot + p.kp * (p.theta_desired - theta) + p.kf * candidate  # eq. (4)
+        tau, clipped = self._clip(tau)
+        if clipped and error * p.kf * tau > 0.0:
+            candidate = self.integral   # anti-windup: hold while saturated and pushing on
+        self.integral = candidate
+        return StepResult((tau,), P_cop, P_d, F_all, theta, theta_dot, tau, self.integral, OK,
+                          clipped, clipped)
+
+    def _clip(self, tau: float) -> Tuple[float, bool]:
+        lim = self.params.effort_limit
+        out = lim if tau > lim else (-lim if tau < -lim else tau)
+        return out, out != tau

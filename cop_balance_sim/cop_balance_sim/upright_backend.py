@@ -1,0 +1,153 @@
+"""pybullet backend of the sagittal upright model of section 2 (Fig. 1a): a body on one foot.
+
+The foot rests on a ground plane with friction (not welded); the ankle is torque controlled.
+Heel and toe load cells F_H, F_T are the foot's normal contact forces split by the lever rule
+about the ankle (for contacts at the sole's ends this is the plain per-end sum), so that
+F_H + F_T is the total normal force and l (F_T - F_H) its moment about the ankle, as eqs.
+(10)-(11) use them. Same interface as the double-support backend (reset / step / observe /
+close). Sign convention: theta = the URDF joint angle, positive leaning towards the toe (+x);
+a positive ankle torque accelerates theta positive and, by reaction, loads the heel.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from typing import Sequence, Tuple
+
+from cop_balance_sim.backend import Observation, SimBackend
+
+UPRIGHT_URDF_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf',
+                                 'upright_biped.urdf')
+UPRIGHT_JOINTS = ('ankle',)
+
+
+@dataclass(frozen=True)
+class UprightConfig:
+    """Physical and numerical settings (SI units); M, m, L, I, l must match the URDF."""
+
+    time_step: float = 0.001
+    solver_iterations: int = 100
+    friction: float = 1.0
+    g: float = 9.81
+    theta0: float = 0.0            # initial ankle angle [rad]
+    M: float = 4.5                 # body mass [kg]
+    m: float = 0.5                 # foot mass [kg]
+    L: float = 0.30                # ankle to body CoG [m]
+    I: float = 0.465               # body inertia about the ankle [kg m^2]
+    l: float = 0.06                # ankle to heel / toe [m]
+    effort_limit: float = 20.0     # [N m]
+    settle_steps: int = 300
+    gui: bool = False
+
+
+class UprightBackend(SimBackend):
+    """Torque-controlled pybullet model of the body-on-foot system (DIRECT unless ``gui``)."""
+
+    joint_names = UPRIGHT_JOINTS
+
+    def __init__(self, config: UprightConfig = UprightConfig()) -> None:
+        import pybullet
+        self._p = pybullet
+        self.config = config
+        self._client = pybullet.connect(pybullet.GUI if config.gui else pybullet.DIRECT)
+        self.external_force = (0.0, 0.0)   # (F_x forward, F_y up) on the body CoG [N]
+        self.ground_slope = 0.0
+        self._effort = (0.0,)
+        self._t = 0.0
+        self.reset()
+
+    def reset(self) -> Observation:
+        p, c, cfg = self._p, self._client, self.config
+        p.resetSimulation(physicsClientId=c)
+        p.setTimeStep(cfg.time_step, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations,
+                                    physicsClientId=c)
+        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
+        self._robot = p.loadURDF(UPRIGHT_URDF_PATH, [0.0, 0.0, 0.0], [0, 0, 0, 1],
+                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self._joint = 0
+        if p.getJointInfo(self._robot, 0, physicsClientId=c)[1].decode() != 'ankle':
+            raise RuntimeError(f'URDF {UPRIGHT_URDF_PATH} lacks the ankle joint')
+        for link in (-1, 0):
+            p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
+                             angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+        p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
+        p.setGravity(0.0, 0.0, -cfg.g, physicsClientId=c)
+        p.resetJointState(self._robot, 0, cfg.theta0, 0.0, physicsClientId=c)
+        p.setJointMotorControl2(self._robot, 0, p.POSITION_CONTROL, targetPosition=cfg.theta0,
+                                force=50.0, physicsClientId=c)
+        for _ in range(cfg.settle_steps):
+            p.stepSimulation(physicsClientId=c)
+        p.setJointMotorControl2(self._robot, 0, p.VELOCITY_CONTROL, force=0.0,
+                                physicsClientId=c)
+        self._effort = (0.0,)
+        self._t = 0.0
+        return self.observe()
+
+    def effort_limits(self) -> Tuple[float]:
+        return (self.config.effort_limit,)
+
+    def step(self, tau: Sequence[float]) -> Observation:
+        """Apply the ankle torque [N m] for one physics step and observe."""
+        tau = [float(v) for v in tau]
+        if len(tau) != 1 or not math.isfinite(tau[0]):
+            raise ValueError(f'step needs 1 finite effort, got {tau!r}')
+        lim = self.config.effort_limit
+        t = min(max(tau[0], -lim), lim)
+        p, c = self._p, self._client
+        p.setJointMotorControl2(self._robot, 0, p.TORQUE_CONTROL, force=t, physicsClientId=c)
+        F_x, F_y = self.external_force
+        if F_x != 0.0 or F_y != 0.0:
+            com = p.getLinkState(self._robot, 0, physicsClientId=c)[0]
+            p.applyExternalForce(self._robot, 0, [F_x, 0.0, F_y], com, p.WORLD_FRAME,
+                                 physicsClientId=c)
+        p.stepSimulation(physicsClientId=c)
+        self._effort = (t,)
+        self._t += self.config.time_step
+        return self.observe()
+
+    def observe(self) -> Observation:
+        p, c = self._p, self._client
+        q, q_dot = p.getJointState(self._robot, 0, physicsClientId=c)[:2]
+        foot_pos, foot_orn = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        body_com = p.getLinkState(self._robot, 0, physicsClientId=c)[0]
+        return Observation(self._t, (q,), (q_dot,), self._effort, self._heel_toe(foot_pos),
+                           tuple(body_com), tuple(foot_orn), (tuple(foot_pos),))
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._p.disconnect(physicsClientId=self._client)
+            except Exception:
+                pass
+            self._client = None
+
+    def set_external_force(self, F_x: float, F_y: float) -> None:
+        """Constant force on the body CoG [N]: F_x forward (+x), F_y up."""
+        if not (math.isfinite(F_x) and math.isfinite(F_y)):
+            raise ValueError('external force must be finite')
+        self.external_force = (float(F_x), float(F_y))
+
+    def set_ground_slope(self, slope: float) -> None:
+        """The upright model stands on level ground: only 0 is accepted."""
+        if slope != 0.0:
+            raise ValueError('the upright model has no ground slope (use 0)')
+
+    @property
+    def total_mass(self) -> float:
+        p, c = self._p, self._client
+        return sum(p.getDynamicsInfo(self._robot, k, physicsClientId=c)[0] for k in (-1, 0))
+
+    def _heel_toe(self, foot_pos) -> Tuple[float, float]:
+        p, c, l = self._p, self._client, self.config.l
+        F = mom = 0.0
+        for cp in p.getContactPoints(self._robot, self._plane, physicsClientId=c):
+            if cp[3] != -1:   # only the foot (base link) touches the ground
+                continue
+            F += cp[9]
+            mom += cp[9] * (cp[5][0] - foot_pos[0])
+        if F <= 0.0:
+            return (0.0, 0.0)
+        F_T = 0.5 * F + mom / (2.0 * l)   # F_T l - F_H l = moment about the ankle
+        return (F - F_T, F_T)
