@@ -186,7 +186,8 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(RecorderNode, args, on_shutdown=lambda node: node.close())
+    return run_node(RecorderNode, args, on_shutdown=lambda node: node.close(),
+                    drain=lambda node: sum(node.received.values()))
 
 
 if __name__ == '__main__':

@@ -53,6 +53,26 @@ def header_stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+def _publish_blocking(pub, data, stats, patience: float = 30.0) -> None:
+    """publish(); when a reliable KEEP_ALL writer's history is full because a reader lags,
+    Fast DDS gives up after its max_blocking_time ("cannot publish data"): try again, so a
+    slow reader slows the replay instead of losing the message (counted in ``stats``)."""
+    deadline = None
+    while True:
+        try:
+            pub.publish(data)
+            return
+        except Exception as exc:  # rclpy raises RCLError
+            if 'cannot publish' not in str(exc):
+                raise
+            stats['publish_retries'] = stats.get('publish_retries', 0) + 1
+            deadline = deadline or time.monotonic() + patience
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'{pub.topic}: a reader took nothing for {patience} s') \
+                    from None
+            time.sleep(0.001)
+
+
 def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
          start: float = 0.0, clock: bool = False, wait_subscribers: int = 0,
          quiet: bool = False) -> Dict:
@@ -107,7 +127,7 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
                     clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t, 1_000_000_000)
                     clock_pub.publish(clock_msg)
                     last_clock = t
-                pubs[topic].publish(data)
+                _publish_blocking(pubs[topic], data, stats)
                 stats['published'][topic] = stats['published'].get(topic, 0) + 1
             if not loop:
                 break

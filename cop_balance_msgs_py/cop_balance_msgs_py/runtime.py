@@ -53,14 +53,29 @@ def ns_to_stamp(ns: int, stamp) -> None:
 
 
 def run_node(factory: Callable[[], Node], args=None,
-             on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+             on_shutdown: Optional[Callable[[Node], None]] = None,
+             drain: Optional[Callable[[Node], int]] = None) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; returns an exit code.
 
     rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down, which ends
     spin(); ``on_shutdown`` then runs (e.g. to close a bag) before the node is destroyed; a
     non-zero int it returns becomes the exit code.
+
+    With ``drain`` (a counter of messages handled, e.g. the recorder's), the signals only set a
+    flag: the node keeps spinning until the counter has not moved for 0.3 s (at most 10 s), so
+    what the middleware already holds for it (acknowledged, not yet taken) is handled, and
+    only then the context shuts down.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    import signal
+    stop = []
+    if drain is not None:
+        from rclpy.signals import SignalHandlerOptions
+        rclpy.init(args=args if args is not None else sys.argv,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.append(1))
+    else:
+        rclpy.init(args=args if args is not None else sys.argv)
     node = None
     code = 0
     executor = make_executor()
@@ -68,7 +83,15 @@ def run_node(factory: Callable[[], Node], args=None,
     try:
         node = factory()
         executor.add_node(node)
-        spin(executor)
+        spin(executor, until=(lambda: bool(stop)) if drain is not None else None)
+        if drain is not None and rclpy.ok():
+            import time
+            last, still_since, give_up = drain(node), time.monotonic(), time.monotonic() + 10.0
+            while time.monotonic() - still_since < 0.3 and time.monotonic() < give_up:
+                executor.spin_once(timeout_sec=0.05)
+                now = drain(node)
+                if now != last:
+                    last, still_since = now, time.monotonic()
     except (ValueError, OSError) as exc:  # a bad parameter set or bag path at start-up
         print(f'error: {exc}', file=sys.stderr)
         code = 2
