@@ -3,6 +3,7 @@
 # `--ros-args --params-file my.yaml`.
 cop_balance_sim:
   ros__parameters:
+    model: double_support     # double_support | upright (see upright.yaml)
     mode: lockstep            # lockstep | realtime
     rate_hz: 1000.0           # [Hz]
     solver_iterations: 100
@@ -11,10 +12,14 @@ cop_balance_sim:
     external_force_x: 0.0     # [N], + towards the left foot
     external_force_y: 0.0     # [N], + up
     ground_slope: 0.0         # [rad], ground rising to the left
+    command_timeout: 0.1      # [s] realtime: then zero effort (watchdog)
+    wait_log_period: 5.0      # [s] lockstep: say so while waiting for a command
+    resend_period: 0.5        # [s] lockstep: offer the pending sample again
 
 cop_balance_controller:
   ros__parameters:
     use_sim_time: true
+    model: double_support     # double_support | upright (see upright.yaml)
     # Triple closed-loop pole at s = -8 1/s on the linearized model at phi = 0
     # (cop-balance gains --pole 8).
     kp: 81.89                 # [N m/rad]
@@ -33,6 +38,14 @@ cop_balance_controller:
     l_f: 0.03                 # [m]
     L: 0.34                   # [m]
     l_B: 0.08                 # [m]
+    # Fault handling (README, "Faults and safety").
+    max_corner_force: 1000.0  # [N] beyond: a sensor fault
+    max_joint_speed: 100.0    # [rad/s]
+    max_joint_angle: 6.2832   # [rad]
+    sensor_timeout: 0.1       # [s] no complete sample: safe mode
+    max_stamp_jump: 1.0       # [s]
+    diagnostics_period: 0.5   # [s]
+    episode_hold: 0.5         # [s]
 
 cop_balance_trajectory:
   ros__parameters:
@@ -46,3 +59,4 @@ cop_balance_trajectory:
 cop_balance_recorder:
   ros__parameters:
     use_sim_time: true
+    flush_period: 0.05        # [s] a SIGKILL loses at most about this much
