@@ -23,6 +23,7 @@ from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, JOINT
                                  TOPIC_COP_DESIRED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
                                  TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from ros_tools import spin_for, spin_until  # noqa: F401 (re-exported for the fault tests)
 
 MODEL = BipedModel()
 PHI0 = 0.01  # [rad] sway of the driver's posture
@@ -73,21 +74,6 @@ def stop(proc, sig=signal.SIGINT, timeout=20.0):
             proc.kill()
             proc.wait()
     return proc.returncode
-
-
-def spin_until(executor, predicate, timeout=15.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.005)
-    return True
-
-
-def spin_for(executor, seconds):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.005)
 
 
 def all_finite(values):

@@ -10,9 +10,7 @@ import sys
 import time
 
 import pytest
-import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from cop_balance_controller.bag import bag_info, read_messages
@@ -23,13 +21,9 @@ from fault_tools import report, spin_until, stop, write_report
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture
-def ros():
-    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
-    executor = SingleThreadedExecutor()
-    yield executor
-    executor.shutdown()
-    rclpy.try_shutdown()
+@pytest.fixture(autouse=True)
+def _report():
+    yield
     write_report()
 
 

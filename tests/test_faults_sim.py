@@ -7,9 +7,7 @@ import signal
 import time
 
 import pytest
-import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -22,13 +20,9 @@ from fault_tools import all_finite, node_process, report, spin_for, spin_until, 
 LIMITS = [5.0, 20.0, 20.0, 5.0]  # URDF effort limits: ankles 5 N m, hips 20 N m
 
 
-@pytest.fixture
-def ros():
-    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
-    executor = SingleThreadedExecutor()
-    yield executor
-    executor.shutdown()
-    rclpy.try_shutdown()
+@pytest.fixture(autouse=True)
+def _report():
+    yield
     write_report()
 
 

@@ -1,14 +1,11 @@
 """Node tests: the real nodes in-process with rclpy, talking over DDS to a test node."""
 
 import math
-import time
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.srv import SetParameters, GetParameters
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -25,33 +22,10 @@ from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_sim.sim_node import SimNode
+from ros_tools import spin_for, spin_until
 
 MODEL = BipedModel()
 Q0 = [(t - o) / s for t, s, o in zip(MODEL.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
-
-
-@pytest.fixture
-def ros():
-    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
-    executor = SingleThreadedExecutor()
-    yield executor
-    executor.shutdown()
-    rclpy.try_shutdown()
-
-
-def spin_until(executor, predicate, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.01)
-    return True
-
-
-def spin_for(executor, seconds):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
 
 
 class Harness(Node):

@@ -72,9 +72,21 @@ class SimBackend(abc.ABC):
     def observe(self) -> Observation:
         """The present observation, without stepping."""
 
-    @abc.abstractmethod
     def close(self) -> None:
-        """Release the simulator."""
+        """Release the simulator (pybullet client in ``self._client``)."""
+        if self._client is not None:
+            try:
+                self._p.disconnect(physicsClientId=self._client)
+            except Exception:  # already disconnected (e.g. GUI window closed)
+                pass
+            self._client = None
+
+    def set_external_force(self, F_x: float, F_y: float) -> None:
+        """Constant force on the body CoG [N]: F_x along the model's x (double support:
+        lateral, + left; upright: + forward), F_y vertical, + up."""
+        if not (math.isfinite(F_x) and math.isfinite(F_y)):
+            raise ValueError('external force must be finite')
+        self.external_force = (float(F_x), float(F_y))
 
     @abc.abstractmethod
     def effort_limits(self) -> Tuple[float, float, float, float]:
@@ -186,21 +198,7 @@ class PybulletBackend(SimBackend):
         return Observation(self._t, q, q_dot, self._effort, self._edge_forces(foot_pos),
                            tuple(base_pos), tuple(base_orn), foot_pos)
 
-    def close(self) -> None:
-        if self._client is not None:
-            try:
-                self._p.disconnect(physicsClientId=self._client)
-            except Exception:  # already disconnected (e.g. GUI window closed)
-                pass
-            self._client = None
-
     # -- settings that may change while running -------------------------------------------
-    def set_external_force(self, F_x: float, F_y: float) -> None:
-        """Constant force on the body CoG [N] (F_x lateral, +left; F_y vertical, +up)."""
-        if not (math.isfinite(F_x) and math.isfinite(F_y)):
-            raise ValueError('external force must be finite')
-        self.external_force = (float(F_x), float(F_y))
-
     def set_ground_slope(self, slope: float) -> None:
         """Lateral ground slope [rad], positive when the ground rises to the left."""
         if not math.isfinite(slope) or abs(slope) > 0.5:

@@ -115,20 +115,6 @@ class UprightBackend(SimBackend):
         return Observation(self._t, (q,), (q_dot,), self._effort, self._heel_toe(foot_pos),
                            tuple(body_com), tuple(foot_orn), (tuple(foot_pos),))
 
-    def close(self) -> None:
-        if self._client is not None:
-            try:
-                self._p.disconnect(physicsClientId=self._client)
-            except Exception:
-                pass
-            self._client = None
-
-    def set_external_force(self, F_x: float, F_y: float) -> None:
-        """Constant force on the body CoG [N]: F_x forward (+x), F_y up."""
-        if not (math.isfinite(F_x) and math.isfinite(F_y)):
-            raise ValueError('external force must be finite')
-        self.external_force = (float(F_x), float(F_y))
-
     def set_ground_slope(self, slope: float) -> None:
         """The upright model stands on level ground: only 0 is accepted."""
         if slope != 0.0:
