@@ -53,6 +53,13 @@ def test_replay_check_and_report_work_on_the_upright_bag(upright_run):
     assert r.returncode == 0 and (out / 'again.png').stat().st_size > 10000
 
 
+def test_run_refuses_a_sim_and_controller_of_different_models(tmp_path):
+    f = tmp_path / 'half.yaml'
+    f.write_text('cop_balance_sim:\n  ros__parameters:\n    model: upright\n')
+    r = cli('run', '--out', str(tmp_path / 'run'), '--params-file', str(f), timeout=60)
+    assert r.returncode == 1 and r.stderr.count('\n') == 1 and 'sim model' in r.stderr
+
+
 def test_upright_parameters_over_the_services(tmp_path):
     # An upright controller process; `cop-balance param` over the standard services: a gain
     # set that violates (7) (K_p = 13.0 < its boundary 15.72 N m/rad at the shipped K_d, K_f)

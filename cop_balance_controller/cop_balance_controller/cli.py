@@ -50,15 +50,17 @@ def _print_metrics(m) -> None:
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
 
 
-def model_of(files) -> str:
-    """The `model` parameter the nodes will get from these parameter files (last wins)."""
+def model_of(files, node: str = '') -> str:
+    """The `model` parameter a node (default the controller) gets from these parameter files
+    (last wins; `/**` sections count for every node)."""
     import yaml
     from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT, NODE_CONTROLLER
+    node = node or NODE_CONTROLLER
     model = MODEL_DOUBLE_SUPPORT
     for f in files:
         doc = yaml.safe_load(Path(f).read_text()) or {}
-        for node in (NODE_CONTROLLER, '/' + NODE_CONTROLLER, '/**'):
-            value = ((doc.get(node) or {}).get('ros__parameters') or {}).get('model')
+        for key in ('/**', node, '/' + node):
+            value = ((doc.get(key) or {}).get('ros__parameters') or {}).get('model')
             if value is not None:
                 model = value
     return model
@@ -85,7 +87,12 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     for f in files:
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
-    streams = model_streams(model_of(files))
+    model = model_of(files)
+    if model_of(files, NODE_SIM) != model:
+        raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
+                         f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
+                         'does)')
+    streams = model_streams(model)
     log_dir = out / 'logs'
     log_dir.mkdir(exist_ok=True)
     env = ros_environment()
