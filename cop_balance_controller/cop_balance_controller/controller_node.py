@@ -236,6 +236,7 @@ class ControllerNode(Node):
         self.restarts = 0
         self._need_restart = True        # the first sample starts from the measured effort
         self._time_bases = 0
+        self._stamp_rejects = 0   # stale + jumping stamps seen at the last step
         self._safe = False
         self._clock = self.get_clock()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -515,8 +516,6 @@ class ControllerNode(Node):
                    f'rejected samples with stale or jumping stamps (stale '
                    f'{a.rejected_stale}, jumps {a.rejected_jump})', now)
         self._stamp_rejects = a.rejected_jump + a.rejected_stale
-
-    _stamp_rejects = 0
 
 
 def _summary(node: ControllerNode) -> None:
