@@ -298,7 +298,7 @@ class ControllerNode(Node):
         wall = time.monotonic()
         now = self._now_s()
         timeout = v['sensor_timeout']
-        if self._sample_wall is not None:
+        if self._sample_wall is not None and now > 0.0:
             silent_ros = now - self._sample_ros * 1e-9
             silent_wall = wall - self._sample_wall
             if silent_ros > timeout:
@@ -481,12 +481,16 @@ class ControllerNode(Node):
         st.effort = [r.tau_phi, self._params.kf * r.integral, 0.0]
         self.pub_state.publish(st)
         self.samples += 1
-        self._after_step(r, P_d)
+        self._after_step(r, P_d, stamp)
 
-    def _after_step(self, r, P_d_requested: float) -> None:
+    def _after_step(self, r, P_d_requested: float, stamp: int) -> None:
         """Bookkeeping off the latency path: timing, episodes."""
         now_ns = self._clock.now().nanoseconds
-        self._sample_ros, self._sample_wall = now_ns, time.monotonic()
+        # With use_sim_time the node clock reads 0 until the first /clock arrives (the sim
+        # sends it after the sample): the sample's stamp is then the node time it stands for.
+        # (Otherwise a controller started at t = 0.6 s saw 0.6 s of "silence" and went to
+        # safe mode on its first sample.)
+        self._sample_ros, self._sample_wall = (now_ns if now_ns > 0 else stamp), time.monotonic()
         now = now_ns * 1e-9
         if r.phi == r.phi:  # not NaN
             self._phi_now = r.phi
