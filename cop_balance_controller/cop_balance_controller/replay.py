@@ -237,6 +237,11 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                 desired.point.x = P_d
                 pub_des.publish(desired)
                 last = P_d
+                # Acknowledged before the sample goes out: a desired CoP that needed a
+                # retransmission would otherwise reach the controller samples late (seen: 10
+                # samples, 0.6 N m) and the step would not be the recorded one.
+                if not pub_des.wait_for_all_acked(rclpy.duration.Duration(seconds=timeout)):
+                    raise TimeoutError('the controller did not acknowledge the desired CoP')
             for pub, data in zip(pub_sensor, samples[stamps[k]]):
                 pub.publish(data)
             spin_until(lambda: len(got) > k, f'the command of sample {k}')
