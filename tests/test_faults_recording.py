@@ -1,6 +1,7 @@
 """Fault-injection matrix, recording and bags: signals and SIGKILL to the recorder and to
 `cop-balance run`, a full disk (file size limit), an unwritable path, and a 10x burst."""
 
+import contextlib
 import os
 from pathlib import Path
 import resource
@@ -8,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 
 import pytest
 from geometry_msgs.msg import PointStamped
@@ -72,28 +74,33 @@ def stamps_in(bag):
     return out
 
 
-def start(ros, src, rec, log):
-    assert spin_until(ros, lambda: src.pub.get_subscription_count() >= 1, 30), \
-        Path(log).read_text()
-    # The recorder's side of discovery: until it has matched us, messages may not reach it.
-    src.burst(100, 0.5)
+@contextlib.contextmanager
+def recording(ros, tmp_path, sig=signal.SIGINT, preexec_fn=None):
+    """A recorder process on /cop/desired and a matched Source; on exit the recorder gets
+    ``sig`` (unless it died already) and its exit code is in ``r.code``."""
+    r = types.SimpleNamespace(bag=tmp_path / 'bag', log=tmp_path / 'rec.log', code=None)
+    r.rec = recorder(r.bag, r.log, preexec_fn=preexec_fn)
+    r.src = Source()
+    ros.add_node(r.src)
+    try:
+        assert spin_until(ros, lambda: r.src.pub.get_subscription_count() >= 1, 30), \
+            r.log.read_text()
+        # The recorder's side of discovery: until it has matched us, messages may not reach it.
+        r.src.burst(100, 0.5)
+        yield r
+    finally:
+        r.code = stop(r.rec, sig)
+        ros.remove_node(r.src)
+        r.src.destroy_node()
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_to_recorder_gives_a_complete_bag(ros, tmp_path, sig):
-    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
-    rec = recorder(bag, log)
-    src = Source()
-    ros.add_node(src)
-    try:
-        start(ros, src, rec, log)
-        src.burst(1000, 2.0)
+    with recording(ros, tmp_path, sig) as r:
+        r.src.burst(1000, 2.0)
         spin_until(ros, lambda: False, 0.3)
-    finally:
-        code = stop(rec, sig)
-        ros.remove_node(src)
-        src.destroy_node()
-    assert code == 0, log.read_text()
+    bag, src = r.bag, r.src
+    assert r.code == 0, r.log.read_text()
     info = bag_info(bag)
     got = stamps_in(bag)
     # Everything from the first message the recorder saw to the last one sent: no gap.
@@ -105,19 +112,12 @@ def test_signal_to_recorder_gives_a_complete_bag(ros, tmp_path, sig):
 
 
 def test_sigkill_loses_at_most_100_ms_and_bag_recover_rebuilds(ros, tmp_path):
-    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
-    rec = recorder(bag, log)
-    src = Source()
-    ros.add_node(src)
-    try:
-        start(ros, src, rec, log)
-        src.burst(1000, 2.0)
-        t_kill = src.get_clock().now().nanoseconds
-        rec.send_signal(signal.SIGKILL)
-        rec.wait()
-    finally:
-        ros.remove_node(src)
-        src.destroy_node()
+    with recording(ros, tmp_path) as r:
+        r.src.burst(1000, 2.0)
+        t_kill = r.src.get_clock().now().nanoseconds
+        r.rec.send_signal(signal.SIGKILL)
+        r.rec.wait()
+    bag = r.bag
     assert not (bag / 'metadata.yaml').exists()
     r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'info', str(bag)],
                        capture_output=True, text=True)
@@ -143,22 +143,14 @@ def test_sigkill_loses_at_most_100_ms_and_bag_recover_rebuilds(ros, tmp_path):
 def test_full_disk_is_reported_and_the_written_part_recovers(ros, tmp_path):
     # A file size limit (RLIMIT_FSIZE) stands in for a full disk: the write fails with EFBIG
     # (Python ignores SIGXFSZ) exactly where ENOSPC would.
-    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
     limit = 64 * 1024
-    rec = recorder(bag, log, preexec_fn=lambda: resource.setrlimit(
-        resource.RLIMIT_FSIZE, (limit, limit)))
-    src = Source()
-    ros.add_node(src)
-    try:
-        start(ros, src, rec, log)
-        src.burst(2000, 4.0)      # 8000 messages: well beyond 64 KiB even zstd-compressed
-        spin_until(ros, lambda: 'failed' in log.read_text(), 5)
-    finally:
-        code = stop(rec)
-        ros.remove_node(src)
-        src.destroy_node()
-    text = log.read_text()
-    assert code == 1, text
+    with recording(ros, tmp_path, preexec_fn=lambda: resource.setrlimit(
+            resource.RLIMIT_FSIZE, (limit, limit))) as r:
+        r.src.burst(2000, 4.0)    # 8000 messages: well beyond 64 KiB even zstd-compressed
+        spin_until(ros, lambda: 'failed' in r.log.read_text(), 5)
+    bag, src = r.bag, r.src
+    text = r.log.read_text()
+    assert r.code == 1, text
     assert 'File too large' in text and 'bag recover' in text and 'Traceback' not in text
     r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'bag', 'recover',
                         str(bag)], capture_output=True, text=True)
@@ -185,20 +177,12 @@ def test_unwritable_bag_path_is_a_clear_error(tmp_path):
 
 
 def test_burst_of_ten_times_the_rate_loses_nothing(ros, tmp_path):
-    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
-    rec = recorder(bag, log)
-    src = Source()
-    ros.add_node(src)
-    try:
-        start(ros, src, rec, log)
-        n0 = len(src.sent)
-        took = src.burst(10000, 5.0)   # 10 kHz: ten times the contract's 1 kHz, for 5 s
+    with recording(ros, tmp_path) as r:
+        n0 = len(r.src.sent)
+        took = r.src.burst(10000, 5.0)   # 10 kHz: ten times the contract's 1 kHz, for 5 s
         spin_until(ros, lambda: False, 1.0)
-    finally:
-        code = stop(rec)
-        ros.remove_node(src)
-        src.destroy_node()
-    assert code == 0, log.read_text()
+    bag, log = r.bag, r.log
+    assert r.code == 0, log.read_text()
     got = [i for _, i in stamps_in(bag)]
     burst = [i for i in got if i >= n0]
     lost = 50000 - len(burst)

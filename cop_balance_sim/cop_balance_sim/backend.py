@@ -60,6 +60,20 @@ class Observation:
 class SimBackend(abc.ABC):
     """Interface every simulator backend implements (upkie-style)."""
 
+    joint_names: Tuple[str, ...] = ()
+
+    def _connect(self, config) -> None:
+        """Open the pybullet client (GUI when ``config.gui``) and reset; for __init__."""
+        import pybullet
+        self._p = pybullet
+        self.config = config
+        self._client = pybullet.connect(pybullet.GUI if config.gui else pybullet.DIRECT)
+        self.external_force = (0.0, 0.0)  # (F_x, F_y) on the body CoG [N], ground frame
+        self.ground_slope = 0.0
+        self._effort = (0.0,) * len(self.joint_names)
+        self._t = 0.0
+        self.reset()
+
     @abc.abstractmethod
     def reset(self) -> Observation:
         """Back to the initial posture at t = 0; returns the first observation."""
@@ -99,17 +113,9 @@ class PybulletBackend(SimBackend):
     joint_names = JOINTS
 
     def __init__(self, config: SimConfig = SimConfig()) -> None:
-        import pybullet
-        self._p = pybullet
-        self.config = config
-        self._client = pybullet.connect(pybullet.GUI if config.gui else pybullet.DIRECT)
-        self.external_force = (0.0, 0.0)  # (F_x, F_y) on the body CoG [N], ground frame
-        self.ground_slope = 0.0           # lateral slope, rising to the left [rad]
-        self._effort = (0.0, 0.0, 0.0, 0.0)
-        self._t = 0.0
         self._robot = None
         self._plane = None
-        self.reset()
+        self._connect(config)
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:

@@ -46,15 +46,7 @@ class UprightBackend(SimBackend):
     joint_names = UPRIGHT_JOINTS
 
     def __init__(self, config: UprightConfig = UprightConfig()) -> None:
-        import pybullet
-        self._p = pybullet
-        self.config = config
-        self._client = pybullet.connect(pybullet.GUI if config.gui else pybullet.DIRECT)
-        self.external_force = (0.0, 0.0)   # (F_x forward, F_y up) on the body CoG [N]
-        self.ground_slope = 0.0
-        self._effort = (0.0,)
-        self._t = 0.0
-        self.reset()
+        self._connect(config)   # external_force: (F_x forward, F_y up) on the body CoG [N]
 
     def reset(self) -> Observation:
         p, c, cfg = self._p, self._client, self.config
