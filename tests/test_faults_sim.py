@@ -145,17 +145,27 @@ def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_
         assert spin_until(ros, lambda: w.joints[-1][1] >= 0.6, 60)
         ctrl.send_signal(signal.SIGKILL)
         ctrl.wait()
-        spin_for(ros, 0.3)
-        last_cmd = w.commands[-1][1]
+        t_kill = time.monotonic()
+
+        # A command whose publish the kill cut short can still reach the sim up to ~1 s later
+        # (seen: the sim stepped once 1.0 s after the kill, 4 runs in 40 on a loaded machine;
+        # Fast DDS shared memory). Only then does the sim stand: wait until it has offered the
+        # same sample again, past that time.
+        def standing():
+            return time.monotonic() - t_kill >= 1.5 and len(w.joints) >= 2 \
+                and w.joints[-1][1] == w.joints[-2][1]
+        assert spin_until(ros, standing, 10), sim_log.read_text()
         t_frozen = w.joints[-1][1]
+        applied = w.effort()     # the effort the sim applies while it waits (the last command)
         n = len(w.joints)
         spin_for(ros, 1.2)
         # Sim time stands still: no step without a command; the pending sample is offered
-        # again every resend_period (0.5 s) with its old stamp.
+        # again every resend_period (0.5 s) with its old stamp, 2 or 3 times in 1.2 s.
         assert {t for _, t, _ in w.joints[n:]} <= {t_frozen}
         resent = len(w.joints) - n
-        assert 1 <= resent <= 3
-        assert w.effort() == pytest.approx(last_cmd)
+        assert 1 <= resent <= 3, sim_log.read_text()
+        assert w.effort() == applied
+        assert any(abs(x) > 1e-3 for x in applied)   # a shift in progress, not a trivial zero
         k = len(w.commands)
         ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
                             log=logs[1])
@@ -168,18 +178,18 @@ def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_
         w.destroy_node()
         stop(ctrl)
         stop(sim)
-    jump = max(abs(a - b) for a, b in zip(first_cmd, last_cmd))
+    jump = max(abs(a - b) for a, b in zip(first_cmd, applied))
     # The new controller restarts from the measured effort (the last command, still applied):
     # its first torques differ only by one step of the state and of the integral,
     # K_f * |P_d - P_CoP| * dt <= 787.5 * 0.03 * 0.001 = 0.024 N m in tau_phi. The CoP target
     # then comes back from the new controller's desired: it holds until the shift resumes.
-    assert jump <= 0.05
+    assert jump <= 0.05, (first_cmd, applied, logs[1].read_text())
     text = sim_log.read_text()
     assert 'lockstep: waiting' in text and 'is the controller running?' in text
     assert all(all_finite(c) for _, c in w.commands)
     report('simulator and commands', 'controller SIGKILL + restart, lockstep', 1,
            'sim waits and says so; restart from the measured effort', True,
-           torque_jump_Nm=float(f"{jump:.2e}"), last_command=[round(x, 4) for x in last_cmd],
+           torque_jump_Nm=float(f"{jump:.2e}"), last_command=[round(x, 4) for x in applied],
            samples_resent=resent)
 
 
