@@ -7,7 +7,9 @@ are noisy, so every figure is measured side by side with its reference in the sa
    command published), from the node's own measurement during a recorded lockstep run.
 3. Lockstep rate through ROS (four processes, Fast DDS) with recording on, against the same
    without the recorder and with the SingleThreadedExecutor.
-4. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
+4. Sensor-message codec: rclpy's message conversion (serialize / deserialize) against the
+   cop_balance_msgs_py.cdr functions the sim and controller use, per message.
+5. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
    messages delivered and inter-message timing error.
 
 Usage: python bench/bench.py [--duration S] [--repeat N]
@@ -74,6 +76,38 @@ def bench_core(n=20000, repeat=7):
     return statistics.median(fast), statistics.median(ref)
 
 
+def bench_codec(n=20000, repeat=5):
+    """us per message: (rclpy deserialize, cdr decode, rclpy serialize, cdr encode)."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from cop_balance_msgs_py import CORNER_FRAMES, JOINT_NAMES
+    from cop_balance_msgs_py.cdr import (decode_joint_state, decode_wrench_force_z,
+                                         JointStateDecoder, JointStateEncoder,
+                                         WrenchStampedEncoder)
+    js = JointState(name=list(JOINT_NAMES), position=[0.1] * 4, velocity=[0.2] * 4,
+                    effort=[0.3] * 4)
+    w = WrenchStamped()
+    w.header.frame_id = CORNER_FRAMES[0]
+    w.wrench.force.z = 12.3
+    enc_js, enc_w = JointStateEncoder(JOINT_NAMES), WrenchStampedEncoder(CORNER_FRAMES[0])
+    b_js, b_w = serialize_message(js), serialize_message(w)
+    assert decode_joint_state(enc_js(0, 0, js.position, js.velocity, js.effort))[2:] == \
+        decode_joint_state(b_js)[2:]
+
+    def us(fn):
+        times = timeit.repeat(fn, number=n, repeat=repeat)
+        return statistics.median(t / n * 1e6 for t in times)
+    decode_stream = JointStateDecoder()   # as the controller reads its stream
+    return {
+        'JointState': (us(lambda: deserialize_message(b_js, JointState)),
+                       us(lambda: decode_stream(b_js)), us(lambda: serialize_message(js)),
+                       us(lambda: enc_js(1, 2, js.position, js.velocity, js.effort))),
+        'WrenchStamped': (us(lambda: deserialize_message(b_w, WrenchStamped)),
+                          us(lambda: decode_wrench_force_z(b_w)),
+                          us(lambda: serialize_message(w)), us(lambda: enc_w(1, 2, 12.3)))}
+
+
 def run_system(duration, record=True, executor='events'):
     env = dict(os.environ, COP_BALANCE_EXECUTOR=executor)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_'))
@@ -127,6 +161,11 @@ def main():
     results['core_step_pinv_us_median'] = ref
     print(f'core step: {fast:.2f} us median (target <= 5 us); np.linalg.pinv version '
           f'{ref:.2f} us; ratio {ref / fast:.1f}x')
+    codec = bench_codec()
+    results['codec_us'] = codec
+    for name, (des, dec, ser, enc) in codec.items():
+        print(f'{name}: rclpy deserialize {des:.2f} us vs cdr decode {dec:.2f} us; rclpy '
+              f'serialize {ser:.2f} us vs cdr encode {enc:.2f} us')
     rows = []
     for label, record, ex in (('recording, EventsExecutor', True, 'events'),
                               ('no recorder, EventsExecutor', False, 'events'),

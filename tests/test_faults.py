@@ -83,7 +83,8 @@ ASSEMBLY_FAULTS = {'missing_joint': 'rejected_joint_names',
                    'mismatched_lengths': 'rejected_array_lengths',
                    'stamp_backwards': 'rejected_stale_stamps',
                    'corner_stamp_far': 'dropped_incomplete',
-                   'all_stamps_far': 'rejected_stamp_jumps'}
+                   'all_stamps_far': 'rejected_stamp_jumps',
+                   'truncated_bytes': 'rejected_malformed'}
 
 
 def inject(executor, driver, fault):
@@ -137,7 +138,7 @@ def test_unusable_sample_is_rejected_without_command(rig, fault):
              'all_stamps_far'][-3:]
     assert later == pytest.approx([normal] * 3, rel=1e-9)
     assert all(all_finite(c) for _, c in driver.commands[n_cmd:])
-    if key in ('rejected_joint_names', 'rejected_array_lengths'):
+    if key in ('rejected_joint_names', 'rejected_array_lengths', 'rejected_malformed'):
         assert level == 2
     if key in ('rejected_stale_stamps', 'rejected_stamp_jumps'):
         assert level >= 1 and any('stamps' in m for m in messages)

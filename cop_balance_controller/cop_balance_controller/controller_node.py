@@ -35,6 +35,8 @@ from cop_balance_msgs_py import (JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT,
                                  TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
                                  TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES,
                                  WORLD_FRAME)
+from cop_balance_msgs_py.cdr import (CdrError, decode_wrench_force_z, JointStateDecoder,
+                                     Float64ArrayEncoder, JointStateEncoder, PointStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
@@ -42,6 +44,7 @@ from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -230,7 +233,7 @@ class ControllerNode(Node):
         self.episodes = Episodes(self.get_logger())
         # Rejected inputs by kind, commands by kind: the numbers /diagnostics reports.
         self.rejected = {'invalid_values': 0, 'joint_names': 0, 'array_lengths': 0,
-                         'desired_invalid': 0}
+                         'desired_invalid': 0, 'malformed': 0}
         self.safe_commands = 0
         self.nonfinite_commands = 0
         self.restarts = 0
@@ -248,16 +251,19 @@ class ControllerNode(Node):
         self.pub_cop = self.create_publisher(PointStamped, TOPIC_COP_MEASURED, STATUS_QOS)
         self.pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE, STATUS_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
-        self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS)
+        # The sensor streams arrive as CDR bytes and the outputs leave as bytes (cdr module:
+        # rclpy's message conversion cost more than the whole control step).
+        self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS,
+                                 raw=True)
         for k, topic in enumerate(self.streams.corner_topics):
             self.create_subscription(WrenchStamped, topic,
-                                     lambda msg, k=k: self._on_wrench(k, msg), SENSOR_QOS)
+                                     lambda buf, k=k: self._on_wrench(k, buf), SENSOR_QOS,
+                                     raw=True)
         self.create_subscription(PointStamped, TOPIC_COP_DESIRED, self._on_desired, STATUS_QOS)
-        self._cmd = Float64MultiArray()
-        self._cop = PointStamped()
-        self._cop.header.frame_id = WORLD_FRAME
-        self._state = JointState()
-        self._state.name = list(self.streams.state_names)
+        self._decode_joints = JointStateDecoder()
+        self._encode_cmd = Float64ArrayEncoder(n_joints)
+        self._encode_cop = PointStampedEncoder(WORLD_FRAME)
+        self._encode_state = JointStateEncoder(self.streams.state_names)
         self._zero = [0.0] * n_joints
         self._diag_due = 0.0
         self.create_timer(0.02, self._watchdog, clock=self._steady)
@@ -326,8 +332,7 @@ class ControllerNode(Node):
                else 'messages arrive but no complete valid sample')
         self._safe = True
         self._need_restart = True
-        self._cmd.data = list(self._zero)
-        self.pub_cmd.publish(self._cmd)
+        self.pub_cmd.publish(self._encode_cmd(self._zero))
         self.safe_commands += 1
         self._flag('sensor_timeout', True, 2,
                    f'SAFE MODE: no complete sensor sample for {silent:.3f} s ({why}); '
@@ -377,9 +382,23 @@ class ControllerNode(Node):
             self._flag('desired_invalid', True, 1, f'ignoring non-finite desired CoP {x}; '
                        f'keeping {self.P_d}')
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _malformed(self, stream: str, exc: Exception) -> None:
+        self.rejected['malformed'] += 1
+        self._flag('malformed', True, 2, f'rejecting a {stream} message that does not '
+                   f'deserialize ({len(exc.args) and exc.args[0]})')
+
+    def _on_joints(self, buf: bytes) -> None:
         self._arrival[0] = time.monotonic()
-        names = tuple(msg.name)
+        try:
+            stamp, names, pos, vel, eff = self._decode_joints(buf)
+        except CdrError as exc:
+            try:   # an encoding the fast reader does not take (XCDR2): rclpy's reader
+                m = deserialize_message(buf, JointState)
+            except Exception:
+                self._malformed('joint_states', exc)
+                return
+            stamp, names = stamp_to_ns(m.header.stamp), tuple(m.name)
+            pos, vel, eff = m.position, m.velocity, m.effort
         if names != self._name_order:
             try:
                 if len(set(names)) != len(names):
@@ -395,14 +414,12 @@ class ControllerNode(Node):
             self._name_order, self._index = names, index
             self._flag('joint_names', False)
         n = len(names)
-        eff = msg.effort
-        if len(msg.position) != n or len(msg.velocity) != n or len(eff) not in (0, n):
+        if len(pos) != n or len(vel) != n or len(eff) not in (0, n):
             self.rejected['array_lengths'] += 1
             self._flag('array_lengths', True, 2,
-                       f'rejecting joint states: {n} names but {len(msg.position)} positions, '
-                       f'{len(msg.velocity)} velocities, {len(eff)} efforts')
+                       f'rejecting joint states: {n} names but {len(pos)} positions, '
+                       f'{len(vel)} velocities, {len(eff)} efforts')
             return
-        pos, vel = msg.position, msg.velocity
         i = self._index
         if len(i) == 4:  # the double-support hot path, unrolled
             value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
@@ -411,11 +428,20 @@ class ControllerNode(Node):
         else:
             value = (tuple(pos[k] for k in i), tuple(vel[k] for k in i),
                      tuple(eff[k] for k in i) if len(eff) else ())
-        self._add(stamp_to_ns(msg.header.stamp), 0, value)
+        self._add(stamp, 0, value)
 
-    def _on_wrench(self, k: int, msg: WrenchStamped) -> None:
+    def _on_wrench(self, k: int, buf: bytes) -> None:
         self._arrival[1 + k] = time.monotonic()
-        self._add(stamp_to_ns(msg.header.stamp), 1 + k, msg.wrench.force.z)
+        try:
+            stamp, fz = decode_wrench_force_z(buf)
+        except CdrError as exc:
+            try:
+                m = deserialize_message(buf, WrenchStamped)
+            except Exception:
+                self._malformed(self.streams.corners[k], exc)
+                return
+            stamp, fz = stamp_to_ns(m.header.stamp), m.wrench.force.z
+        self._add(stamp, 1 + k, fz)
 
     def _add(self, stamp: int, source: int, value) -> None:
         done = self.assembler.add(stamp, source, value)
@@ -460,26 +486,18 @@ class ControllerNode(Node):
         if not math.isfinite(sum(tau)):    # never sent: the core's promise, checked anyway
             self.nonfinite_commands += 1
             tau = self._zero
-        cmd = self._cmd
-        cmd.data = list(tau)
-        self.pub_cmd.publish(cmd)
+        self.pub_cmd.publish(self._encode_cmd(tau))
         self.latencies.append(time.perf_counter() - t0)
         if len(self.latencies) > 200000:
             del self.latencies[:100000]
         sec, nsec = divmod(stamp, 1_000_000_000)
         if math.isfinite(r.P_cop):
-            cop = self._cop
-            cop.header.stamp.sec, cop.header.stamp.nanosec = sec, nsec
-            cop.point.x = r.P_cop
-            self.pub_cop.publish(cop)
-        st = self._state
-        st.header.stamp.sec, st.header.stamp.nanosec = sec, nsec
+            self.pub_cop.publish(self._encode_cop(sec, nsec, r.P_cop))
         phi = r.phi if math.isfinite(r.phi) else 0.0
         phi_dot = r.phi_dot if math.isfinite(r.phi_dot) else 0.0
-        st.position = [phi, r.integral, r.P_d]
-        st.velocity = [phi_dot, 0.0, 0.0]
-        st.effort = [r.tau_phi, self._params.kf * r.integral, 0.0]
-        self.pub_state.publish(st)
+        self.pub_state.publish(self._encode_state(
+            sec, nsec, (phi, r.integral, r.P_d), (phi_dot, 0.0, 0.0),
+            (r.tau_phi, self._params.kf * r.integral, 0.0)))
         self.samples += 1
         self._after_step(r, P_d, stamp)
 

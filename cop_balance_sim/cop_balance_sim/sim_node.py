@@ -25,6 +25,8 @@ import time
 
 from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
                                  NODE_SIM, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_JOINT_STATES)
+from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
+                                     JointStateEncoder, WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from cop_balance_msgs_py.runtime import run_node
@@ -32,6 +34,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -104,16 +107,13 @@ class SimNode(Node):
         self.pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
         self.pub_corner = [self.create_publisher(WrenchStamped, t, SENSOR_QOS)
                            for t in self.streams.corner_topics]
+        # Commands arrive as CDR bytes and the sample leaves as bytes (cop_balance_msgs_py.cdr:
+        # rclpy's message conversion cost more per step than the physics).
         self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,
-                                 COMMAND_QOS)
-        self._clock_msg = ClockMsg()
-        self._js = JointState()
-        self._js.name = list(self.streams.joints)
-        self._wrench = []
-        for frame in self.streams.frames:
-            w = WrenchStamped()
-            w.header.frame_id = frame
-            self._wrench.append(w)
+                                 COMMAND_QOS, raw=True)
+        self._encode_clock = ClockEncoder()
+        self._encode_joints = JointStateEncoder(self.streams.joints)
+        self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
         self.obs = self.backend.observe()
         self.awaiting_command = False
         self.finished = False
@@ -167,14 +167,22 @@ class SimNode(Node):
         self._t_start_published = time.perf_counter()
         self.awaiting_command = True
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
-        data = msg.data
-        if len(data) != len(self.joints) or not all(math.isfinite(x) for x in data):
+    def _on_command(self, buf: bytes) -> None:
+        try:
+            data = decode_float64_array(buf)
+        except CdrError as exc:
+            try:   # an encoding the fast reader does not take (XCDR2): rclpy's reader
+                data = deserialize_message(buf, Float64MultiArray).data
+            except Exception:
+                data, why = None, f'it does not deserialize ({exc})'
+        if data is None or len(data) != len(self.joints) or \
+                not all(math.isfinite(x) for x in data):
             self.refused += 1
             if self.refused == 1 or self.refused % 1000 == 0:
-                self.get_logger().error(
-                    f'refusing command #{self.refused}: need {len(self.joints)} finite efforts '
-                    f'in the order {self.joints}, got {list(data)}')
+                if data is not None:
+                    why = (f'need {len(self.joints)} finite efforts in the order '
+                           f'{self.joints}, got {list(data)}')
+                self.get_logger().error(f'refusing command #{self.refused}: {why}')
             return
         cmd = tuple(data)
         lim = self.backend.effort_limits()
@@ -268,21 +276,12 @@ class SimNode(Node):
     def _publish(self, obs) -> None:
         ns = int(round(obs.t * 1e9))
         sec, nsec = divmod(ns, 1_000_000_000)
-        js = self._js
-        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
-        js.position = list(obs.q)
-        js.velocity = list(obs.q_dot)
-        js.effort = list(obs.effort)
-        self.pub_joints.publish(js)
-        for w, pub, f in zip(self._wrench, self.pub_corner, obs.F):
-            w.header.stamp.sec, w.header.stamp.nanosec = sec, nsec
-            w.wrench.force.z = f
-            pub.publish(w)
+        self.pub_joints.publish(self._encode_joints(sec, nsec, obs.q, obs.q_dot, obs.effort))
+        for encode, pub, f in zip(self._encode_wrench, self.pub_corner, obs.F):
+            pub.publish(encode(sec, nsec, f))
         # /clock goes last: the controller needs only the five sensor messages, so delivering
         # the clock (to every use_sim_time node) overlaps with its computation.
-        c = self._clock_msg
-        c.clock.sec, c.clock.nanosec = sec, nsec
-        self.pub_clock.publish(c)
+        self.pub_clock.publish(self._encode_clock(sec, nsec))
 
 
 def _close(node: SimNode) -> None:
