@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -179,7 +180,14 @@ class FaultDriver(Node):
         elif fault == 'mismatched_lengths':
             vel = vel[:3]
         elif fault == 'stamp_backwards':
-            js_stamp = w_stamp = stamp - 20_000_000   # 20 ms before: older than the last
+            # 20 ms before: older than the last. Never the stamp of a sample sent before (the
+            # test tells the broken sample by its stamp; ticks exactly 20 ms apart made one
+            # local suite run see an earlier good sample as "computed").
+            sent = {s for _, s in self.published[-100:]}
+            js_stamp = stamp - 20_000_000
+            while js_stamp in sent:
+                js_stamp -= 1000
+            w_stamp = js_stamp
             corner_stamp = [w_stamp] * 4
         elif fault == 'corner_stamp_far':
             corner_stamp[2] = stamp + 3600 * 10**9    # one corner an hour ahead
@@ -193,7 +201,9 @@ class FaultDriver(Node):
         js = JointState()
         js.header.stamp.sec, js.header.stamp.nanosec = divmod(js_stamp, 1_000_000_000)
         js.name, js.position, js.velocity, js.effort = names, pos, vel, eff
-        if 'joint_states' not in self.silent:
+        if fault == 'truncated_bytes':   # CDR cut inside the position array: unreadable
+            self.pub_js.publish(serialize_message(js)[:100])
+        elif 'joint_states' not in self.silent:
             self.pub_js.publish(js)
         for k, (pub, frame) in enumerate(zip(self.pub_w, CORNER_FRAMES)):
             if CORNER_NAMES[k] in self.silent:
