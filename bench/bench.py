@@ -5,8 +5,9 @@ are noisy, so every figure is measured side by side with its reference in the sa
 1. Controller core step (scalar math) against an np.linalg.pinv version of the same step.
 2. Sensor-to-command latency inside the controller node (last sensor message of a sample in,
    command published), from the node's own measurement during a recorded lockstep run.
-3. Lockstep rate through ROS (four processes, Fast DDS) with recording on, against the same
-   without the recorder and with the SingleThreadedExecutor.
+3. Lockstep rate through ROS (four processes, Fast DDS) with recording on (`cop-balance run`:
+   recorder and trajectory at nice 10), against the same at nice 0, without the recorder, and
+   with the SingleThreadedExecutor.
 4. Sensor-message codec: rclpy's message conversion (serialize / deserialize) against the
    cop_balance_msgs_py.cdr functions the sim and controller use, per message.
 5. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
@@ -108,11 +109,13 @@ def bench_codec(n=20000, repeat=5):
                           us(lambda: serialize_message(w)), us(lambda: enc_w(1, 2, 12.3)))}
 
 
-def run_system(duration, record=True, executor='events'):
+def run_system(duration, record=True, executor='events', nice=None):
     env = dict(os.environ, COP_BALANCE_EXECUTOR=executor)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_'))
     cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
            '--duration', str(duration)]
+    if nice is not None:
+        cmd += ['--background-nice', str(nice)]
     if not record:
         cmd.append('--no-record')
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
@@ -167,11 +170,13 @@ def main():
         print(f'{name}: rclpy deserialize {des:.2f} us vs cdr decode {dec:.2f} us; rclpy '
               f'serialize {ser:.2f} us vs cdr encode {enc:.2f} us')
     rows = []
-    for label, record, ex in (('recording, EventsExecutor', True, 'events'),
-                              ('no recorder, EventsExecutor', False, 'events'),
-                              ('recording, SingleThreadedExecutor', True, 'single')):
+    for label, record, ex, nice in (
+            ('recording, EventsExecutor', True, 'events', None),
+            ('recording, recorder and trajectory at nice 0', True, 'events', 0),
+            ('no recorder, EventsExecutor', False, 'events', None),
+            ('recording, SingleThreadedExecutor', True, 'single', None)):
         for _ in range(args.repeat):
-            rate, lat = run_system(args.duration, record, ex)
+            rate, lat = run_system(args.duration, record, ex, nice)
             rows.append((label, rate, lat))
             print(f'lockstep {args.duration:.0f} s at 1 kHz, {label}: {rate:.2f} x real time; '
                   f'controller sensor-to-command p50 {lat[0]:.0f} us, p99 {lat[1]:.0f} us')
@@ -182,8 +187,11 @@ def main():
     base = statistics.mean(results['recording, EventsExecutor']['rate_x_real_time'])
     single = statistics.mean(results['recording, SingleThreadedExecutor']['rate_x_real_time'])
     norec = statistics.mean(results['no recorder, EventsExecutor']['rate_x_real_time'])
-    print(f'summary: recording {base:.2f} x real time (target >= 1.5); without recorder '
-          f'{norec:.2f} x; EventsExecutor / SingleThreadedExecutor = {base / single:.2f}')
+    nice0 = statistics.mean(
+        results['recording, recorder and trajectory at nice 0']['rate_x_real_time'])
+    print(f'summary: recording {base:.2f} x real time (target >= 1.5; {nice0:.2f} x with '
+          f'recorder and trajectory at nice 0); without recorder {norec:.2f} x; '
+          f'EventsExecutor / SingleThreadedExecutor = {base / single:.2f}')
     for rate in (1.0, 5.0):
         delivered, sent, p50, p99 = bench_replay(rate)
         results[f'replay_rate_{rate:g}'] = {'delivered': delivered, 'sent': sent,

@@ -224,3 +224,50 @@ def test_signal_to_run_leaves_a_complete_bag(tmp_path, sig):
     assert abs(counts['/clock'] - n) <= 1
     report('recording and bags', f'{signal.Signals(sig).name} to cop-balance run', 1,
            'all nodes stopped, recorder last: complete bag', True, samples=n)
+
+
+def test_producer_stopping_while_the_recorder_lags_loses_nothing(tmp_path):
+    # The recorder is frozen (SIGSTOP) for the last 0.3 s of a 1 kHz stream, so about 300
+    # messages are sent but not yet acknowledged when the producer gets SIGINT (as `run`
+    # stops the nodes). The producer waits for the acknowledgements (runtime.wait_for_acks,
+    # at most 3 s); the recorder resumes after 1 s and must then hold every message sent.
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    rec = recorder(bag, log)
+    src_log = tmp_path / 'src.log'
+    src = subprocess.Popen([sys.executable, str(ROOT / 'tests' / 'ack_source.py'), '1000'],
+                           stdout=open(src_log, 'w'), stderr=subprocess.STDOUT,
+                           stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+
+        def written():
+            files = list(bag.glob('*.mcap'))
+            return files and files[0].stat().st_size >= 20000
+        while not written():
+            assert time.monotonic() < deadline and src.poll() is None, src_log.read_text()
+            time.sleep(0.05)       # the recorder writes: both sides have matched
+        time.sleep(0.5)
+        rec.send_signal(signal.SIGSTOP)
+        time.sleep(0.3)
+        t_int = time.monotonic()
+        src.send_signal(signal.SIGINT)
+        time.sleep(1.0)
+        rec.send_signal(signal.SIGCONT)
+        assert src.wait(10) == 0, src_log.read_text()
+        waited = time.monotonic() - t_int
+    finally:
+        rec.send_signal(signal.SIGCONT)
+        stop(src)
+        code = stop(rec)
+    assert code == 0, log.read_text()
+    sent = int(src_log.read_text().split('sent ')[-1].split()[0])
+    got = stamps_in(bag)
+    # Every message from the first the recorder saw to the last one sent, none missing.
+    assert [i for _, i in got] == list(range(got[0][1], sent))
+    assert got[0][1] < 100 and sent >= 1000
+    # The producer stayed until the recorder had resumed and acknowledged (1 s), not longer
+    # than the 3 s bound.
+    assert 0.9 <= waited <= 3.5
+    report('recording and bags', 'producer stops while the recorder lags', 1,
+           'producer waits for acknowledgements; nothing lost', True, sent=sent,
+           recorded=len(got), producer_wait_s=round(waited, 2))

@@ -66,10 +66,19 @@ def model_of(files, node: str = '') -> str:
     return model
 
 
+#: nice value of the nodes off the lockstep loop (recorder, trajectory) in `run`.
+BACKGROUND_NICE = 10
+
+
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
-                 timeout_factor: float = 30.0, quiet: bool = False, record: bool = True):
+                 timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
+                 background_nice: int = BACKGROUND_NICE):
     """Start recorder, controller, trajectory, then the sim; run to ``duration`` s of sim
-    time; stop them all; returns the bag path and per-topic message counts of the bag."""
+    time; stop them all; returns the bag path and per-topic message counts of the bag.
+
+    Recorder and trajectory run at nice ``background_nice``: the lockstep loop is sim ->
+    controller -> sim, and on 2 cores their wake-ups otherwise preempt it (1.28 -> 1.44 x
+    real time at nice 10, bench/bench.py)."""
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -121,7 +130,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     try:
         if record:
             procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
-                                                          [f'bag_path:={bag}']), log_dir, env))
+                                                          [f'bag_path:={bag}']), log_dir, env,
+                                 nice=background_nice))
         readers = 2 if record else 1
         # /clock readers: the time sources of controller and trajectory, and the recorder's
         # time source and recording subscription.
@@ -129,7 +139,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
                              log_dir, env))
         procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
-                             log_dir, env))
+                             log_dir, env, nice=background_nice))
 
         def graph_ready():
             names = set(node.get_node_names())
@@ -161,7 +171,12 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                   f"{stats['total_wall_time_s']:.1f} s with start-up)")
     finally:
         codes = {}
-        for p in [p for p in procs if p.name != NODE_RECORDER]:
+        # The producers stop together (each waits, bounded, until its readers have
+        # acknowledged all it sent), then the recorder.
+        producers = [p for p in procs if p.name != NODE_RECORDER]
+        for p in producers:
+            p.interrupt()
+        for p in producers:
             codes[p.name] = p.stop()
         # The recorder goes last so it takes everything the others sent.
         for p in [p for p in procs if p.name == NODE_RECORDER]:
@@ -181,7 +196,7 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
     _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
-                            record=not args.no_record)
+                            record=not args.no_record, background_nice=args.background_nice)
     if args.no_record:
         print(json.dumps(stats))
         return 0
@@ -334,6 +349,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--params-file', action='append', default=[],
                      help='ROS parameter YAML layered over config/cop_balance.yaml (repeatable)')
     run.add_argument('--gui', action='store_true', help='show the pybullet window')
+    run.add_argument('--background-nice', type=int, default=BACKGROUND_NICE,
+                     help='nice value of recorder and trajectory, off the lockstep loop '
+                     f'(default {BACKGROUND_NICE}; 0 = same priority as sim and controller)')
     run.add_argument('--no-record', action='store_true',
                      help='no recorder (no bag, figure or metrics): for timing comparisons')
     run.add_argument('--title', default='', help='figure title')

@@ -53,7 +53,8 @@ def ros_environment(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
 class Process:
     """One node process with its log file."""
 
-    def __init__(self, name: str, args: Sequence[str], log_dir: Path, env: Dict[str, str]):
+    def __init__(self, name: str, args: Sequence[str], log_dir: Path, env: Dict[str, str],
+                 nice: int = 0):
         self.name = name
         self.log_path = log_dir / f'{name}.log'
         self._log = open(self.log_path, 'w')
@@ -61,9 +62,21 @@ class Process:
         self.cmd = cmd
         self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                       stdin=subprocess.DEVNULL)
+        if nice:
+            # Lower CPU priority for a node off the critical path (set from here: a
+            # preexec_fn is unsafe in this multi-threaded rclpy process).
+            try:
+                os.setpriority(os.PRIO_PROCESS, self.popen.pid, nice)
+            except OSError as exc:
+                print(f'warning: could not renice {name}: {exc}', file=sys.stderr)
 
     def alive(self) -> bool:
         return self.popen.poll() is None
+
+    def interrupt(self) -> None:
+        """SIGINT without waiting (stop() then waits)."""
+        if self.alive():
+            self.popen.send_signal(signal.SIGINT)
 
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code."""

@@ -52,30 +52,55 @@ def ns_to_stamp(ns: int, stamp) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
+def wait_for_acks(node: Node, timeout: float = 3.0) -> list:
+    """Wait until the readers of every reliable publisher of ``node`` have acknowledged all it
+    sent (at most ``timeout`` s in all); returns the topics still unacknowledged.
+
+    A writer's unacknowledged samples die with it: without this, a recorder that lags behind
+    (a loaded machine) lost the tail of the run when the sim stopped - 33000 of 75000
+    messages in a run with the recorder at low CPU priority and the others pinned."""
+    import time
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
+    deadline = time.monotonic() + timeout
+    pending = []
+    for pub in list(node.publishers):
+        if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            continue
+        left = max(deadline - time.monotonic(), 0.0)
+        try:
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                pending.append(pub.topic_name)
+        except Exception as exc:   # a publisher already gone: nothing left to wait for
+            print(f'wait for acknowledgements on {pub.topic_name}: {exc}', file=sys.stderr)
+    if pending:
+        node.get_logger().warning(f'stopping: readers of {pending} did not acknowledge '
+                                  f'everything within {timeout} s')
+    return pending
+
+
 def run_node(factory: Callable[[], Node], args=None,
              on_shutdown: Optional[Callable[[Node], None]] = None,
              drain: Optional[Callable[[Node], int]] = None) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; returns an exit code.
 
-    rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down, which ends
-    spin(); ``on_shutdown`` then runs (e.g. to close a bag) before the node is destroyed; a
-    non-zero int it returns becomes the exit code.
+    The signals only set a flag: spinning ends, then the node waits (bounded) until its
+    reliable publishers' readers have acknowledged everything (:func:`wait_for_acks`), then
+    ``on_shutdown`` runs (e.g. to close a bag) before the node is destroyed and the context
+    shuts down; a non-zero int ``on_shutdown`` returns becomes the exit code.
 
-    With ``drain`` (a counter of messages handled, e.g. the recorder's), the signals only set a
-    flag: the node keeps spinning until the counter has not moved for 0.3 s (at most 10 s), so
-    what the middleware already holds for it (acknowledged, not yet taken) is handled, and
-    only then the context shuts down.
+    With ``drain`` (a counter of messages handled, e.g. the recorder's), the node first keeps
+    spinning until the counter has not moved for 0.3 s (at most 10 s), so what the middleware
+    already holds for it (acknowledged, not yet taken) is handled.
     """
     import signal
+    import time
+    from rclpy.signals import SignalHandlerOptions
     stop = []
-    if drain is not None:
-        from rclpy.signals import SignalHandlerOptions
-        rclpy.init(args=args if args is not None else sys.argv,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: stop.append(1))
-    else:
-        rclpy.init(args=args if args is not None else sys.argv)
+    rclpy.init(args=args if args is not None else sys.argv,
+               signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(1))
     node = None
     code = 0
     executor = make_executor()
@@ -83,15 +108,16 @@ def run_node(factory: Callable[[], Node], args=None,
     try:
         node = factory()
         executor.add_node(node)
-        spin(executor, until=(lambda: bool(stop)) if drain is not None else None)
+        spin(executor, until=lambda: bool(stop))
         if drain is not None and rclpy.ok():
-            import time
             last, still_since, give_up = drain(node), time.monotonic(), time.monotonic() + 10.0
             while time.monotonic() - still_since < 0.3 and time.monotonic() < give_up:
                 executor.spin_once(timeout_sec=0.05)
                 now = drain(node)
                 if now != last:
                     last, still_since = now, time.monotonic()
+        if rclpy.ok():
+            wait_for_acks(node)
     except (ValueError, OSError) as exc:  # a bad parameter set or bag path at start-up
         print(f'error: {exc}', file=sys.stderr)
         code = 2
