@@ -148,8 +148,8 @@ def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_
         t_kill = time.monotonic()
 
         # A command whose publish the kill cut short can still reach the sim up to ~1 s later
-        # (seen: the sim stepped once 1.0 s after the kill, 4 runs in 40 on a loaded machine;
-        # Fast DDS shared memory). Only then does the sim stand: wait until it has offered the
+        # (Fast DDS shared memory; 7 of 62 runs on a loaded machine, one timed: the sim stepped
+        # 1.0 s after the kill). Only then does the sim stand: wait until it has offered the
         # same sample again, past that time.
         def standing():
             return time.monotonic() - t_kill >= 1.5 and len(w.joints) >= 2 \
