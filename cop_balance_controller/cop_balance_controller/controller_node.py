@@ -385,7 +385,7 @@ class ControllerNode(Node):
     def _malformed(self, stream: str, exc: Exception) -> None:
         self.rejected['malformed'] += 1
         self._flag('malformed', True, 2, f'rejecting a {stream} message that does not '
-                   f'deserialize ({len(exc.args) and exc.args[0]})')
+                   f'deserialize ({exc})')
 
     def _on_joints(self, buf: bytes) -> None:
         self._arrival[0] = time.monotonic()

@@ -94,7 +94,7 @@ class JointStateDecoder:
 
     A stream repeats its frame_id and joint names in every message: the bytes from the
     frame_id to the last name are kept, and a message that starts with the same bytes skips
-    parsing them (a JointState in 2 us instead of 6)."""
+    parsing them (a JointState in 3.5 us instead of 6.6, bench/bench.py)."""
 
     def __init__(self) -> None:
         self._prefix = None
