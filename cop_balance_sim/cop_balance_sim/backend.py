@@ -74,6 +74,17 @@ class SimBackend(abc.ABC):
         self._t = 0.0
         self.reset()
 
+    def _new_world(self) -> None:
+        """Empty the simulation: time step, solver iterations and a ground plane
+        (``self._plane``); for reset()."""
+        p, c, cfg = self._p, self._client, self.config
+        p.resetSimulation(physicsClientId=c)
+        p.setTimeStep(cfg.time_step, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations,
+                                    physicsClientId=c)
+        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
+
     @abc.abstractmethod
     def reset(self) -> Observation:
         """Back to the initial posture at t = 0; returns the first observation."""
@@ -119,13 +130,8 @@ class PybulletBackend(SimBackend):
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
+        self._new_world()
         p, c, cfg = self._p, self._client, self.config
-        p.resetSimulation(physicsClientId=c)
-        p.setTimeStep(cfg.time_step, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations,
-                                    physicsClientId=c)
-        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
         a = cfg.theta_A0
         base_z = cfg.L * math.cos(a)
         self._robot = p.loadURDF(URDF_PATH, [0.0, 0.0, base_z], [0, 0, 0, 1],

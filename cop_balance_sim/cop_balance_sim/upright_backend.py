@@ -49,13 +49,8 @@ class UprightBackend(SimBackend):
         self._connect(config)   # external_force: (F_x forward, F_y up) on the body CoG [N]
 
     def reset(self) -> Observation:
+        self._new_world()
         p, c, cfg = self._p, self._client, self.config
-        p.resetSimulation(physicsClientId=c)
-        p.setTimeStep(cfg.time_step, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations,
-                                    physicsClientId=c)
-        plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
         self._robot = p.loadURDF(UPRIGHT_URDF_PATH, [0.0, 0.0, 0.0], [0, 0, 0, 1],
                                  flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         self._joint = 0
