@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cop_balance_msgs_py import CORNER_FRAMES, JOINT_NAMES
-from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
+from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_clock, decode_float64_array,
                                      decode_joint_state, decode_wrench_force_z,
                                      Float64ArrayEncoder, JointStateDecoder, JointStateEncoder,
                                      PointStampedEncoder, WrenchStampedEncoder)
@@ -85,6 +85,16 @@ def test_wrench_decode_matches_rclpy():
         stamp, fz = decode_wrench_force_z(serialize_message(m))
         assert stamp == m.header.stamp.sec * 10 ** 9 + 999_999_999
         assert fz == m.wrench.force.z
+
+
+def test_clock_decode_matches_rclpy():
+    for _ in range(200):
+        c = Clock()
+        c.clock.sec = RNG.randrange(-2 ** 31, 2 ** 31)
+        c.clock.nanosec = RNG.randrange(0, 10 ** 9)
+        assert decode_clock(serialize_message(c)) == c.clock.sec * 10 ** 9 + c.clock.nanosec
+    # Big endian: 00 00 header, then int32 sec = 2, uint32 nanosec = 5 -> 2 s + 5 ns.
+    assert decode_clock(b'\x00\x00\x00\x00' + struct.pack('>iI', 2, 5)) == 2_000_000_005
 
 
 def test_float64_array_decode_matches_rclpy_with_and_without_layout():
@@ -173,8 +183,9 @@ def test_truncated_or_foreign_buffers_raise_cdr_error(cut):
     js = JointStateEncoder(JOINT_NAMES)(1, 2, [0.0] * 4, [0.0] * 4, [0.0] * 4)
     w = WrenchStampedEncoder(CORNER_FRAMES[0])(1, 2, 3.0)
     a = Float64ArrayEncoder(4)([1.0, 2.0, 3.0, 4.0])
+    c = ClockEncoder()(1, 2)
     for buf, decode in ((js, decode_joint_state), (w, decode_wrench_force_z),
-                        (a, decode_float64_array)):
+                        (a, decode_float64_array), (c, decode_clock)):
         with pytest.raises(CdrError):
             decode(buf[:min(cut, len(buf) - 1)])
         # An XCDR2 encapsulation (00 07) is not plain CDR: refused, not misread.

@@ -21,8 +21,8 @@ serialization.
 import struct
 from typing import Sequence, Tuple
 
-__all__ = ['CdrError', 'decode_joint_state', 'JointStateDecoder', 'decode_wrench_force_z',
-           'decode_float64_array',
+__all__ = ['CdrError', 'decode_clock', 'decode_joint_state', 'JointStateDecoder',
+           'decode_wrench_force_z', 'decode_float64_array',
            'JointStateEncoder', 'WrenchStampedEncoder', 'ClockEncoder', 'PointStampedEncoder',
            'Float64ArrayEncoder']
 
@@ -138,6 +138,14 @@ def decode_wrench_force_z(buf) -> Tuple[int, float]:
     except struct.error as exc:
         raise CdrError(f'truncated WrenchStamped ({len(buf)} bytes): {exc}') from None
     return stamp, fz
+
+
+def decode_clock(buf) -> int:
+    """``rosgraph_msgs/Clock`` CDR -> clock [ns]."""
+    o = _order(buf)
+    if len(buf) < 12:
+        raise CdrError(f'truncated Clock ({len(buf)} bytes, need 12)')
+    return _stamp_ns(buf, o)
 
 
 def decode_float64_array(buf) -> Tuple[float, ...]:
