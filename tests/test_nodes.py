@@ -14,7 +14,9 @@ from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.controller_node import ControllerNode
 from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.bag import read_messages
 from cop_balance_controller.model import BipedModel
+from cop_balance_controller.recorder_node import RecorderNode
 from cop_balance_controller.trajectory_node import TrajectoryNode
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
                                  NODE_CONTROLLER, TOPIC_CLOCK, TOPIC_COMMANDS,
@@ -229,6 +231,52 @@ def test_trajectory_follows_clock(ros):
     # The paper's default schedule: 0 until 0.5 s, +0.04 m until 3.5 s, then -0.04 m.
     assert [m.point.x for m in got] == [0.0, 0.0, 0.04, -0.04]
     node.destroy_node()
+    h.destroy_node()
+
+
+def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
+    """With use_sim_time the recorder stamps each message with the newest /clock it has
+    received, read from the /clock stream it records: one /clock subscription in its process
+    (rclpy's time source would add a second), and the node clock follows the same value."""
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(parameter_overrides=[Parameter('use_sim_time', value=True),
+                                            Parameter('bag_path', value=str(bag))])
+    h = Node('test_clock_source')
+    ros.add_node(rec)
+    ros.add_node(h)
+    clock = h.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
+    des = h.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+    assert spin_until(ros, lambda: clock.get_subscription_count() >= 1
+                      and des.get_subscription_count() >= 1)
+    assert rec.count_subscribers(TOPIC_CLOCK) == 1   # the graph's only reader: the recording
+    # (clock [ms], then one /cop/desired with point.x = index) - log times must be 0 ms
+    # (nothing received yet), then 2000, 2000 (no new clock between), 2500.
+    events = [None, 2000, None, None, 2500, None]
+    expected, k = [], 0
+    for t_ms in events:
+        if t_ms is None:
+            m = PointStamped()
+            m.point.x = float(k)
+            des.publish(m)
+            k += 1
+            assert spin_until(ros, lambda n=k: rec.received[TOPIC_COP_DESIRED] >= n)
+            expected.append(rec._clock_ns)
+        else:
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t_ms * 1_000_000, 1_000_000_000)
+            clock.publish(c)
+            assert spin_until(ros, lambda t=t_ms: rec._clock_ns == t * 1_000_000)
+            assert rec.get_clock().now().nanoseconds == t_ms * 1_000_000
+    assert expected == [0, 2_000_000_000, 2_000_000_000, 2_500_000_000]
+    result = rec.set_parameters([Parameter('use_sim_time', value=False)])[0]
+    assert not result.successful and 'fixed while recording' in result.reason
+    assert rec.close() == 0
+    recorded = [(topic, t) for topic, _, t, _ in
+                read_messages(bag, [TOPIC_COP_DESIRED, TOPIC_CLOCK])]
+    assert [t for topic, t in recorded if topic == TOPIC_COP_DESIRED] == expected
+    assert [t for topic, t in recorded if topic == TOPIC_CLOCK] == [2_000_000_000,
+                                                                    2_500_000_000]
+    rec.destroy_node()
     h.destroy_node()
 
 

@@ -134,8 +134,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                                  nice=background_nice))
         readers = 2 if record else 1
         # /clock readers: the time sources of controller and trajectory, and the recorder's
-        # time source and recording subscription.
-        clock_readers = 2 + 2 * record
+        # subscription (its log times come from the /clock it records).
+        clock_readers = 2 + record
         procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
                              log_dir, env))
         procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),

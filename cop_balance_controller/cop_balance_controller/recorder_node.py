@@ -2,9 +2,14 @@
 
 Subscriptions take raw CDR (``raw=True``) and hand it to a writer thread through a queue, so the
 executor never waits on compression or disk. The contract topics are subscribed at start-up, so
-nothing from the first sample on is missed; other topics are discovered periodically. Log times
-are the node clock (simulation time with use_sim_time). SIGINT/SIGTERM drain the queue and close
-the bag (metadata.yaml is written on close).
+nothing from the first sample on is missed; other topics are discovered periodically.
+SIGINT/SIGTERM drain the queue and close the bag (metadata.yaml is written on close).
+
+Log times are the node clock at reception, as rosbag2's: with use_sim_time the newest /clock
+received, which the recorder reads from the /clock stream it records (its node clock follows).
+rclpy's time source would add a second, best-effort /clock subscription to the process; that
+reader cost the lockstep loop about 5 % of its rate on 2 cores. Only when /clock is not among
+the recorded topics does the time source keep its own. use_sim_time is fixed while recording.
 
 Crash safety: the writer closes a chunk and flushes it to the disk every ``flush_period`` (wall
 time), so SIGKILL loses at most that much plus what is still queued; ``cop-balance bag recover``
@@ -20,7 +25,8 @@ import sys
 import threading
 import time
 
-from cop_balance_msgs_py import NODE_RECORDER, TOPIC_TYPES
+from cop_balance_msgs_py import NODE_RECORDER, TOPIC_CLOCK, TOPIC_TYPES
+from cop_balance_msgs_py.cdr import CdrError, decode_clock
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import qos_for_topic
 from cop_balance_msgs_py.runtime import run_node
@@ -28,6 +34,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.time import Time
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from cop_balance_controller.bag import BagWriter, known_type, qos_from_rclpy
 
@@ -43,6 +53,9 @@ PARAMS = (
 )
 
 
+BATCH_PERIOD = 0.005  # [s] the writer thread takes the queue's messages this often
+
+
 def message_class(msgtype: str):
     """'pkg/msg/Name' -> the rclpy message class."""
     pkg, kind, name = msgtype.split('/')
@@ -51,8 +64,8 @@ def message_class(msgtype: str):
 
 class RecorderNode(Node):
 
-    def __init__(self) -> None:
-        super().__init__(NODE_RECORDER)
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__(NODE_RECORDER, **node_kwargs)
         self.table = ParameterTable(self, PARAMS, self._check)
         v = self.table.values
         self.only = {t for t in v['topics'] if t}
@@ -63,6 +76,14 @@ class RecorderNode(Node):
         self.unwritten = 0    # messages received but not stored (write error)
         self.flush_period = v['flush_period']
         self._subs = {}
+        # Log times from the recorded /clock (module docstring); the node clock follows it.
+        self._clock_ns = 0
+        self._clock_from_stream = bool(self.get_parameter('use_sim_time').value) and \
+            (not self.only or TOPIC_CLOCK in self.only) and \
+            getattr(self, '_time_source', None) is not None
+        if self._clock_from_stream:
+            self._time_source.detach_node()
+        self.add_on_set_parameters_callback(self._fixed_time_base)
         self._thread = threading.Thread(target=self._write_loop, name='bag_writer', daemon=True)
         self.write_error = None
         self._thread.start()
@@ -72,6 +93,25 @@ class RecorderNode(Node):
         self.create_timer(v['discovery_period'], self._discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {v["bag_path"]}')
+
+    @staticmethod
+    def _fixed_time_base(params) -> SetParametersResult:
+        if any(p.name == 'use_sim_time' for p in params):
+            return SetParametersResult(successful=False, reason='use_sim_time is fixed while '
+                                       'recording (log times must not change time base)')
+        return SetParametersResult(successful=True)
+
+    def _on_clock(self, data) -> None:
+        try:
+            ns = decode_clock(data)
+        except CdrError:
+            try:
+                c = deserialize_message(data, ClockMsg).clock
+                ns = c.sec * 1_000_000_000 + c.nanosec
+            except Exception:
+                return  # recorded as it came; the log time stays where it was
+        self._clock_ns = ns
+        self.get_clock().set_ros_time_override(Time(nanoseconds=ns))
 
     @staticmethod
     def _check(values) -> None:
@@ -97,11 +137,20 @@ class RecorderNode(Node):
             return
         self.queue.put(('topic', topic, msgtype, [qos_from_rclpy(offered)]))
         self.received[topic] = 0
-        put, clock = self.queue.put, self.get_clock()
-
-        def callback(data, topic=topic):
-            put(('msg', topic, clock.now().nanoseconds, data))
-            self.received[topic] += 1
+        put, clock, received = self.queue.put, self.get_clock(), self.received
+        if not self._clock_from_stream:
+            def callback(data, topic=topic):
+                put(('msg', topic, clock.now().nanoseconds, data))
+                received[topic] += 1
+        elif topic == TOPIC_CLOCK:
+            def callback(data, topic=topic):
+                self._on_clock(data)
+                put(('msg', topic, self._clock_ns, data))
+                received[topic] += 1
+        else:
+            def callback(data, topic=topic):
+                put(('msg', topic, self._clock_ns, data))
+                received[topic] += 1
 
         def on_lost(info, topic=topic):
             n = info.total_count_change
@@ -132,32 +181,47 @@ class RecorderNode(Node):
     def _write_loop(self) -> None:
         period = self.flush_period
         next_flush = time.monotonic() + period
+        get = self.queue.get_nowait
         while True:
-            try:
-                item = self.queue.get(timeout=period)
-            except queue.Empty:
-                item = ()
-            if item is None:
-                break
-            if self.write_error is not None:
-                self.unwritten += item[0] == 'msg' if item else 0
-                continue
-            try:
-                if item and item[0] == 'msg':
-                    self.bag.write(item[1], item[2], item[3])
-                elif item:
-                    self.bag.add_topic(item[1], item[2], item[3])
-                now = time.monotonic()
-                if now >= next_flush:
+            # Wake up every BATCH_PERIOD and take what has come: a wake-up (and a handover of
+            # the interpreter lock) per message cost 0.75 s of system time per 10 s run of the
+            # 1 kHz graph, against 0.30 s batched.
+            time.sleep(BATCH_PERIOD)
+            while True:
+                try:
+                    item = get()
+                except queue.Empty:
+                    break
+                if item is None:
+                    return
+                self._write(item)
+            now = time.monotonic()
+            if now >= next_flush and self.write_error is None:
+                try:
                     self.bag.flush()
-                    next_flush = now + period
-            except Exception as exc:  # full disk, size limit, ...: stop writing, say so once
-                self.write_error = exc
-                self.unwritten += 1 if item and item[0] == 'msg' else 0
-                self.get_logger().error(
-                    f'writing {self.bag.path} failed: {exc}; no further messages are stored '
-                    '(what was flushed before is kept: cop-balance bag recover '
-                    f'{self.bag.path})')
+                except Exception as exc:
+                    self._failed(exc)
+                next_flush = now + period
+
+    def _write(self, item) -> None:
+        is_msg = item[0] == 'msg'
+        if self.write_error is not None:
+            self.unwritten += is_msg
+            return
+        try:
+            if is_msg:
+                self.bag.write(item[1], item[2], item[3])
+            else:
+                self.bag.add_topic(item[1], item[2], item[3])
+        except Exception as exc:  # full disk, size limit, ...: stop writing, say so once
+            self.unwritten += is_msg
+            self._failed(exc)
+
+    def _failed(self, exc) -> None:
+        self.write_error = exc
+        self.get_logger().error(
+            f'writing {self.bag.path} failed: {exc}; no further messages are stored '
+            f'(what was flushed before is kept: cop-balance bag recover {self.bag.path})')
 
     def close(self) -> None:
         for sub in self._subs.values():

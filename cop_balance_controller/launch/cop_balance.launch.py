@@ -35,5 +35,5 @@ def generate_launch_description():
         Node(package='cop_balance_sim', executable='sim_node', name='cop_balance_sim',
              output='screen',
              parameters=files + [{'max_sim_time': LaunchConfiguration('duration'),
-                                  'min_subscribers': 2, 'min_clock_subscribers': 4}]),
+                                  'min_subscribers': 2, 'min_clock_subscribers': 3}]),
     ])
