@@ -87,7 +87,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                                      TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
                                      TOPIC_COP_DESIRED, model_streams)
     from cop_balance_msgs_py.qos import STATUS_QOS
-    from cop_balance_msgs_py.runtime import make_executor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.qos import QoSProfile
 
     out.mkdir(parents=True, exist_ok=True)
     if bag.exists():
@@ -109,22 +110,31 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     rclpy.init(args=['cop_balance_run', '--ros-args', '-r',
                      '__node:=cop_balance_run_monitor'])
     node = Node('cop_balance_run_monitor')
-    executor = make_executor()
-    executor.add_node(node)
-    final = {'state': -1, 'first_wall': None}
-
-    def on_state(data: bytes) -> None:
-        # Raw CDR of sensor_msgs/JointState: 4-byte encapsulation, then header.stamp
-        # (int32 sec, uint32 nanosec). Parsing only the stamp keeps this monitor cheap.
-        sec, nsec = struct.unpack_from('<iI', data, 4)
-        if final['first_wall'] is None:
-            final['first_wall'] = time.monotonic()
-        final['state'] = sec * 1_000_000_000 + nsec
-    node.create_subscription(JointState, TOPIC_CONTROLLER_STATE, on_state, STATUS_QOS,
-                             raw=True)
+    # The monitor only needs the newest controller state: it takes it every 20 ms from a
+    # depth-1 reader (no executor) instead of waking up for each of the 1000 a second; on 2
+    # cores those wake-ups cost the lockstep loop about 4 % of its rate.
+    state_sub = node.create_subscription(
+        JointState, TOPIC_CONTROLLER_STATE, lambda _: None,
+        QoSProfile(depth=1, reliability=STATUS_QOS.reliability), raw=True)
+    final = {'state': -1, 'first': None, 'last': None}
 
     def spin():
-        executor.spin_once(timeout_sec=0.02)
+        time.sleep(0.02)
+        if not rclpy.ok():   # SIGTERM: rclpy's handler shut the context down
+            raise ExternalShutdownException()
+        with state_sub.handle:
+            taken = state_sub.handle.take_message(JointState, True)
+        if taken is None:
+            return
+        data, info = taken
+        # Raw CDR of sensor_msgs/JointState: 4-byte encapsulation, then header.stamp
+        # (int32 sec, uint32 nanosec).
+        sec, nsec = struct.unpack_from('<iI', data, 4)
+        seen = (sec * 1_000_000_000 + nsec, info['received_timestamp'])
+        if final['first'] is None:
+            final['first'] = seen
+        final['last'] = seen
+        final['state'] = seen[0]
 
     t_wall = time.monotonic()
     try:
@@ -161,13 +171,19 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         end_ns = int(round(duration * 1e9))
         wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
                    f'the scenario to reach {duration} s of sim time', spin)
-        wall = time.monotonic() - final['first_wall']
-        stats = {'sim_time_s': duration, 'loop_wall_time_s': wall,
-                 'real_time_factor': duration / wall,
+        # Rate from the first to the last state the monitor took: sim time over the DDS
+        # reception times (wall clock) of the two.
+        (t0, r0), (t1, r1) = final['first'], final['last']
+        factor = (t1 - t0) / (r1 - r0) if r1 > r0 and t1 > t0 else None
+        stats = {'sim_time_s': duration,
+                 'loop_wall_time_s': duration / factor if factor else None,
+                 'real_time_factor': factor, 'timed_sim_span_s': (t1 - t0) * 1e-9,
                  'total_wall_time_s': time.monotonic() - t_wall}
         if not quiet:
-            print(f"scenario of {duration} s simulated in {wall:.2f} s of loop wall time "
-                  f"({stats['real_time_factor']:.2f} x real time; "
+            timing = (f"simulated in {stats['loop_wall_time_s']:.2f} s of loop wall time "
+                      f"({factor:.2f} x real time; " if factor else
+                      '(too short to time the loop; ')
+            print(f"scenario of {duration} s {timing}"
                   f"{stats['total_wall_time_s']:.1f} s with start-up)")
     finally:
         codes = {}
