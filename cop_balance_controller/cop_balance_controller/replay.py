@@ -17,6 +17,9 @@ import sys
 import time
 from typing import Dict, List, Optional, Sequence
 
+from cop_balance_msgs_py import TOPIC_CLOCK
+from cop_balance_msgs_py.qos import CLOCK_QOS
+
 from cop_balance_controller.bag import BagError, offered_qos, read_messages
 
 
@@ -93,15 +96,15 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
         types.setdefault(topic, msgtype)
     classes = {topic: message_class(msgtype) for topic, msgtype in types.items()}
     if clock:
-        messages = [m for m in messages if m[0] != '/clock']
-        classes.pop('/clock', None)
+        messages = [m for m in messages if m[0] != TOPIC_CLOCK]
+        classes.pop(TOPIC_CLOCK, None)
     rclpy.init(args=['cop_balance_play'], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('cop_balance_player')
     stats = {'published': {}, 'lateness': []}
     try:
         pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
                 for t, cls in classes.items()}
-        clock_pub = node.create_publisher(Clock, '/clock', 10) if clock else None
+        clock_pub = node.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS) if clock else None
         if wait_subscribers:
             deadline = time.monotonic() + 30.0
             while not all(p.get_subscription_count() >= wait_subscribers for p in pubs.values()):
