@@ -8,6 +8,7 @@ from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.srv import SetParameters, GetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -276,6 +277,36 @@ def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
     assert [t for topic, t in recorded if topic == TOPIC_COP_DESIRED] == expected
     assert [t for topic, t in recorded if topic == TOPIC_CLOCK] == [2_000_000_000,
                                                                     2_500_000_000]
+    rec.destroy_node()
+    h.destroy_node()
+
+
+def test_recorder_log_times_follow_a_best_effort_clock(ros, tmp_path):
+    """A /clock offered best effort (rosbag2's player, other simulators) does not match the
+    contract's reliable recording: the recorder says so and its log times follow it anyway."""
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(parameter_overrides=[Parameter('use_sim_time', value=True),
+                                            Parameter('bag_path', value=str(bag))])
+    h = Node('test_be_clock_source')
+    ros.add_node(rec)
+    ros.add_node(h)
+    clock = h.create_publisher(Clock, TOPIC_CLOCK, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    des = h.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+    assert spin_until(ros, lambda: rec._clock_backup is not None
+                      and clock.get_subscription_count() >= 1
+                      and des.get_subscription_count() >= 1)
+    c = Clock()
+    c.clock.sec = 7
+    # Best effort: publish until one arrives.
+    assert spin_until(ros, lambda: clock.publish(c) or rec._clock_ns == 7_000_000_000)
+    des.publish(PointStamped())
+    assert spin_until(ros, lambda: rec.received[TOPIC_COP_DESIRED] >= 1)
+    assert rec.close() == 0
+    recorded = [(topic, t) for topic, _, t, _ in read_messages(bag)]
+    # /clock itself is not recorded (incompatible), /cop/desired at the 7 s it offered.
+    assert (TOPIC_COP_DESIRED, 7_000_000_000) in recorded
+    assert all(topic != TOPIC_CLOCK for topic, _ in recorded)
     rec.destroy_node()
     h.destroy_node()
 

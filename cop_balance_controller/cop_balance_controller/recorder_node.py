@@ -33,7 +33,8 @@ from cop_balance_msgs_py.runtime import run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kind, QoSProfile,
+                       ReliabilityPolicy)
 from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from rcl_interfaces.msg import SetParametersResult
@@ -78,6 +79,7 @@ class RecorderNode(Node):
         self._subs = {}
         # Log times from the recorded /clock (module docstring); the node clock follows it.
         self._clock_ns = 0
+        self._clock_backup = None
         self._clock_from_stream = bool(self.get_parameter('use_sim_time').value) and \
             (not self.only or TOPIC_CLOCK in self.only) and \
             getattr(self, '_time_source', None) is not None
@@ -157,7 +159,22 @@ class RecorderNode(Node):
             self.lost[topic] = self.lost.get(topic, 0) + n
             self.get_logger().warning(f'{topic}: middleware reports {n} messages lost '
                                       f'({self.lost[topic]} in total)')
-        events = SubscriptionEventCallbacks(message_lost=on_lost)
+
+        def on_incompatible(info, topic=topic):
+            policy = qos_policy_name_from_kind(info.last_policy_kind)
+            self.get_logger().error(
+                f'{topic}: a publisher offers QoS incompatible with the recording ({policy}); '
+                'its messages are not recorded')
+            if topic == TOPIC_CLOCK and self._clock_from_stream and self._clock_backup is None:
+                # A best-effort /clock (another simulator, rosbag2's player): the log times
+                # still follow it, through a best-effort reader like rclpy's time source.
+                self.get_logger().warning('log times follow that /clock through a '
+                                          'best-effort reader')
+                self._clock_backup = self.create_subscription(
+                    ClockMsg, TOPIC_CLOCK, self._on_clock,
+                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+        events = SubscriptionEventCallbacks(message_lost=on_lost,
+                                            incompatible_qos=on_incompatible)
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True,
                                                      event_callbacks=events)
 
