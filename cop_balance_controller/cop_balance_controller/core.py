@@ -237,6 +237,13 @@ class CopBalanceController:
             self.integral = lim if scaled > lim else (-lim if scaled < -lim else scaled)
         self.params = params
         self._cop_limit = params.cop_limit()
+        self._effort_limits = (params.ankle_effort_limit, params.hip_effort_limit)
+        # The constants of step() in one tuple: one unpack instead of ~20 attribute reads.
+        p = params
+        self._k = (p.max_corner_force, p.max_joint_speed, p.max_joint_angle, p.joint_sign,
+                   p.joint_offset, p.L, p.l_B, p.min_total_force, p.x_f + p.l_f, p.x_f - p.l_f,
+                   p.integral_limit, p.kp, p.kd, p.kf, p.phi_desired, p.ankle_margin * p.l_f,
+                   p.ankle_mode)
 
     def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
              F: Sequence[float], P_d: float) -> StepResult:
@@ -246,7 +253,8 @@ class CopBalanceController:
         order right_ankle, right_hip, left_hip, left_ankle; F: vertical forces [N] at the corners
         RO, RI, LI, LO; P_d: desired CoP [m].
         """
-        p = self.params
+        (f, v, a, s, o, L, l_B, F_min, x_out, x_in, i_lim, kp, kd, kf, phi_d, m,
+         ankle_mode) = self._k
         try:
             q0, q1, q2, q3 = q
             w0, w1, w2, w3 = q_dot
@@ -254,7 +262,6 @@ class CopBalanceController:
             # One sum is non-finite iff any term is NaN/inf (or so huge that it overflows,
             # which is a bad input too): a cheaper test than 14 isfinite calls.
             total = dt + P_d + q0 + q1 + q2 + q3 + w0 + w1 + w2 + w3 + F_RO + F_RI + F_LI + F_LO
-            f, v, a = p.max_corner_force, p.max_joint_speed, p.max_joint_angle
             valid = math.isfinite(total) and dt > 0.0 \
                 and 0.0 <= F_RO <= f and 0.0 <= F_RI <= f and 0.0 <= F_LI <= f \
                 and 0.0 <= F_LO <= f and -v <= w0 <= v and -v <= w1 <= v and -v <= w2 <= v \
@@ -265,31 +272,27 @@ class CopBalanceController:
         if not valid:
             return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
                               0.0, self.integral, INVALID_INPUT, False)
-        s, o = p.joint_sign, p.joint_offset
         theta = (s[0] * q0 + o[0], s[1] * q1 + o[1], s[2] * q2 + o[2], s[3] * q3 + o[3])
         phi = 0.5 * (theta[0] - theta[3])              # eq. (25)
         phi_dot = 0.5 * (s[0] * w0 - s[3] * w3)
         limit = self._cop_limit
         P_d = limit if P_d > limit else (-limit if P_d < -limit else P_d)
-        F_all = F_RO + F_RI + F_LI + F_LO
-        J = jacobian(theta, p.L, p.l_B)
-        if F_all < p.min_total_force:
+        F_all = F_RO + F_RI + F_LI + F_LO             # eq. (19)
+        J = jacobian(theta, L, l_B)
+        if F_all < F_min:
             # CoP undefined (robot lifted): damping only, the integral frozen.
-            tau_phi = -p.kd * phi_dot
+            tau_phi = -kd * phi_dot
             tau_t, _ = self._clip(distribute(tau_phi, J, 'free', 0.0, 0.0)[0])
             return self._finish(tau_t, math.nan, P_d, F_all, phi, phi_dot, LOW_LOAD, False, J)
-        P_cop = ((F_LO - F_RO) * (p.x_f + p.l_f) + (F_LI - F_RI) * (p.x_f - p.l_f)) / F_all
+        P_cop = ((F_LO - F_RO) * x_out + (F_LI - F_RI) * x_in) / F_all   # eq. (18)
         error = P_d - P_cop
         candidate = self.integral + error * dt
-        i_lim = p.integral_limit
         candidate = i_lim if candidate > i_lim else (-i_lim if candidate < -i_lim else candidate)
-        tau_phi = -p.kd * phi_dot + p.kp * (p.phi_desired - phi) + p.kf * candidate  # eq. (26)
-        m = p.ankle_margin * p.l_f
-        tau_t, limited = distribute(tau_phi, J, p.ankle_mode, m * (F_RO + F_RI),
-                                    m * (F_LI + F_LO))
+        tau_phi = -kd * phi_dot + kp * (phi_d - phi) + kf * candidate  # eq. (26)
+        tau_t, limited = distribute(tau_phi, J, ankle_mode, m * (F_RO + F_RI), m * (F_LI + F_LO))
         tau_t, clipped = self._clip(tau_t)
         saturated = limited or clipped
-        if clipped and (error * p.kf) * tau_phi > 0.0:
+        if clipped and (error * kf) * tau_phi > 0.0:
             # Conditional integration (anti-windup): keep the integral while the efforts saturate
             # and the error would drive them further.
             candidate = self.integral
@@ -297,16 +300,22 @@ class CopBalanceController:
         return self._finish(tau_t, P_cop, P_d, F_all, phi, phi_dot, OK, saturated, J, clipped)
 
     def _clip(self, tau_t):
-        p = self.params
-        a, h = p.ankle_effort_limit, p.hip_effort_limit
-        out = (min(max(tau_t[0], -a), a), min(max(tau_t[1], -h), h),
-               min(max(tau_t[2], -h), h), min(max(tau_t[3], -a), a))
-        return out, out != tuple(tau_t)
+        """Efforts clipped to the limits, and whether any was cut (conditional expressions:
+        a third of the time of min/max calls, the step's largest share)."""
+        a, h = self._effort_limits
+        t0, t1, t2, t3 = tau_t
+        clipped = not (-a <= t0 <= a and -h <= t1 <= h and -h <= t2 <= h and -a <= t3 <= a)
+        if clipped:
+            t0 = a if t0 > a else (-a if t0 < -a else t0)
+            t1 = h if t1 > h else (-h if t1 < -h else t1)
+            t2 = h if t2 > h else (-h if t2 < -h else t2)
+            t3 = a if t3 > a else (-a if t3 < -a else t3)
+        return (t0, t1, t2, t3), clipped
 
     def _finish(self, tau_t, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J,
                 clipped=False):
-        s = self.params.joint_sign
-        tau_phi = J[0] * tau_t[0] + J[1] * tau_t[1] + J[2] * tau_t[2] + J[3] * tau_t[3]
-        tau_q = (s[0] * tau_t[0], s[1] * tau_t[1], s[2] * tau_t[2], s[3] * tau_t[3])
-        return StepResult(tau_q, P_cop, P_d, F_all, phi, phi_dot, tau_phi, self.integral, status,
-                          saturated, clipped)
+        s0, s1, s2, s3 = self.params.joint_sign
+        t0, t1, t2, t3 = tau_t
+        tau_phi = J[0] * t0 + J[1] * t1 + J[2] * t2 + J[3] * t3    # eq. (34)
+        return StepResult((s0 * t0, s1 * t1, s2 * t2, s3 * t3), P_cop, P_d, F_all, phi, phi_dot,
+                          tau_phi, self.integral, status, saturated, clipped)
