@@ -6,8 +6,9 @@ are noisy, so every figure is measured side by side with its reference in the sa
 2. Sensor-to-command latency inside the controller node (last sensor message of a sample in,
    command published), from the node's own measurement during a recorded lockstep run.
 3. Lockstep rate through ROS (four processes, Fast DDS) with recording on (`cop-balance run`:
-   recorder and trajectory at nice 10), against the same at nice 0, without the recorder, and
-   with the SingleThreadedExecutor.
+   recorder and trajectory at nice 10, the project's Fast DDS profile), against the same at
+   nice 0, with Fast DDS's default writer heartbeat (3 s instead of the profile's 50 ms),
+   without the recorder, and with the SingleThreadedExecutor.
 4. Sensor-message codec: rclpy's message conversion (serialize / deserialize) against the
    cop_balance_msgs_py.cdr functions the sim and controller use, per message.
 5. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
@@ -109,8 +110,21 @@ def bench_codec(n=20000, repeat=5):
                           us(lambda: serialize_message(w)), us(lambda: enc_w(1, 2, 12.3)))}
 
 
-def run_system(duration, record=True, executor='events', nice=None):
+DEFAULT_HEARTBEAT_PROFILE = '''<?xml version="1.0" encoding="UTF-8"?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="fast_dds_default" is_default_profile="true">
+    <times><heartbeatPeriod><sec>3</sec><nanosec>0</nanosec></heartbeatPeriod></times>
+  </data_writer>
+</profiles>
+'''
+
+
+def run_system(duration, record=True, executor='events', nice=None, profile=None):
     env = dict(os.environ, COP_BALANCE_EXECUTOR=executor)
+    if profile is not None:   # a Fast DDS profile of the user's: cop-balance run keeps it
+        path = Path(tempfile.mkdtemp(prefix='cop_bench_dds_')) / 'profile.xml'
+        path.write_text(profile)
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_'))
     cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
            '--duration', str(duration)]
@@ -170,13 +184,15 @@ def main():
         print(f'{name}: rclpy deserialize {des:.2f} us vs cdr decode {dec:.2f} us; rclpy '
               f'serialize {ser:.2f} us vs cdr encode {enc:.2f} us')
     rows = []
-    for label, record, ex, nice in (
-            ('recording, EventsExecutor', True, 'events', None),
-            ('recording, recorder and trajectory at nice 0', True, 'events', 0),
-            ('no recorder, EventsExecutor', False, 'events', None),
-            ('recording, SingleThreadedExecutor', True, 'single', None)):
+    for label, record, ex, nice, profile in (
+            ('recording, EventsExecutor', True, 'events', None, None),
+            ('recording, recorder and trajectory at nice 0', True, 'events', 0, None),
+            ('recording, Fast DDS default heartbeat 3 s', True, 'events', None,
+             DEFAULT_HEARTBEAT_PROFILE),
+            ('no recorder, EventsExecutor', False, 'events', None, None),
+            ('recording, SingleThreadedExecutor', True, 'single', None, None)):
         for _ in range(args.repeat):
-            rate, lat = run_system(args.duration, record, ex, nice)
+            rate, lat = run_system(args.duration, record, ex, nice, profile)
             rows.append((label, rate, lat))
             print(f'lockstep {args.duration:.0f} s at 1 kHz, {label}: {rate:.2f} x real time; '
                   f'controller sensor-to-command p50 {lat[0]:.0f} us, p99 {lat[1]:.0f} us')
@@ -189,9 +205,12 @@ def main():
     norec = statistics.mean(results['no recorder, EventsExecutor']['rate_x_real_time'])
     nice0 = statistics.mean(
         results['recording, recorder and trajectory at nice 0']['rate_x_real_time'])
+    hb3 = statistics.mean(
+        results['recording, Fast DDS default heartbeat 3 s']['rate_x_real_time'])
     print(f'summary: recording {base:.2f} x real time (target >= 1.5; {nice0:.2f} x with '
-          f'recorder and trajectory at nice 0); without recorder {norec:.2f} x; '
-          f'EventsExecutor / SingleThreadedExecutor = {base / single:.2f}')
+          f'recorder and trajectory at nice 0, {hb3:.2f} x with the 3 s heartbeat); without '
+          f'recorder {norec:.2f} x; EventsExecutor / SingleThreadedExecutor = '
+          f'{base / single:.2f}')
     for rate in (1.0, 5.0):
         delivered, sent, p50, p99 = bench_replay(rate)
         results[f'replay_rate_{rate:g}'] = {'delivered': delivered, 'sent': sent,

@@ -1,8 +1,11 @@
-"""Test isolation: local-only discovery and a ROS domain of this test run's own."""
+"""Test isolation: local-only discovery and a ROS domain of this test run's own; the nodes'
+Fast DDS profile for the in-process ones too (as cop-balance run sets it)."""
 
 import os
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+from cop_balance_controller.launcher import ros_environment
+
+os.environ.update(ros_environment())
 if 'COP_BALANCE_TEST_DOMAIN' not in os.environ:
     # Parallel runs on one machine must not cross-talk: pick a domain from the pid (1..100).
     os.environ['COP_BALANCE_TEST_DOMAIN'] = str(1 + os.getpid() % 100)

@@ -48,6 +48,8 @@ def test_colcon_build_installs_executables(tmp_path):
     assert (share / 'launch' / 'cop_balance.launch.py').is_file()
     urdf = list((tmp_path / 'install' / 'cop_balance_sim').rglob('cop_biped.urdf'))
     assert urdf
+    # The nodes' Fast DDS profile is package data of the contract package.
+    assert list((tmp_path / 'install' / 'cop_balance_msgs_py').rglob('fastdds.xml'))
 
 
 def test_launch_file_compiles():

@@ -8,6 +8,7 @@
 
 import argparse
 import json
+import os
 from pathlib import Path
 import struct
 import sys
@@ -436,6 +437,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    # This process's own participants (the run monitor, play's publishers) take the same
+    # middleware settings as the nodes it starts (Fast DDS reads them at their creation).
+    os.environ.update(ros_environment())
     if getattr(args, 'duration', 1.0) <= 0:
         print('error: --duration must be > 0', file=sys.stderr)
         return 2

@@ -42,9 +42,13 @@ def config_dir() -> Path:
 
 def ros_environment(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     """The environment for the nodes: the caller's, with local-only discovery unless the user
-    chose a range (a lab network never sees a simulated robot)."""
+    chose a range (a lab network never sees a simulated robot), and the project's Fast DDS
+    profile unless the user has one (cop_balance_msgs_py.qos.FASTDDS_PROFILE)."""
+    from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
     env = dict(os.environ if base is None else base)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not any(env.get(v) for v in PROFILE_VARIABLES):
+        env[PROFILE_VARIABLES[0]] = str(FASTDDS_PROFILE)
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env.setdefault('PYTHONUNBUFFERED', '1')
     return env

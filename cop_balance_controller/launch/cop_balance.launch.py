@@ -2,15 +2,19 @@
 
 The four nodes of the paper scenario on a full ROS 2 install (the same processes that
 `cop-balance run` starts where ros2 launch is not available). The sim runs for max_sim_time.
+Like `cop-balance run`, it gives the nodes the project's Fast DDS profile unless the
+environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 
 
 def generate_launch_description():
@@ -18,7 +22,9 @@ def generate_launch_description():
                           'cop_balance.yaml')
     params_file = LaunchConfiguration('params_file')
     files = [config, params_file]
-    return LaunchDescription([
+    profile = [] if any(os.environ.get(v) for v in PROFILE_VARIABLES) else [
+        SetEnvironmentVariable(PROFILE_VARIABLES[0], str(FASTDDS_PROFILE))]
+    return LaunchDescription(profile + [
         DeclareLaunchArgument('params_file', default_value=config,
                               description='parameter YAML layered over the defaults'),
         DeclareLaunchArgument('bag', default_value='cop_balance_bag',

@@ -5,11 +5,20 @@ JointGroupEffortController use (SystemDefaults), with a deep history (DEPTH samp
 1 kHz): with KEEP_LAST a reliable writer overwrites what a slow reader has not taken yet, so the
 depth on both sides is what lets the recorder fall behind briefly without losing a message.
 rclpy's time source subscribes /clock best-effort, which is compatible.
+
+FASTDDS_PROFILE is the Fast DDS XML profile the nodes run with (reliable writers' heartbeat
+period 50 ms instead of 3 s: see the file); ``cop-balance run`` and the launch file set
+FASTRTPS_DEFAULT_PROFILES_FILE to it unless the user has a profile of their own.
 """
+
+from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 DEPTH = 1000
+
+FASTDDS_PROFILE = Path(__file__).with_name('fastdds.xml')
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 SENSOR_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
