@@ -240,10 +240,10 @@ class CopBalanceController:
         self._effort_limits = (params.ankle_effort_limit, params.hip_effort_limit)
         # The constants of step() in one tuple: one unpack instead of ~20 attribute reads.
         p = params
-        self._k = (p.max_corner_force, p.max_joint_speed, p.max_joint_angle, p.joint_sign,
-                   p.joint_offset, p.L, p.l_B, p.min_total_force, p.x_f + p.l_f, p.x_f - p.l_f,
-                   p.integral_limit, p.kp, p.kd, p.kf, p.phi_desired, p.ankle_margin * p.l_f,
-                   p.ankle_mode)
+        self._k = (p.max_corner_force, p.max_joint_speed, p.max_joint_angle, *p.joint_sign,
+                   *p.joint_offset, p.L, p.l_B, p.min_total_force, p.x_f + p.l_f,
+                   p.x_f - p.l_f, p.integral_limit, p.kp, p.kd, p.kf, p.phi_desired,
+                   p.ankle_margin * p.l_f, p.ankle_mode)
 
     def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
              F: Sequence[float], P_d: float) -> StepResult:
@@ -253,8 +253,8 @@ class CopBalanceController:
         order right_ankle, right_hip, left_hip, left_ankle; F: vertical forces [N] at the corners
         RO, RI, LI, LO; P_d: desired CoP [m].
         """
-        (f, v, a, s, o, L, l_B, F_min, x_out, x_in, i_lim, kp, kd, kf, phi_d, m,
-         ankle_mode) = self._k
+        (f, v, a, s0, s1, s2, s3, o0, o1, o2, o3, L, l_B, F_min, x_out, x_in, i_lim, kp, kd, kf,
+         phi_d, m, ankle_mode) = self._k
         try:
             q0, q1, q2, q3 = q
             w0, w1, w2, w3 = q_dot
@@ -272,9 +272,9 @@ class CopBalanceController:
         if not valid:
             return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
                               0.0, self.integral, INVALID_INPUT, False)
-        theta = (s[0] * q0 + o[0], s[1] * q1 + o[1], s[2] * q2 + o[2], s[3] * q3 + o[3])
+        theta = (s0 * q0 + o0, s1 * q1 + o1, s2 * q2 + o2, s3 * q3 + o3)
         phi = 0.5 * (theta[0] - theta[3])              # eq. (25)
-        phi_dot = 0.5 * (s[0] * w0 - s[3] * w3)
+        phi_dot = 0.5 * (s0 * w0 - s3 * w3)
         limit = self._cop_limit
         P_d = limit if P_d > limit else (-limit if P_d < -limit else P_d)
         F_all = F_RO + F_RI + F_LI + F_LO             # eq. (19)
