@@ -175,6 +175,9 @@ class StepResult(NamedTuple):
     clipped: bool = False  # an effort limit cut the torques (the integral was held)
 
 
+_new_tuple = tuple.__new__
+
+
 class CopBalanceController:
     """Stateful controller: holds the CoP-error integral of eq. (26).
 
@@ -317,5 +320,7 @@ class CopBalanceController:
         s0, s1, s2, s3 = self.params.joint_sign
         t0, t1, t2, t3 = tau_t
         tau_phi = J[0] * t0 + J[1] * t1 + J[2] * t2 + J[3] * t3    # eq. (34)
-        return StepResult((s0 * t0, s1 * t1, s2 * t2, s3 * t3), P_cop, P_d, F_all, phi, phi_dot,
-                          tau_phi, self.integral, status, saturated, clipped)
+        # tuple.__new__ builds the NamedTuple without its Python-level __new__ (0.15 us of ~5).
+        return _new_tuple(StepResult, ((s0 * t0, s1 * t1, s2 * t2, s3 * t3), P_cop, P_d, F_all,
+                                       phi, phi_dot, tau_phi, self.integral, status, saturated,
+                                       clipped))
