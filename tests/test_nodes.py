@@ -235,18 +235,24 @@ def test_trajectory_follows_clock(ros):
     h.destroy_node()
 
 
-def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
-    """With use_sim_time the recorder stamps each message with the newest /clock it has
-    received, read from the /clock stream it records: one /clock subscription in its process
-    (rclpy's time source would add a second), and the node clock follows the same value."""
-    bag = tmp_path / 'bag'
+def _sim_time_recorder(ros, bag, clock_qos):
+    """A recorder with use_sim_time, and a test node publishing /clock (``clock_qos``) and
+    /cop/desired to it; returns (recorder, test node, clock publisher, desired publisher)."""
     rec = RecorderNode(parameter_overrides=[Parameter('use_sim_time', value=True),
                                             Parameter('bag_path', value=str(bag))])
     h = Node('test_clock_source')
     ros.add_node(rec)
     ros.add_node(h)
-    clock = h.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
-    des = h.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+    return (rec, h, h.create_publisher(Clock, TOPIC_CLOCK, clock_qos),
+            h.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS))
+
+
+def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
+    """With use_sim_time the recorder stamps each message with the newest /clock it has
+    received, read from the /clock stream it records: one /clock subscription in its process
+    (rclpy's time source would add a second), and the node clock follows the same value."""
+    bag = tmp_path / 'bag'
+    rec, h, clock, des = _sim_time_recorder(ros, bag, CLOCK_QOS)
     assert spin_until(ros, lambda: clock.get_subscription_count() >= 1
                       and des.get_subscription_count() >= 1)
     assert rec.count_subscribers(TOPIC_CLOCK) == 1   # the graph's only reader: the recording
@@ -285,14 +291,8 @@ def test_recorder_log_times_follow_a_best_effort_clock(ros, tmp_path):
     """A /clock offered best effort (rosbag2's player, other simulators) does not match the
     contract's reliable recording: the recorder says so and its log times follow it anyway."""
     bag = tmp_path / 'bag'
-    rec = RecorderNode(parameter_overrides=[Parameter('use_sim_time', value=True),
-                                            Parameter('bag_path', value=str(bag))])
-    h = Node('test_be_clock_source')
-    ros.add_node(rec)
-    ros.add_node(h)
-    clock = h.create_publisher(Clock, TOPIC_CLOCK, QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-    des = h.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+    rec, h, clock, des = _sim_time_recorder(
+        ros, bag, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     assert spin_until(ros, lambda: rec._clock_backup is not None
                       and clock.get_subscription_count() >= 1
                       and des.get_subscription_count() >= 1)
