@@ -277,6 +277,7 @@ def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
     assert expected == [0, 2_000_000_000, 2_000_000_000, 2_500_000_000]
     result = rec.set_parameters([Parameter('use_sim_time', value=False)])[0]
     assert not result.successful and 'fixed while recording' in result.reason
+    assert rec.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
     assert rec.close() == 0
     recorded = [(topic, t) for topic, _, t, _ in
                 read_messages(bag, [TOPIC_COP_DESIRED, TOPIC_CLOCK])]

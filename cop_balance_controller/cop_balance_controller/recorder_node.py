@@ -96,9 +96,9 @@ class RecorderNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {v["bag_path"]}')
 
-    @staticmethod
-    def _fixed_time_base(params) -> SetParametersResult:
-        if any(p.name == 'use_sim_time' for p in params):
+    def _fixed_time_base(self, params) -> SetParametersResult:
+        now = self.get_parameter('use_sim_time').value
+        if any(p.name == 'use_sim_time' and p.value != now for p in params):
             return SetParametersResult(successful=False, reason='use_sim_time is fixed while '
                                        'recording (log times must not change time base)')
         return SetParametersResult(successful=True)
@@ -241,10 +241,10 @@ class RecorderNode(Node):
             f'(what was flushed before is kept: cop-balance bag recover {self.bag.path})')
 
     def close(self) -> None:
-        for sub in self._subs.values():
+        for sub in list(self._subs.values()) + [self._clock_backup]:
             if sub is not None:
                 self.destroy_subscription(sub)
-        self._subs = {}
+        self._subs, self._clock_backup = {}, None
         self.queue.put(None)
         self._thread.join()
         total = sum(self.bag.counts.values())
