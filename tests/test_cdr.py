@@ -205,3 +205,17 @@ def test_inconsistent_counts_raise_cdr_error_not_memory_errors():
     struct.pack_into('<I', bad, 12, 10 ** 6)      # the data count
     with pytest.raises(CdrError):
         decode_float64_array(bytes(bad))
+
+
+def test_decode_raw_falls_back_to_rclpy_and_else_raises_the_fast_readers_error():
+    from cop_balance_msgs_py.runtime import decode_raw, stamp_to_ns
+
+    def refuses(buf):   # stands for bytes in an encoding the fast reader does not take
+        raise CdrError('not plain CDR')
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = 3, 4
+    buf = serialize_message(c)
+    assert decode_raw(buf, decode_clock, Clock, lambda m: -1) == 3_000_000_004   # fast path
+    assert decode_raw(buf, refuses, Clock, lambda m: stamp_to_ns(m.clock)) == 3_000_000_004
+    with pytest.raises(CdrError, match='not plain CDR'):
+        decode_raw(b'\x00\x01\x00\x00\x01', refuses, Clock, lambda m: m)

@@ -39,12 +39,11 @@ from cop_balance_msgs_py.cdr import (CdrError, decode_wrench_force_z, JointState
                                      Float64ArrayEncoder, JointStateEncoder, PointStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
-from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
+from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -390,15 +389,13 @@ class ControllerNode(Node):
     def _on_joints(self, buf: bytes) -> None:
         self._arrival[0] = time.monotonic()
         try:
-            stamp, names, pos, vel, eff = self._decode_joints(buf)
+            stamp, names, pos, vel, eff = decode_raw(
+                buf, self._decode_joints, JointState, lambda m: (
+                    stamp_to_ns(m.header.stamp), tuple(m.name), m.position, m.velocity,
+                    m.effort))
         except CdrError as exc:
-            try:   # an encoding the fast reader does not take (XCDR2): rclpy's reader
-                m = deserialize_message(buf, JointState)
-            except Exception:
-                self._malformed('joint_states', exc)
-                return
-            stamp, names = stamp_to_ns(m.header.stamp), tuple(m.name)
-            pos, vel, eff = m.position, m.velocity, m.effort
+            self._malformed('joint_states', exc)
+            return
         if names != self._name_order:
             try:
                 if len(set(names)) != len(names):
@@ -433,14 +430,11 @@ class ControllerNode(Node):
     def _on_wrench(self, k: int, buf: bytes) -> None:
         self._arrival[1 + k] = time.monotonic()
         try:
-            stamp, fz = decode_wrench_force_z(buf)
+            stamp, fz = decode_raw(buf, decode_wrench_force_z, WrenchStamped, lambda m: (
+                stamp_to_ns(m.header.stamp), m.wrench.force.z))
         except CdrError as exc:
-            try:
-                m = deserialize_message(buf, WrenchStamped)
-            except Exception:
-                self._malformed(self.streams.corners[k], exc)
-                return
-            stamp, fz = stamp_to_ns(m.header.stamp), m.wrench.force.z
+            self._malformed(self.streams.corners[k], exc)
+            return
         self._add(stamp, 1 + k, fz)
 
     def _add(self, stamp: int, source: int, value) -> None:

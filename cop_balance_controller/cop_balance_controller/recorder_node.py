@@ -29,13 +29,12 @@ from cop_balance_msgs_py import NODE_RECORDER, TOPIC_CLOCK, TOPIC_TYPES
 from cop_balance_msgs_py.cdr import CdrError, decode_clock
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import qos_for_topic
-from cop_balance_msgs_py.runtime import run_node
+from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kind, QoSProfile,
                        ReliabilityPolicy)
-from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -105,13 +104,9 @@ class RecorderNode(Node):
 
     def _on_clock(self, data) -> None:
         try:
-            ns = decode_clock(data)
+            ns = decode_raw(data, decode_clock, ClockMsg, lambda m: stamp_to_ns(m.clock))
         except CdrError:
-            try:
-                c = deserialize_message(data, ClockMsg).clock
-                ns = c.sec * 1_000_000_000 + c.nanosec
-            except Exception:
-                return  # recorded as it came; the log time stays where it was
+            return  # recorded as it came; the log time stays where it was
         self._clock_ns = ns
         self.get_clock().set_ros_time_override(Time(nanoseconds=ns))
 

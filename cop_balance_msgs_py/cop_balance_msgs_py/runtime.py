@@ -2,7 +2,7 @@
 
 import os
 import sys
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import rclpy
 from rclpy.node import Node
@@ -50,6 +50,23 @@ def stamp_to_ns(stamp) -> int:
 
 def ns_to_stamp(ns: int, stamp) -> None:
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def decode_raw(buf: bytes, fast: Callable[[bytes], Any], msg_type,
+               from_msg: Callable[[Any], Any]) -> Any:
+    """``fast(buf)`` (a cop_balance_msgs_py.cdr reader), or for bytes it does not take (another
+    encoding, e.g. XCDR2) ``from_msg`` of rclpy's deserialized ``msg_type``. Raises the fast
+    reader's CdrError when neither reads them (truncated or foreign bytes)."""
+    from cop_balance_msgs_py.cdr import CdrError
+    from rclpy.serialization import deserialize_message
+    try:
+        return fast(buf)
+    except CdrError as exc:
+        try:
+            msg = deserialize_message(buf, msg_type)
+        except Exception:
+            raise exc from None
+        return from_msg(msg)
 
 
 def wait_for_acks(node: Node, timeout: float = 3.0) -> list:

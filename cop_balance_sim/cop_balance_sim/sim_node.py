@@ -29,12 +29,11 @@ from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_arra
                                      JointStateEncoder, WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
-from cop_balance_msgs_py.runtime import run_node
+from cop_balance_msgs_py.runtime import decode_raw, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -169,12 +168,9 @@ class SimNode(Node):
 
     def _on_command(self, buf: bytes) -> None:
         try:
-            data = decode_float64_array(buf)
+            data = decode_raw(buf, decode_float64_array, Float64MultiArray, lambda m: m.data)
         except CdrError as exc:
-            try:   # an encoding the fast reader does not take (XCDR2): rclpy's reader
-                data = deserialize_message(buf, Float64MultiArray).data
-            except Exception:
-                data, why = None, f'it does not deserialize ({exc})'
+            data, why = None, f'it does not deserialize ({exc})'
         if data is None or len(data) != len(self.joints) or \
                 not all(math.isfinite(x) for x in data):
             self.refused += 1
