@@ -10,17 +10,22 @@ PACKAGES := cop_balance_msgs_py cop_balance_sim cop_balance_controller
 
 venv: $(STAMP)
 
-$(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+$(STAMP): Makefile requirements.txt constraints.txt \
+		$(foreach p,$(PACKAGES),$(p)/setup.py $(p)/setup.cfg $(p)/package.xml)
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "Python >= 3.11 is needed, found " + sys.version)'
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 		$(foreach p,$(PACKAGES),-e ./$(p))
+	@# setup.cfg's ament layout (script_dir=$$base/lib/<pkg>, what `ros2 run` needs) also puts
+	@# the editable install's console scripts in .venv/lib/<pkg>/: link them into .venv/bin/.
+	@for p in $(PACKAGES); do for exe in $(VENV)/lib/$$p/*; do \
+		if [ -f "$$exe" ]; then ln -sf "../lib/$$p/$${exe##*/}" $(VENV)/bin/; fi; done; done
 	touch $(STAMP)
 
 demo: $(STAMP)
 	rm -rf out/demo
-	$(PY) -m cop_balance_controller.cli run --out out/demo
+	$(VENV)/bin/cop-balance run --out out/demo
 
 test: $(STAMP)
 	$(PY) -m pytest tests

@@ -20,8 +20,9 @@ cop_balance_controller:
   ros__parameters:
     use_sim_time: true
     model: double_support     # double_support | upright (see upright.yaml)
-    # Triple closed-loop pole at s = -8 1/s on the linearized model at phi = 0
-    # (cop-balance gains --pole 8).
+    # Designed as a triple closed-loop pole at s = -8 1/s on the linearized model at phi = 0
+    # (cop-balance gains --pole 8) and rounded; these rounded values put the poles at
+    # -8.41 +/- 0.84j and -7.16 1/s (cop-balance gains --gains 81.89 14.59 787.5).
     kp: 81.89                 # [N m/rad]
     kd: 14.59                 # [N m s/rad]
     kf: 787.5                 # [N m/(m s)]

@@ -31,3 +31,37 @@ def test_sample_bags_show_fig4_bias(metrics):
     assert metrics['paper_fx0']['phi_asymmetry'] < 0.05
     for side in ('phi_left_plateau', 'phi_right_plateau'):
         assert metrics['paper_fx0.1Mg'][side] < metrics['paper_fx0'][side] - 0.02
+
+
+def test_report_shows_the_smallest_edge_force(metrics):
+    # The sample bag's smallest corner force, found independently from the mcap_ros2 reading:
+    # the report names it (about 1 N on the right outer edge while the CoP is to the right),
+    # and it is not a lifted edge.
+    msgs, _ = read_independently(BAGS / 'paper_fx0')
+    from cop_balance_msgs_py import CORNER_NAMES, TOPIC_FOOT_FORCES
+    lows = {c: min(w.wrench.force.z for w in msgs[TOPIC_FOOT_FORCES[c]]) for c in CORNER_NAMES}
+    corner = min(lows, key=lows.get)
+    m = metrics['paper_fx0']
+    assert m['min_edge'] == corner == 'right_outer'
+    assert m['min_edge_force_N'] == pytest.approx(lows[corner], abs=1e-9)
+    assert 0.5 < m['min_edge_force_N'] < m['min_foot_load_N'] / 5
+    assert not m['edge_lifted']
+
+
+def test_report_flags_an_edge_lifting_off(tmp_path):
+    # The same series with the left inner edge unloaded for 10 samples (its load moved to the
+    # left outer edge, so the totals and the CoP stay plausible): the foot stands on one edge.
+    import numpy as np
+    from cop_balance_controller.analysis import plot
+    s = load_series(BAGS / 'paper_fx0')
+    s['F'] = s['F'].copy()
+    s['F'][5000:5010, 3] += s['F'][5000:5010, 2]
+    s['F'][5000:5010, 2] = 0.0
+    m = compute_metrics(s)
+    assert m['edge_lifted'] and m['min_edge'] == 'left_inner'
+    assert m['min_edge_force_N'] == 0.0
+    assert m['min_edge_time_s'] == pytest.approx(float(s['t_force'][5000]))
+    assert not m['fell']     # the foot loads alone do not show it
+    plot(s, tmp_path / 'cop.png')
+    assert (tmp_path / 'cop.png').stat().st_size > 10000
+    assert np.all(s['F'] >= 0.0)

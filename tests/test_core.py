@@ -223,12 +223,17 @@ def test_effort_saturation_stops_integration():
     assert max(abs(t) for t in r.tau) <= 0.01 + 1e-15
 
 
-def test_desired_cop_clamped_to_support_polygon():
-    # distribute: polygon +/-(x_f + l_f) = +/-0.12699 m, less the 5 mm margin;
+def test_desired_cop_clamped_to_reachable_cop():
+    # distribute: a foot's CoP stays within ankle_margin l_f = 0.8 * 0.03 m of its ankle, so the
+    # reachable CoP is +/-(x_f + 0.024) = +/-0.12099 m, less the 5 mm margin (the polygon's
+    # edge, x_f + l_f = 0.12699 m, is beyond what the ankle limits allow);
     # free ankles: +/-x_f less the margin.
     q = q_from_theta(MODEL.initial_theta())
     r = CopBalanceController(params()).step(0.001, q, [0.0] * 4, [10.0] * 4, 0.5)
-    assert r.P_d == pytest.approx(0.0969929 + 0.03 - 0.005)
+    assert r.P_d == pytest.approx(0.0969929 + 0.8 * 0.03 - 0.005)
+    wide = CopBalanceController(params(ankle_margin=1.0))
+    assert wide.step(0.001, q, [0.0] * 4, [10.0] * 4, 0.5).P_d == \
+        pytest.approx(0.0969929 + 0.03 - 0.005)
     free = CopBalanceController(params(ankle_mode='free'))
     r = free.step(0.001, q, [0.0] * 4, [10.0] * 4, -0.5)
     assert r.P_d == pytest.approx(-(0.0969929 - 0.005))

@@ -17,8 +17,8 @@ from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, node_process, Q_POSE,
                          report, spin_for, spin_until, stop, write_report)
 
-# The support polygon of eq. (18) less cop_margin: x_f + l_f - 0.005 m.
-COP_LIMIT = 0.0969929 + 0.03 - 0.005
+# The CoP the distribution reaches (ankle_margin 0.8 of l_f beyond the ankle) less cop_margin.
+COP_LIMIT = 0.0969929 + 0.8 * 0.03 - 0.005
 SENSOR_TIMEOUT = 0.1
 
 

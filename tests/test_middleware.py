@@ -85,3 +85,42 @@ def test_reliable_writers_are_acknowledged_within_a_heartbeat_period():
     # loaded machine in between.
     assert with_profile < 0.5, with_profile
     assert without > 1.0, without
+
+
+# A publisher process started next to a running subscriber: how long until it is matched.
+MATCHER = '''
+import time
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+n = Node('profile_matcher')
+p = n.create_publisher(Float64MultiArray, '/profile_probe',
+                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+t0 = time.monotonic()
+while p.get_subscription_count() < 1 and time.monotonic() - t0 < 10:
+    time.sleep(0.001)
+print('matched', time.monotonic() - t0, flush=True)
+'''
+
+
+def test_a_participant_started_later_is_matched_within_a_few_announcement_periods():
+    # The profile's 100 ms participant announcements: a new publisher next to a running
+    # subscriber is matched in 0.01-0.2 s (measured 12 of 12); with Fast DDS's 3 s default 4 of
+    # 10 such publishers waited 1.6-2.7 s (the older participant answers on its next
+    # announcement). Bound with room for a loaded machine.
+    env = ros_environment(dict(os.environ))
+    reader = subprocess.Popen([sys.executable, '-c', READER], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        assert reader.stdout.readline().strip() == 'ready'
+        waits = []
+        for _ in range(8):
+            out = subprocess.run([sys.executable, '-c', MATCHER], env=env, capture_output=True,
+                                 text=True, timeout=60)
+            waits.append(float(re.search(r'matched (\S+)', out.stdout).group(1)))
+    finally:
+        reader.terminate()
+        reader.communicate(timeout=30)
+    assert max(waits) < 0.6, waits

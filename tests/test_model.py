@@ -147,3 +147,24 @@ def test_upright_theorem_equals_routh_hurwitz():
         assert ok == stable, (kp, kd, kf, roots)
         agree += stable
     assert agree > 100  # the sample contains stable as well as unstable gain sets
+
+
+def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
+    # config/cop_balance.yaml and the README state the poles of the shipped (rounded) gains;
+    # computed here from the YAML's values on the linearized model at phi = 0.
+    import re
+    from pathlib import Path
+    import yaml
+    root = Path(__file__).resolve().parents[1]
+    text = (root / 'config' / 'cop_balance.yaml').read_text()
+    g = yaml.safe_load(text)['cop_balance_controller']['ros__parameters']
+    poles = sorted(closed_loop_poles(linearize(BipedModel(), 0.0), g['kp'], g['kd'], g['kf']),
+                   key=lambda z: (z.real, z.imag))
+    stated = r'(-\d+\.\d+) \+/- (\d+\.\d+)j and (-\d+\.\d+) 1/s'
+    for source in (text, (root / 'README.md').read_text()):
+        found = re.search(stated, ' '.join(source.split()).replace('# ', ''))
+        assert found, 'no pole statement'
+        re_c, im_c, real = (float(x) for x in found.groups())
+        assert poles[0].real == pytest.approx(re_c, abs=0.005)
+        assert abs(poles[0].imag) == pytest.approx(im_c, abs=0.005)
+        assert poles[2].real == pytest.approx(real, abs=0.005) and abs(poles[2].imag) < 1e-9

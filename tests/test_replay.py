@@ -239,3 +239,29 @@ def test_play_clock_and_ctrl_c():
     assert len(clocks) >= 50
     assert all(8.99 <= c <= 10.0 for c in clocks)
     assert player.returncode == 0 and 'interrupted' in err and 'Traceback' not in err
+
+
+def test_play_delivers_every_message_to_a_subscriber_that_was_up_before(tmp_path):
+    # A reliable subscriber (depth 5000) that is up before the replay starts must get every
+    # recorded message of its topics, the first ones too: play waits until its publishers
+    # have matched the subscriptions the graph shows (before: 3931 of 4001 per sensor stream).
+    import json
+    topics = ['/joint_states', '/foot_forces/right_outer', '/foot_forces/left_inner',
+              '/cop/desired']
+    sub = subprocess.Popen([sys.executable, str(ROOT / 'tests' / 'count_subscriber.py'),
+                            *topics], stdout=subprocess.PIPE, text=True)
+    try:
+        assert sub.stdout.readline().strip() == 'ready'
+        r = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'play',
+                            str(BAGS / 'paper_fx0'), '--rate', '5'],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+    finally:
+        sub.send_signal(signal.SIGINT)
+        out, _ = sub.communicate(timeout=30)
+    counts = json.loads(out.strip().splitlines()[-1])
+    expected = {t: 0 for t in topics}
+    for topic, _, _, _ in read_messages(BAGS / 'paper_fx0', topics):
+        expected[topic] += 1
+    assert expected['/joint_states'] == 10001
+    assert counts == expected

@@ -22,6 +22,9 @@ TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
 ROBOT_WEIGHT = 5.0 * 9.81  # [N]
+#: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
+#: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
+EDGE_LIFT_N = 0.1
 
 
 def _stamp(msg) -> float:
@@ -113,6 +116,11 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     else:
         F_right, F_left = (F[:, 0] + F[:, 1], F[:, 2] + F[:, 3]) if len(F) else ([], [])
         min_foot = float(min(np.min(F_right), np.min(F_left))) if len(F) else math.nan
+    # The smallest edge (corner) force: a foot rolling onto one edge shows here long before the
+    # foot's total load drops.
+    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    edge = np.unravel_index(int(np.argmin(F)), F.shape) if len(F) else None
+    min_edge = float(F[edge]) if edge is not None else math.nan
     extra = {}
     if upright and len(F):
         end = s['t_force'] >= s['t_force'][-1] - TAIL
@@ -141,6 +149,10 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         'total_force_error_at_rest_pct': float(abs(np.mean(F_all[rest]) - ROBOT_WEIGHT)
                                                / ROBOT_WEIGHT * 100) if np.any(rest) else None,
         'min_foot_load_N': min_foot,
+        'min_edge_force_N': min_edge,
+        'min_edge': names[edge[1]] if edge is not None else None,
+        'min_edge_time_s': float(s['t_force'][edge[0]]) if edge is not None else None,
+        'edge_lifted': bool(edge is None or min_edge <= EDGE_LIFT_N),
         'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * ROBOT_WEIGHT),
         **extra,
     }
@@ -151,7 +163,8 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 8), sharex=True,
+                                        gridspec_kw={'height_ratios': (3, 2, 2)})
     P_d = desired_at(s['t_cop'], s['t_des'], s['P_des'])
     ax1.plot(s['t_cop'], P_d * 100, 'k--', label='desired $P_d$')
     ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C0', label='measured $P_{CoP}$')
@@ -167,9 +180,22 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     else:
         ax2.plot(s['t_state'], s['phi'], 'C1', label=r'sway $\phi$')
         ax2.set_ylabel(r'$\phi$ [rad]')
-    ax2.set_xlabel('time [s]')
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc='lower right')
+    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    F = s['F']
+    for k, name in enumerate(names):
+        ax3.plot(s['t_force'], F[:, k] if len(F) else [], lw=0.8, label=name)
+    if len(F):
+        i, k = np.unravel_index(int(np.argmin(F)), F.shape)
+        lifted = F[i, k] <= EDGE_LIFT_N
+        ax3.plot(s['t_force'][i], F[i, k], 'rv' if lifted else 'kv', ms=8,
+                 label=f'min {F[i, k]:.2f} N ({names[k]})' + (': EDGE LIFTED' if lifted else ''))
+    ax3.axhline(0.0, color='k', lw=0.5)
+    ax3.set_ylabel('edge force [N]')
+    ax3.set_xlabel('time [s]')
+    ax3.grid(True, alpha=0.3)
+    ax3.legend(loc='upper right', fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

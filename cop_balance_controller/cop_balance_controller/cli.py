@@ -49,6 +49,9 @@ def _print_metrics(m) -> None:
         print(f"total vertical force at rest {m['total_force_at_rest_N']:.3f} N "
               f"({m['total_force_error_at_rest_pct']:.3f} % from 49.05 N); min foot load "
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
+    if m.get('min_edge') is not None:
+        print(f"min edge force {m['min_edge_force_N']:.2f} N ({m['min_edge']}, "
+              f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")
 
 
 def model_of(files, node: str = '') -> str:
@@ -243,7 +246,10 @@ def cmd_gains(args) -> int:
     if args.model == 'upright':
         return _gains_upright(args)
     lin = linearize(BipedModel(), 0.0)
-    if args.q is not None or args.r is not None:
+    if args.gains is not None:
+        kp, kd, kf = args.gains
+        how = 'given gains (no design)'
+    elif args.q is not None or args.r is not None:
         if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
             raise ValueError('LQR needs --q Q_phi Q_phidot Q_integral and --r R > 0')
         kp, kd, kf = lqr_gains(lin, args.q, args.r)
@@ -254,17 +260,26 @@ def cmd_gains(args) -> int:
             raise ValueError('the pole / bandwidth must be > 0')
         kp, kd, kf = design_gains(lin, pole)
         how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
+    # The poles are those of the printed (rounded) values: a triple pole splits visibly under
+    # rounding (the shipped 81.89 / 14.59 / 787.5 of the triple pole at -8 give -8.41 +/- 0.84j
+    # and -7.16), so what the YAML below gives is what is reported.
+    kp, kd, kf = (float(f'{k:.6g}') for k in (kp, kd, kf))
     poles = closed_loop_poles(lin, kp, kd, kf)
     print(f'# linear model at phi = 0: M = {lin["M"]:.6f} kg m^2, dG/dphi = {lin["dG"]:.4f} '
           f'N m/rad, dP/dphi = {lin["a"]:.6f} m/rad, dP/dphi_dd = {lin["c"]:.6f} m s^2/rad')
     print(f'# design: {how}')
-    print(f'# closed-loop poles: {", ".join(f"{p.real:.3f}{p.imag:+.3f}j" for p in poles)}')
+    print(f'# closed-loop poles of the values below: {format_poles(poles)}')
     print(f'# controllability determinant (eq. 45): {controllability_determinant(lin):.6g}')
     if max(p.real for p in poles) >= 0:
         print('# WARNING: unstable closed loop')
     print('cop_balance_controller:\n  ros__parameters:')
-    print(f'    kp: {kp:.4f}\n    kd: {kd:.4f}\n    kf: {kf:.4f}')
+    print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
     return 0
+
+
+def format_poles(poles) -> str:
+    """'-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' [1/s]."""
+    return ', '.join(f'{p.real:.3f}{p.imag:+.3f}j' for p in poles)
 
 
 def _gains_upright(args) -> int:
@@ -379,8 +394,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=cmd_report)
     gains = sub.add_parser('gains', help='design K_p, K_d, K_f on the linearized model')
     gains.add_argument('--pole', type=float, default=8.0,
-                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the shipped '
-                            'gains)')
+                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the design '
+                            'the shipped gains are rounded from)')
+    gains.add_argument('--gains', type=float, nargs=3, default=None, metavar=('KP', 'KD', 'KF'),
+                       help='no design: the poles of these gains')
     gains.add_argument('--bandwidth', type=float, default=None,
                        help='triple pole at s = -2 pi HZ [Hz]')
     gains.add_argument('--q', type=float, nargs=3, default=None,

@@ -74,10 +74,15 @@ class ControllerParams:
             raise ValueError('; '.join(problems))
 
     def cop_limit(self) -> float:
-        """Largest |P_d| [m]: the support polygon (eq. 18 corners) less cop_margin. With the
-        ankles free each foot's CoP stays at its ankle, so the polygon shrinks to +/- x_f."""
-        edge = self.x_f + self.l_f if self.ankle_mode == 'distribute' else self.x_f
-        return max(edge - self.cop_margin, 0.0)
+        """Largest |P_d| [m] the joint torques can produce, less cop_margin.
+
+        The total CoP is the load-weighted mean of the two feet's CoPs, and a foot's CoP sits
+        where its ankle torque puts it: with ``distribute`` the ankle limit keeps it within
+        ankle_margin * l_f of the ankle (inside the foot's edge at l_f), with ``free`` ankles at
+        the ankle. So the reachable CoP is +/-(x_f + ankle_margin l_f), resp. +/- x_f; a target
+        beyond it could only wind the integral up to its cap."""
+        reach = self.ankle_margin * self.l_f if self.ankle_mode == 'distribute' else 0.0
+        return max(self.x_f + reach - self.cop_margin, 0.0)
 
 
 def cop_from_corners(F_RO: float, F_RI: float, F_LI: float, F_LO: float, x_f: float,

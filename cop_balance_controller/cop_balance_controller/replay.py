@@ -76,6 +76,33 @@ def _publish_blocking(pub, data, stats, patience: float = 30.0) -> None:
             time.sleep(0.001)
 
 
+def wait_for_graph_subscribers(node, pubs, timeout: float = 2.0, settle: float = 0.3,
+                               poll: float = 0.01) -> List[str]:
+    """Wait until every publisher has matched the subscriptions the ROS graph shows for its
+    topic, so that a subscriber that was up before the replay gets the first message too.
+
+    A new participant learns the graph and matches the existing readers in the same discovery
+    exchange, which takes a moment after start-up (measured: the first ~70 ms of a 1 kHz
+    replay were lost to subscribers up 3 s before). So the wait ends when every publisher has
+    matched what the graph shows and the graph (node names, subscriber counts) has not changed
+    for ``settle`` s; after ``timeout`` s it ends anyway. Returns the topics whose graph
+    subscribers were not all matched then (the caller warns)."""
+    start = time.monotonic()
+    last, changed = None, start
+    while True:
+        now = time.monotonic()
+        graph = (tuple(sorted(node.get_node_names_and_namespaces())),
+                 tuple(node.count_subscribers(t) for t in pubs))
+        if graph != last:
+            last, changed = graph, now
+        short = [t for (t, p), n in zip(pubs.items(), graph[1]) if p.get_subscription_count() < n]
+        if not short and now - changed >= settle:
+            return []
+        if now - start >= timeout:
+            return short
+        time.sleep(poll)
+
+
 def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
          start: float = 0.0, clock: bool = False, wait_subscribers: int = 0,
          quiet: bool = False) -> Dict:
@@ -105,6 +132,11 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
         pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
                 for t, cls in classes.items()}
         clock_pub = node.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS) if clock else None
+        everyone = dict(pubs, **({TOPIC_CLOCK: clock_pub} if clock_pub else {}))
+        for topic in wait_for_graph_subscribers(node, everyone):
+            node.get_logger().warning(
+                f'{topic}: not every subscription the ROS graph shows was matched within 2 s; '
+                'it may miss the first messages')
         if wait_subscribers:
             deadline = time.monotonic() + 30.0
             while not all(p.get_subscription_count() >= wait_subscribers for p in pubs.values()):
