@@ -11,9 +11,9 @@ import pytest
 HERE = Path(__file__).resolve().parent
 
 
-def check(rate):
+def check(rate, *extra):
     return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'check-driver',
-                           '--duration', '2', '--rate', str(rate)],
+                           '--duration', '2', '--rate', str(rate), *extra],
                           capture_output=True, text=True, timeout=120)
 
 
@@ -49,14 +49,14 @@ def test_sim_in_realtime_mode_passes():
     ('stale_stamps', 'stream /joint_states', 'not increasing'),
     ('jumping_stamps', 'stream /joint_states', 'stamp jumps'),
     ('kilonewton', 'total vertical force', 'kN'),
-    ('accepts_wrong_length', 'wrong-length command refused', 'applied'),
+    ('accepts_wrong_length', 'wrong-length command not applied', 'applied'),
     ('best_effort', 'topic /joint_states', 'BEST_EFFORT'),
 ])
 def test_broken_drivers_are_caught(fault, row, words):
     driver = start([sys.executable, str(HERE / 'fake_driver.py'), '--rate', '200',
                     '--fault', fault])
     try:
-        r = check(200)
+        r = check(200, *(['--probe-wrong-length'] if fault == 'accepts_wrong_length' else []))
     finally:
         stop(driver)
     if fault == 'none':

@@ -53,6 +53,7 @@ class Watcher(Node):
 def test_sim_refuses_or_clamps_bad_commands(ros, tmp_path):
     log = tmp_path / 'sim.log'
     sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=30.0',
+                       'min_subscribers:=0',
                        log=log)
     w = Watcher()
     ros.add_node(w)

@@ -32,34 +32,42 @@ def test_schedule_rejects_bad_input(times, positions, ramp, match):
         Schedule(times, positions, ramp)
 
 
+MS = 1_000_000
+
+
+def offer(a, stamp, source, value):
+    """One message into the assembler, and the sample it completes (the controller's use)."""
+    return a.pop_newest() if a.add(source, stamp, value) else None
+
+
 def test_assembler_completes_once_per_stamp():
-    a = SampleAssembler(3)
-    assert a.add(10, 0, 'q') is None
-    assert a.add(10, 2, 'f2') is None
-    assert a.add(10, 1, 'f1') == (10, ['q', 'f1', 'f2'])
+    a = SampleAssembler(3, tolerance_ns=0)
+    assert offer(a, 10, 0, 'q') is None
+    assert offer(a, 10, 2, 'f2') is None
+    assert offer(a, 10, 1, 'f1') == (10, ['q', 'f1', 'f2'])
     # A late duplicate of a handed-out stamp is stale.
-    assert a.add(10, 0, 'q') is None and a.rejected_stale == 1
+    assert offer(a, 10, 0, 'q') is None and a.rejected_stale == 1
 
 
 def test_assembler_drops_incomplete_older_stamps():
-    a = SampleAssembler(2)
-    a.add(1, 0, 'a')            # stamp 1 never completes
-    assert a.add(2, 0, 'b') is None
-    assert a.add(2, 1, 'c') == (2, ['b', 'c'])
+    a = SampleAssembler(2, tolerance_ns=0)
+    offer(a, 1, 0, 'a')            # stamp 1 never completes
+    assert offer(a, 2, 0, 'b') is None
+    assert offer(a, 2, 1, 'c') == (2, ['b', 'c'])
     assert a.dropped_incomplete == 1
-    assert a.add(1, 1, 'late') is None and a.rejected_stale == 1
+    assert offer(a, 1, 1, 'late') is None and a.rejected_stale == 1
 
 
 def test_assembler_rejects_one_wild_stamp_and_follows_a_new_time_base():
     # max_jump 1 s (1e9 ns). Samples at 1, 2 ms; one set stamped +1 h is rejected (one sample
     # lost), the stream continues at 3 ms; then the driver restarts its clock at 0: the first
     # sample there is rejected, the second (1 ms later) accepted as the new time base.
-    a = SampleAssembler(2)
-    ms = 1_000_000
+    a = SampleAssembler(2, tolerance_ns=0)
+    ms = MS
 
     def full(stamp):
-        a.add(stamp, 0, 'j')
-        return a.add(stamp, 1, 'f')
+        offer(a, stamp, 0, 'j')
+        return offer(a, stamp, 1, 'f')
     assert full(1 * ms)[0] == 1 * ms
     assert full(2 * ms)[0] == 2 * ms
     assert full(3600 * 1000 * ms) is None
@@ -73,3 +81,42 @@ def test_assembler_rejects_one_wild_stamp_and_follows_a_new_time_base():
     assert full(1 * ms) is None            # driver restarted at t = 1 ms: rejected once
     assert full(2 * ms)[0] == 2 * ms       # new time base
     assert a.time_base_changes == 2 and a.rejected_jump == 3
+
+
+def test_assembler_groups_stamps_near_the_joint_stamp():
+    # ros2_control: each broadcaster stamps one update with its own now(), microseconds apart
+    # and in either order (a corner may come before the joint states). Tolerance 0.3 ms of a
+    # 1 ms period: the five messages of one update group, those of the next update do not.
+    a = SampleAssembler(5, tolerance_ns=300_000)
+    J = 1000 * MS
+    assert offer(a, J - 4_000, 3, 'c3') is None        # stamped before the joint states
+    assert offer(a, J, 0, 'q') is None
+    assert offer(a, J + 3_000, 1, 'c1') is None
+    assert offer(a, J + 6_000, 2, 'c2') is None
+    assert offer(a, J + 9_000, 4, 'c4') == (J, ['q', 'c1', 'c2', 'c3', 'c4'])
+    # Next update, 1 ms later: a corner 0.7 ms from it belongs to neither (dropped, unused).
+    K = J + MS
+    for k, dt in enumerate((0, 2_000, 5_000, 8_000)):
+        assert offer(a, K + dt, k, f'x{k}') is None
+    assert offer(a, K + 700_000, 4, 'far') is None
+    assert offer(a, K + 11_000, 4, 'x4') == (K, ['x0', 'x1', 'x2', 'x3', 'x4'])
+
+
+def test_assembler_hands_out_the_newest_complete_sample_and_counts_the_rest():
+    # A broadcaster skipped its message of sample 1 (never complete: dropped_incomplete);
+    # samples 2 and 3 arrive together (a backlog): only 3 is handed out, 2 is counted as
+    # skipped_stale.
+    a = SampleAssembler(3, tolerance_ns=300_000)
+    for stamp in (1 * MS, 2 * MS, 3 * MS):
+        a.add(0, stamp, f'q{stamp // MS}')
+        if stamp != 1 * MS:
+            a.add(1, stamp + 1_000, 'f')
+        a.add(2, stamp + 2_000, 'g')
+    assert a.pop_newest() == (3 * MS, ['q3', 'f', 'g'])
+    assert a.pop_newest() is None
+    assert (a.dropped_incomplete, a.skipped_stale) == (1, 1)
+
+
+def test_assembler_rejects_a_negative_tolerance():
+    with pytest.raises(ValueError, match='tolerance'):
+        SampleAssembler(2, tolerance_ns=-1)

@@ -1,5 +1,9 @@
 """Metrics and the paper's figure from a recorded bag of the contract (no ROS needed).
 
+Times are header stamps relative to the first sensor sample (a sim starts at 0; a hardware
+driver stamps with its wall clock). The load-cell readings of a sample are those stamped within
+STAMP_TOLERANCE of a period of its joint-state stamp, as the controller groups them.
+
 Segments are the intervals between changes of the recorded desired CoP. For each change the
 settling time is the last instant at which |P_CoP - P_d| exceeded the tolerance (2 mm), relative
 to the change; the stationary error is the mean |P_CoP - P_d| over the last 0.5 s of the segment.
@@ -22,13 +26,39 @@ TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
 ROBOT_WEIGHT = 5.0 * 9.81  # [N]
+STAMP_TOLERANCE = 0.3    # fraction of the sample period (the controller's stamp_tolerance)
 #: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
 #: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
 EDGE_LIFT_N = 0.1
 
 
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERANCE):
+    """Indices of the anchor stamps [ns] whose every stream has a stamp within ``tolerance``
+    of the anchors' median period, and for each stream the index of that stamp."""
+    anchors = np.asarray(anchors, dtype=np.int64)
+    if len(anchors) == 0 or any(len(st) == 0 for st in streams):
+        return np.array([], dtype=int), [np.array([], dtype=int) for _ in streams]
+    period = float(np.median(np.diff(anchors))) if len(anchors) > 1 else 1e6
+    tol = tolerance * period
+    keep = np.ones(len(anchors), dtype=bool)
+    picks = []
+    for st in streams:
+        st = np.asarray(st, dtype=np.int64)
+        order = np.argsort(st, kind='stable')
+        sorted_st = st[order]
+        i = np.clip(np.searchsorted(sorted_st, anchors), 1, len(st) - 1) if len(st) > 1 \
+            else np.zeros(len(anchors), dtype=int)
+        left = np.clip(i - 1, 0, len(st) - 1)
+        nearer = np.abs(sorted_st[left] - anchors) <= np.abs(sorted_st[i] - anchors)
+        j = np.where(nearer, left, i)
+        keep &= np.abs(sorted_st[j] - anchors) <= tol
+        picks.append(order[j])
+    idx = np.nonzero(keep)[0]
+    return idx, [pk[idx] for pk in picks]
 
 
 def load_series(bag) -> Dict[str, np.ndarray]:
@@ -37,6 +67,14 @@ def load_series(bag) -> Dict[str, np.ndarray]:
               *TOPIC_FOOT_FORCES.values()]
     data = read_decoded(bag, topics)
     out: Dict[str, np.ndarray] = {}
+    first = [_stamp_ns(series[0][1])
+             for t in (TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values(), TOPIC_COP_MEASURED)
+             if (series := data.get(t))]
+    t0 = min(first) if first else 0
+
+    def _stamp(msg) -> float:
+        return (_stamp_ns(msg) - t0) * 1e-9
+    out['t0_ns'] = np.array(t0)
     cop = data.get(TOPIC_COP_MEASURED, [])
     out['t_cop'] = np.array([_stamp(m) for _, m in cop])
     out['P_cop'] = np.array([m.point.x for _, m in cop])
@@ -54,11 +92,14 @@ def load_series(bag) -> Dict[str, np.ndarray]:
     out['tau_phi'] = np.array([m.effort[i] for (_, m), i in zip(st, phi_index)])
     names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
     corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
-    by_stamp = [dict((_stamp(m), m.wrench.force.z) for _, m in series) for series in corners]
-    common = sorted(set(by_stamp[0]).intersection(*by_stamp[1:])) if corners[0] else []
-    out['t_force'] = np.array(common)
-    out['F'] = np.array([[d[t] for d in by_stamp] for t in common]).reshape(-1, len(names))
-    out['n_joint_states'] = np.array(len(data.get(TOPIC_JOINT_STATES, [])))
+    joints = data.get(TOPIC_JOINT_STATES, [])
+    anchors = [_stamp_ns(m) for _, m in (joints or corners[0])]
+    idx, picks = group_by_stamp(anchors, [[_stamp_ns(m) for _, m in c] for c in corners])
+    out['t_force'] = (np.asarray(anchors, dtype=np.int64)[idx] - t0) * 1e-9 if len(idx) \
+        else np.array([])
+    out['F'] = np.array([[corners[k][j][1].wrench.force.z for k, j in enumerate(row)]
+                         for row in zip(*picks)]).reshape(-1, len(names))
+    out['n_joint_states'] = np.array(len(joints))
     return out
 
 
@@ -106,10 +147,13 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     if lefts and rights and lefts[0] is not None and rights[0] is not None:
         l_mean, r_mean = float(np.mean(lefts)), float(np.mean(rights))
         symmetry = abs(l_mean + r_mean) / max(abs(l_mean), abs(r_mean))
-    F = s['F']
+    # The forces while the controller ran (a hardware driver streams on after it stops).
+    t_force = s['t_force']
+    active = t_force <= float(t[-1]) + 1e-9
+    F, t_force = s['F'][active], t_force[active]
     F_all = F.sum(axis=1) if len(F) else np.array([])
-    rest = s['t_force'] < (changes[0] if changes else float(s['t_force'][-1]) + 1)
-    rest &= s['t_force'] >= min(0.2, changes[0] / 2 if changes else 0.2)
+    rest = t_force < (changes[0] if changes else float(t_force[-1]) + 1)
+    rest &= t_force >= min(0.2, changes[0] / 2 if changes else 0.2)
     upright = s.get('model') == 'upright'
     if upright:   # heel and toe of one foot: the smaller end load
         min_foot = float(np.min(F)) if len(F) else math.nan
@@ -123,7 +167,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     min_edge = float(F[edge]) if edge is not None else math.nan
     extra = {}
     if upright and len(F):
-        end = s['t_force'] >= s['t_force'][-1] - TAIL
+        end = t_force >= t_force[-1] - TAIL
         end_state = s['t_state'] >= s['t_state'][-1] - TAIL
         extra = {'model': 'upright',
                  'theta_final': float(np.mean(s['phi'][end_state])),
@@ -151,7 +195,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         'min_foot_load_N': min_foot,
         'min_edge_force_N': min_edge,
         'min_edge': names[edge[1]] if edge is not None else None,
-        'min_edge_time_s': float(s['t_force'][edge[0]]) if edge is not None else None,
+        'min_edge_time_s': float(t_force[edge[0]]) if edge is not None else None,
         'edge_lifted': bool(edge is None or min_edge <= EDGE_LIFT_N),
         'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * ROBOT_WEIGHT),
         **extra,

@@ -76,9 +76,14 @@ BACKGROUND_NICE = 10
 
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
                  timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
-                 background_nice: int = BACKGROUND_NICE):
+                 background_nice: int = BACKGROUND_NICE, sim: bool = True):
     """Start recorder, controller, trajectory, then the sim; run to ``duration`` s of sim
     time; stop them all; returns the bag path and per-topic message counts of the bag.
+
+    Without ``sim`` (a hardware driver is running already): recorder and controller first;
+    once both have matched the driver's sensor streams and the controller commands (its first
+    state), the trajectory, whose schedule starts with it; ``duration`` s of wall time later
+    all three are stopped (the driver keeps running).
 
     Recorder and trajectory run at nice ``background_nice``: the lockstep loop is sim ->
     controller -> sim, and on 2 cores their wake-ups otherwise preempt it (1.28 -> 1.44 x
@@ -102,7 +107,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
     model = model_of(files)
-    if model_of(files, NODE_SIM) != model:
+    if sim and model_of(files, NODE_SIM) != model:
         raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
                          f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
                          'does)')
@@ -152,43 +157,49 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         clock_readers = 2 + record
         procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
                              log_dir, env))
-        procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
-                             log_dir, env, nice=background_nice))
+        if not sim:
+            stats = _run_against_driver(node, procs, streams, readers, duration, files,
+                                        log_dir, env, background_nice, spin, final, quiet)
+        else:
+            procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
+                                 log_dir, env, nice=background_nice))
 
-        def graph_ready():
-            names = set(node.get_node_names())
-            if not {NODE_CONTROLLER, NODE_TRAJECTORY} | ({NODE_RECORDER} if record else set()) \
-                    <= names:
-                return False
-            sensor_topics = streams.sensor_topics
-            return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
-                    and node.count_publishers(TOPIC_COMMANDS) >= 1
-                    and node.count_publishers(TOPIC_COP_DESIRED) >= 1
-                    and node.count_subscribers(TOPIC_COP_DESIRED) >= readers
-                    and node.count_subscribers(TOPIC_CLOCK) >= clock_readers)
-        wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
-        sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
-                    f'min_clock_subscribers:={clock_readers}']
-        if gui:
-            sim_over.append('gui:=true')
-        procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))
-        end_ns = int(round(duration * 1e9))
-        wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
-                   f'the scenario to reach {duration} s of sim time', spin)
-        # Rate from the first to the last state the monitor took: sim time over the DDS
-        # reception times (wall clock) of the two.
-        (t0, r0), (t1, r1) = final['first'], final['last']
-        factor = (t1 - t0) / (r1 - r0) if r1 > r0 and t1 > t0 else None
-        stats = {'sim_time_s': duration,
-                 'loop_wall_time_s': duration / factor if factor else None,
-                 'real_time_factor': factor, 'timed_sim_span_s': (t1 - t0) * 1e-9,
-                 'total_wall_time_s': time.monotonic() - t_wall}
-        if not quiet:
-            timing = (f"simulated in {stats['loop_wall_time_s']:.2f} s of loop wall time "
-                      f"({factor:.2f} x real time; " if factor else
-                      '(too short to time the loop; ')
-            print(f"scenario of {duration} s {timing}"
-                  f"{stats['total_wall_time_s']:.1f} s with start-up)")
+            def graph_ready():
+                names = set(node.get_node_names())
+                nodes = {NODE_CONTROLLER, NODE_TRAJECTORY}
+                if record:
+                    nodes.add(NODE_RECORDER)
+                if not nodes <= names:
+                    return False
+                sensor_topics = streams.sensor_topics
+                return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
+                        and node.count_publishers(TOPIC_COMMANDS) >= 1
+                        and node.count_publishers(TOPIC_COP_DESIRED) >= 1
+                        and node.count_subscribers(TOPIC_COP_DESIRED) >= readers
+                        and node.count_subscribers(TOPIC_CLOCK) >= clock_readers)
+            wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
+            sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
+                        f'min_clock_subscribers:={clock_readers}']
+            if gui:
+                sim_over.append('gui:=true')
+            procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))
+            end_ns = int(round(duration * 1e9))
+            wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
+                       f'the scenario to reach {duration} s of sim time', spin)
+            # Rate from the first to the last state the monitor took: sim time over the DDS
+            # reception times (wall clock) of the two.
+            (t0, r0), (t1, r1) = final['first'], final['last']
+            factor = (t1 - t0) / (r1 - r0) if r1 > r0 and t1 > t0 else None
+            stats = {'sim_time_s': duration,
+                     'loop_wall_time_s': duration / factor if factor else None,
+                     'real_time_factor': factor, 'timed_sim_span_s': (t1 - t0) * 1e-9,
+                     'total_wall_time_s': time.monotonic() - t_wall}
+            if not quiet:
+                timing = (f"simulated in {stats['loop_wall_time_s']:.2f} s of loop wall time "
+                          f"({factor:.2f} x real time; " if factor else
+                          '(too short to time the loop; ')
+                print(f"scenario of {duration} s {timing}"
+                      f"{stats['total_wall_time_s']:.1f} s with start-up)")
     finally:
         codes = {}
         # The producers stop together (each waits, bounded, until its readers have
@@ -204,19 +215,49 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         node.destroy_node()
         rclpy.try_shutdown()
     bad = {k: v for k, v in codes.items() if v not in (0, -2)}
+    _check_stopped(procs, bad, record, bag)
+    return bag, stats
+
+
+def _check_stopped(procs, bad, record, bag) -> None:
     if bad:
         logs = '\n'.join(f'--- {p.name}:\n{p.tail()}' for p in procs if p.name in bad)
         raise RuntimeError(f'nodes exited with errors {bad}:\n{logs}')
     if record and not (bag / 'metadata.yaml').exists():
         raise RuntimeError(f'recorder did not close {bag} (no metadata.yaml)')
-    return bag, stats
+
+
+def _run_against_driver(node, procs, streams, readers, duration, files, log_dir, env,
+                        background_nice, spin, final, quiet):
+    """run --no-sim, after recorder and controller are started: see run_scenario."""
+    from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COMMANDS
+    wait_until(lambda: all(node.count_publishers(t) >= 1
+                           and node.count_subscribers(t) >= readers
+                           for t in streams.sensor_topics)
+               and node.count_subscribers(TOPIC_COMMANDS) >= 1, 60.0, procs,
+               'the driver\'s sensor streams and command subscriber (is the driver running?)',
+               spin)
+    # The controller's first state: it has matched the streams and commands.
+    wait_until(lambda: final['first'] is not None, 30.0, procs,
+               'the controller\'s first command (are the five streams complete?)', spin)
+    procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []), log_dir,
+                         env, nice=background_nice))
+    t_start = time.monotonic()
+    wait_until(lambda: time.monotonic() - t_start >= duration, duration + 60.0, procs,
+               f'{duration} s of wall time', spin)
+    (t0, _), (t1, _) = final['first'], final['last']
+    if not quiet:
+        print(f'ran {duration} s of wall time against the driver (controller states over '
+              f'{(t1 - t0) * 1e-9:.3f} s of driver stamps)')
+    return {'wall_time_s': duration, 'driver_span_s': (t1 - t0) * 1e-9}
 
 
 def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
     _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
-                            record=not args.no_record, background_nice=args.background_nice)
+                            record=not args.no_record, background_nice=args.background_nice,
+                            sim=not args.no_sim)
     if args.no_record:
         print(json.dumps(stats))
         return 0
@@ -352,7 +393,10 @@ def cmd_replay_check(args) -> int:
 
 def cmd_check_driver(args) -> int:
     from cop_balance_controller.driver_check import check_driver, print_table
-    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass)
+    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass,
+                          stamp_tolerance=args.stamp_tolerance,
+                          effort_tolerance=args.effort_tolerance,
+                          zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length)
     print_table(checks)
     return 0 if all(c[1] for c in checks) else 1
 
@@ -384,6 +428,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--background-nice', type=int, default=BACKGROUND_NICE,
                      help='nice value of recorder and trajectory, off the lockstep loop '
                      f'(default {BACKGROUND_NICE}; 0 = same priority as sim and controller)')
+    run.add_argument('--no-sim', action='store_true',
+                     help='no sim: controller, trajectory and recorder against a driver that is '
+                          'running already (use --params-file config/hardware.yaml: wall time)')
     run.add_argument('--no-record', action='store_true',
                      help='no recorder (no bag, figure or metrics): for timing comparisons')
     run.add_argument('--title', default='', help='figure title')
@@ -435,6 +482,18 @@ def build_parser() -> argparse.ArgumentParser:
     cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
     cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
     cd.add_argument('--mass', type=float, default=5.0, help='robot mass [kg]')
+    cd.add_argument('--stamp-tolerance', type=float, default=0.3,
+                    help='load cells stamped within this fraction of a period of the joint '
+                         'states belong to its sample (the controller\'s stamp_tolerance)')
+    cd.add_argument('--effort-tolerance', type=float, default=0.05,
+                    help='reported effort within this [N m] (+5 %%) of the commanded one')
+    cd.add_argument('--zero-effort', action='store_true',
+                    help='probe with zero effort instead of the measured one (the robot must '
+                         'be supported: it falls otherwise)')
+    cd.add_argument('--probe-wrong-length', action='store_true',
+                    help='also send a command of the wrong length (ros2_control then '
+                         'deactivates the effort controller; the check prints how to '
+                         're-activate it)')
     cd.set_defaults(func=cmd_check_driver)
     rc = sub.add_parser('replay-check',
                         help='feed a bag into a fresh controller; compare the commands')

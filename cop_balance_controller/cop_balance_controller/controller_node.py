@@ -1,9 +1,12 @@
 """ROS 2 node around the CoP balance core: messages -> arrays -> core.step -> messages.
 
-Subscribes /joint_states (matched by joint name) and the four /foot_forces/* wrenches, computes
-once per complete same-stamp sample set, and publishes the effort command, the measured CoP and
-the generalized state (phi, phi_dot, tau_phi, integral). Outputs carry the stamp of the sample
-they were computed from.
+Subscribes /joint_states (matched by joint name) and the four /foot_forces/* wrenches, groups
+them into samples by stamp (the load cells within ``stamp_tolerance`` of a period of the joint
+states: ros2_control stamps each broadcaster microseconds apart), computes once per complete
+sample - the newest one: when messages of newer samples are already waiting (the node fell
+behind), they are taken first and the older complete samples are skipped and counted - and
+publishes the effort command, the measured CoP and the generalized state (phi, phi_dot,
+tau_phi, integral). Outputs carry the joint-state stamp of the sample they were computed from.
 
 Faults and their reactions (each logged once when it starts and once when it ends, and reported
 on /diagnostics with its level and reason):
@@ -94,6 +97,9 @@ PARAMS = (
               (0.1, 100.0)),
     ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
               (0.005, 60.0)),
+    ParamSpec('stamp_tolerance', 0.3, 'a load-cell message belongs to the sample whose '
+              'joint-state stamp is this close, as a fraction of the nominal period (< 0.5: '
+              'neighbouring samples never share a window)', '', (0.0, 0.49), read_only=True),
     ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
               '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
@@ -221,8 +227,10 @@ class ControllerNode(Node):
         n_joints = len(self.streams.joints)
         self.controller = make_core(self._params)
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
-        self.assembler = SampleAssembler(1 + len(self.streams.corners),
-                                         max_jump_ns=int(v['max_stamp_jump'] * 1e9))
+        self.assembler = SampleAssembler(
+            1 + len(self.streams.corners),
+            tolerance_ns=int(v['stamp_tolerance'] * 1e9 / v['nominal_rate_hz']),
+            max_jump_ns=int(v['max_stamp_jump'] * 1e9))
         self.P_d = None
         self._last_stamp = None
         self._name_order = None
@@ -252,12 +260,13 @@ class ControllerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
         # The sensor streams arrive as CDR bytes and the outputs leave as bytes (cdr module:
         # rclpy's message conversion cost more than the whole control step).
-        self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS,
-                                 raw=True)
+        self._sensor_subs = [(self.create_subscription(
+            JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS, raw=True),
+            self._read_joints)]
         for k, topic in enumerate(self.streams.corner_topics):
-            self.create_subscription(WrenchStamped, topic,
-                                     lambda buf, k=k: self._on_wrench(k, buf), SENSOR_QOS,
-                                     raw=True)
+            self._sensor_subs.append((self.create_subscription(
+                WrenchStamped, topic, lambda buf, k=k: self._on_wrench(k, buf), SENSOR_QOS,
+                raw=True), lambda buf, k=k: self._read_wrench(k, buf)))
         self.create_subscription(PointStamped, TOPIC_COP_DESIRED, self._on_desired, STATUS_QOS)
         self._decode_joints = JointStateDecoder()
         self._encode_cmd = Float64ArrayEncoder(n_joints)
@@ -361,6 +370,7 @@ class ControllerNode(Node):
                   'rejected_stamp_jumps': a.rejected_jump,
                   'time_base_changes': a.time_base_changes,
                   'dropped_incomplete': a.dropped_incomplete,
+                  'skipped_stale_samples': a.skipped_stale,
                   'integral_m_s': f'{self.controller.integral:.6g}',
                   **{f'rejected_{k}': n for k, n in self.rejected.items()},
                   **{f'episodes_{k}': n for k, n in sorted(ep.count.items())}}
@@ -387,6 +397,13 @@ class ControllerNode(Node):
                    f'deserialize ({exc})')
 
     def _on_joints(self, buf: bytes) -> None:
+        self._add(0, self._read_joints(buf))
+
+    def _on_wrench(self, k: int, buf: bytes) -> None:
+        self._add(1 + k, self._read_wrench(k, buf))
+
+    def _read_joints(self, buf: bytes):
+        """(stamp, (q, q_dot, effort)) in the contract's joint order, or None (counted)."""
         self._arrival[0] = time.monotonic()
         try:
             stamp, names, pos, vel, eff = decode_raw(
@@ -395,7 +412,7 @@ class ControllerNode(Node):
                     m.effort))
         except CdrError as exc:
             self._malformed('joint_states', exc)
-            return
+            return None
         if names != self._name_order:
             try:
                 if len(set(names)) != len(names):
@@ -407,7 +424,7 @@ class ControllerNode(Node):
                            f'rejecting joint states: need joints {self.streams.joints}, got '
                            f'{names} '
                            f'({exc})')
-                return
+                return None
             self._name_order, self._index = names, index
             self._flag('joint_names', False)
         n = len(names)
@@ -416,7 +433,7 @@ class ControllerNode(Node):
             self._flag('array_lengths', True, 2,
                        f'rejecting joint states: {n} names but {len(pos)} positions, '
                        f'{len(vel)} velocities, {len(eff)} efforts')
-            return
+            return None
         i = self._index
         if len(i) == 4:  # the double-support hot path, unrolled
             value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
@@ -425,20 +442,33 @@ class ControllerNode(Node):
         else:
             value = (tuple(pos[k] for k in i), tuple(vel[k] for k in i),
                      tuple(eff[k] for k in i) if len(eff) else ())
-        self._add(stamp, 0, value)
+        return stamp, value
 
-    def _on_wrench(self, k: int, buf: bytes) -> None:
+    def _read_wrench(self, k: int, buf: bytes):
+        """(stamp, force.z) of load cell k, or None (counted)."""
         self._arrival[1 + k] = time.monotonic()
         try:
-            stamp, fz = decode_raw(buf, decode_wrench_force_z, WrenchStamped, lambda m: (
+            return decode_raw(buf, decode_wrench_force_z, WrenchStamped, lambda m: (
                 stamp_to_ns(m.header.stamp), m.wrench.force.z))
         except CdrError as exc:
             self._malformed(self.streams.corners[k], exc)
-            return
-        self._add(stamp, 1 + k, fz)
+            return None
 
-    def _add(self, stamp: int, source: int, value) -> None:
-        done = self.assembler.add(stamp, source, value)
+    def _add(self, source: int, read) -> None:
+        if read is None or not self.assembler.add(source, *read):
+            return
+        # A sample is complete. Messages of newer samples may be waiting already (the node fell
+        # behind): take them first, so the step acts on the newest complete sample.
+        for k, (sub, reader) in enumerate(self._sensor_subs):
+            for _ in range(self.assembler.max_pending):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                got = reader(taken[0])
+                if got is not None:
+                    self.assembler.add(k, *got)
+        done = self.assembler.pop_newest()
         if done is None:
             return
         try:

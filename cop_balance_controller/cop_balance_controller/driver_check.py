@@ -1,9 +1,15 @@
 """``cop-balance check-driver``: does a live driver (the sim or a hardware stack) meet the topic
-contract? Attaches to the graph, listens for ``duration`` s, sends a zero-effort command and a
-command of the wrong length, and prints a pass/fail table.
+contract? Attaches to the graph, listens for ``duration`` s, commands the efforts the joints
+measure now (so a standing robot keeps standing) and checks that the driver applies them, and
+prints a pass/fail table.
 
 Run it against a driver that streams on its own (hardware, or the sim with ``mode:=realtime``)
-and with no controller running: the check publishes commands itself.
+and with no controller running: the check publishes commands itself. Two probes are opt-in:
+``zero_effort`` commands zero instead (only for a robot that is supported: it falls otherwise),
+``wrong_length`` sends a command of the wrong length and checks it is not applied - on a
+ros2_control stack that makes ``JointGroupEffortController::update`` return an error, and the
+controller manager deactivates the controller (zero effort, commands ignored until it is
+activated again), so the check prints the command that re-activates it.
 """
 
 import math
@@ -30,8 +36,18 @@ def _qos_problem(offered, needed) -> str:
     return ''
 
 
+#: The command that re-activates the effort controller after the wrong-length probe (Jazzy).
+REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
+
+
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
-                 g: float = 9.81, settle: float = 0.5) -> List[Check]:
+                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = 0.3,
+                 effort_tolerance: float = 0.05, zero_effort: bool = False,
+                 wrong_length: bool = False) -> List[Check]:
+    """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load
+    cells of a sample are stamped around its joint states (the controller's parameter);
+    ``effort_tolerance`` [N m]: how far a reported effort may be from the commanded one (plus
+    5 % of it): a torque sensor or a current estimate never reads the command exactly."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
@@ -91,40 +107,62 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
         t0 = time.monotonic()
         spin_for(duration)
         elapsed = time.monotonic() - t0
-        checks += _check_streams(js, wr, elapsed, rate_hz, mass_kg * g)
+        checks += _check_streams(js, wr, elapsed, rate_hz, mass_kg * g, stamp_tolerance)
 
-        # 3. Commands: zero effort is applied (the driver reports it), a command of the wrong
-        #    length is not.
-        n_sub = cmd_pub.get_subscription_count()
-        if n_sub == 0:
-            checks.append(('zero-effort command', False, 'no subscriber to send it to'))
+        # 3. Commands: the effort the joints measure now (or zero, for a supported robot) is
+        #    applied - the driver reports it back within the tolerance.
+        name = 'zero-effort command applied' if zero_effort else 'measured-effort command applied'
+        if cmd_pub.get_subscription_count() == 0:
+            return checks + [(name, False, 'no subscriber to send it to')]
+        if not js:
             return checks
-        cmd_pub.publish(Float64MultiArray(data=[0.0] * len(JOINT_NAMES)))
-        mark = len(js)
-        spin_for(0.3)
-        efforts = [list(m.effort) for _, m in js[mark:]]
-        ok = bool(efforts) and all(len(e) == len(JOINT_NAMES) and max(map(abs, e)) < 1e-3
-                                   for e in efforts[len(efforts) // 2:])
-        checks.append(('zero-effort command', ok,
-                       f'reported effort after it: {efforts[-1] if efforts else "no samples"}'))
-        cmd_pub.publish(Float64MultiArray(data=[1.0] * (len(JOINT_NAMES) - 1)))
-        mark = len(js)
-        spin_for(0.3)
-        efforts = [list(m.effort) for _, m in js[mark:]]
-        ok = len(efforts) > 0 and all(max(map(abs, e)) < 1e-3 for e in efforts if e)
-        checks.append(('wrong-length command refused', ok,
-                       'still streaming, not applied' if ok else
-                       (f'applied: reported effort {efforts[-1]}' if efforts
-                        else 'driver stopped streaming')))
-        cmd_pub.publish(Float64MultiArray(data=[0.0] * len(JOINT_NAMES)))
-        spin_for(0.05)
+        last = js[-1][1]
+        order = [list(last.name).index(j) for j in JOINT_NAMES if j in last.name]
+        if len(order) != len(JOINT_NAMES) or len(last.effort) != len(last.name):
+            return checks + [(name, False, 'the driver reports no effort in /joint_states: '
+                              'commands cannot be checked')]
+        held = [0.0] * len(JOINT_NAMES) if zero_effort else [last.effort[i] for i in order]
+
+        def applied(command):
+            # Sent every 10 ms for 0.3 s, as a controller streams it (a driver's watchdog, like
+            # the sim's command_timeout, zeroes the effort when commands stop).
+            mark = len(js)
+            for _ in range(30):
+                cmd_pub.publish(Float64MultiArray(data=command))
+                spin_for(0.01)
+            tail = [m for _, m in js[mark:]][-20:]
+            return [[m.effort[i] for i in order] for m in tail if len(m.effort) == len(m.name)]
+
+        def close(reported, command):
+            return all(abs(r - c) <= effort_tolerance + 0.05 * abs(c)
+                       for r, c in zip(reported, command))
+        efforts = applied(held)
+        ok = bool(efforts) and all(close(e, held) for e in efforts)
+        checks.append((name, ok, f'commanded {_fmt(held)} N m, reported '
+                       f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}'))
+        if wrong_length:
+            efforts = applied([1.0] * (len(JOINT_NAMES) - 1))
+            ok = bool(efforts) and all(close(e, held) or close(e, [0.0] * len(held))
+                                       for e in efforts)
+            checks.append(('wrong-length command not applied', ok,
+                           (f'still streaming, reported {_fmt(efforts[-1])}' if ok else
+                            f'applied: reported effort {_fmt(efforts[-1])}') if efforts
+                           else 'driver stopped streaming'))
+            print(f'note: on a ros2_control stack the wrong-length command deactivated the '
+                  f'effort controller; re-activate it with: {REACTIVATE}')
+            cmd_pub.publish(Float64MultiArray(data=held))
+            spin_for(0.05)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     return checks
 
 
-def _check_streams(js, wr, elapsed, rate_hz, weight) -> List[Check]:
+def _fmt(values) -> str:
+    return '[' + ', '.join(f'{v:+.3f}' for v in values) + ']'
+
+
+def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Check]:
     checks: List[Check] = []
     # Joints by name.
     if not js:
@@ -163,19 +201,26 @@ def _check_streams(js, wr, elapsed, rate_hz, weight) -> List[Check]:
             detail += f'; stamps advance {pace:.2f} s per s'
             rate_ok = rate_ok and abs(pace - 1.0) <= 0.15
         checks.append((f'stream {topic}', rate_ok and monotonic and not jumps, detail))
-    # Same stamp on all five messages of a sample.
-    sets = [set(st) for st in streams.values()]
-    common = set.intersection(*sets)
-    union = set.union(*sets)
-    # Only stamps well inside the window every stream covers (the edges are cut arbitrarily).
-    inner = [s for s in union if max(map(min, sets)) + 5 * period < s < min(map(max, sets))
-             - 5 * period] if all(sets) else []
-    unmatched = [s for s in inner if s not in common]
-    checks.append(('same stamp on the five streams', bool(common) and not unmatched,
-                   f'{len(common)} complete samples, {len(unmatched)} stamps missing a stream'))
+    # Samples: the load cells stamped within the tolerance of the joint states, as the
+    # controller groups them. ros2_control stamps each broadcaster microseconds apart, and each
+    # skips a message now and then (the controller drops those samples and counts them).
+    from cop_balance_controller.analysis import group_by_stamp
+    anchors = np.array(streams[TOPIC_JOINT_STATES], dtype=np.int64)
+    lo = max(min(st) for st in streams.values() if st) if all(streams.values()) else 0
+    hi = min(max(st) for st in streams.values() if st) if all(streams.values()) else 0
+    inner = (anchors > lo + 5 * period) & (anchors < hi - 5 * period)
+    idx, picks = group_by_stamp(anchors[inner], [streams[TOPIC_FOOT_FORCES[c]]
+                                                 for c in CORNER_NAMES], stamp_tolerance)
+    n_inner = int(np.sum(inner))
+    complete = len(idx) / n_inner if n_inner else 0.0
+    spread = max((abs(int(streams[TOPIC_FOOT_FORCES[c]][p[i]]) - int(anchors[inner][k]))
+                  for c, p in zip(CORNER_NAMES, picks) for i, k in enumerate(idx)), default=0)
+    checks.append((f'samples stamped within {stamp_tolerance:g} of a period', complete >= 0.9,
+                   f'{len(idx)} of {n_inner} samples complete ({complete * 100:.1f} %, need 90 '
+                   f'%), largest load-cell stamp offset {spread * 1e-3:.0f} us'))
     # Units: the total vertical force carries the robot's weight while standing.
-    by_stamp = [{s: m.wrench.force.z for s, m in wr[c]} for c in CORNER_NAMES]
-    totals = [sum(d[s] for d in by_stamp) for s in common]
+    totals = [sum(wr[c][p[i]][1].wrench.force.z for c, p in zip(CORNER_NAMES, picks))
+              for i in range(len(idx))]
     mean = float(np.mean(totals)) if totals else math.nan
     ok = bool(totals) and abs(mean - weight) <= 0.2 * weight
     hint = ''

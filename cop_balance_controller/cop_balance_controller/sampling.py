@@ -1,8 +1,18 @@
-"""Assembles the five sensor streams of one sample (joint states + four corners) by stamp.
+"""Assembles the sensor streams of one sample (joint states + the load cells) by stamp.
 
-No ROS here. A sample is complete when every source has delivered a value with the same stamp;
-it is handed out once, in stamp order. A stamp older than the last one handed out is stale and
-rejected; incomplete older stamps are dropped (and counted) once a newer stamp completes.
+No ROS here. A sample is anchored on its joint-state stamp J: a load-cell value belongs to it
+when its stamp is within ``tolerance_ns`` of J. A lockstep sim stamps the five messages of a
+sample alike; ros2_control's controller manager hands each controller its own ``now()`` in
+turn, so the broadcasters of one update stamp microseconds apart, in either order. The
+tolerance is a fraction of the sample period below one half, so neighbouring samples never
+share a window.
+
+Each broadcaster's realtime publisher skips a message while its thread is busy, independently
+of the others: such a sample never completes. :meth:`SampleAssembler.pop_newest` hands out the
+newest complete sample newer than the last one handed out and drops every older one still
+pending: an incomplete one is counted in ``dropped_incomplete``, a complete one (the consumer
+fell behind) in ``skipped_stale`` - the consumer acts on the newest sample, never on a backlog.
+A stamp older than the last one handed out is stale and rejected (``rejected_stale``).
 
 Time-base changes: a complete sample whose stamp is more than ``max_jump_ns`` away from the last
 one handed out (a leap forward, or a driver restarted with its clock from zero) is rejected; if
@@ -15,53 +25,114 @@ from typing import Any, Dict, List, Optional, Tuple
 
 
 class SampleAssembler:
-    """Collects ``n_sources`` values per integer stamp (ns)."""
+    """Groups the joint states (source 0) and ``n_sources - 1`` load cells by stamp [ns]."""
 
-    def __init__(self, n_sources: int, max_pending: int = 50,
+    def __init__(self, n_sources: int, tolerance_ns: int, max_pending: int = 50,
                  max_jump_ns: int = 1_000_000_000) -> None:
+        if tolerance_ns < 0:
+            raise ValueError('tolerance_ns must be >= 0')
         self.n_sources = n_sources
+        self.tolerance_ns = int(tolerance_ns)
         self.max_pending = max_pending
         self.max_jump_ns = max_jump_ns
-        self._pending: Dict[int, List[Any]] = {}
+        self._groups: Dict[int, List[Any]] = {}      # joint stamp -> values (None: missing)
+        self._complete: List[int] = []                # stamps of complete groups
+        self._orphans: List[List[Tuple[int, Any]]] = [[] for _ in range(n_sources)]
         self.last_stamp: Optional[int] = None
         self._candidate: Optional[int] = None
         self.dropped_incomplete = 0
+        self.skipped_stale = 0
         self.rejected_stale = 0
         self.rejected_jump = 0
         self.time_base_changes = 0
         self.duplicates = 0
 
-    def add(self, stamp_ns: int, source: int, value: Any) -> Optional[Tuple[int, List[Any]]]:
-        """Add one value; returns (stamp, values) when that stamp becomes complete."""
-        last = self.last_stamp
-        if last is not None and stamp_ns <= last and last - stamp_ns <= self.max_jump_ns:
+    def add(self, source: int, stamp_ns: int, value: Any) -> bool:
+        """Add one stream's value; True when a complete sample is ready (:meth:`pop_newest`)."""
+        last, tol = self.last_stamp, self.tolerance_ns
+        if last is not None and stamp_ns <= last + (tol if source else 0) \
+                and last - stamp_ns <= self.max_jump_ns:
             self.rejected_stale += 1
-            return None
-        slot = self._pending.get(stamp_ns)
-        if slot is None:
-            if len(self._pending) >= self.max_pending:
-                oldest = min(self._pending)
-                del self._pending[oldest]
-                self.dropped_incomplete += 1
-            slot = self._pending[stamp_ns] = [None] * self.n_sources
-        if slot[source] is not None:
+            return bool(self._complete)
+        if source == 0:
+            self._add_joints(stamp_ns, value)
+        else:
+            self._add_corner(source, stamp_ns, value)
+        return bool(self._complete)
+
+    def _add_joints(self, stamp: int, value: Any) -> None:
+        group = self._groups.get(stamp)
+        if group is not None:
             self.duplicates += 1
-        slot[source] = value
-        if any(v is None for v in slot):
+            group[0] = value
+            return
+        if len(self._groups) >= self.max_pending:
+            oldest = min(self._groups)
+            del self._groups[oldest]
+            self._discard_complete(oldest)
+            self.dropped_incomplete += 1
+        group = self._groups[stamp] = [value] + [None] * (self.n_sources - 1)
+        for k in range(1, self.n_sources):
+            orphans = self._orphans[k]
+            near = [i for i, (s, _) in enumerate(orphans) if abs(s - stamp) <= self.tolerance_ns]
+            if near:
+                i = min(near, key=lambda i: abs(orphans[i][0] - stamp))
+                group[k] = orphans.pop(i)[1]
+        self._check_complete(stamp, group)
+
+    def _add_corner(self, source: int, stamp: int, value: Any) -> None:
+        tol = self.tolerance_ns
+        near = [j for j in self._groups if abs(stamp - j) <= tol]
+        if not near:
+            orphans = self._orphans[source]
+            if len(orphans) >= self.max_pending:
+                del orphans[0]
+            orphans.append((stamp, value))
+            return
+        j = min(near, key=lambda j: abs(stamp - j))
+        group = self._groups[j]
+        if group[source] is not None:
+            self.duplicates += 1
+        group[source] = value
+        self._check_complete(j, group)
+
+    def _check_complete(self, stamp: int, group: List[Any]) -> None:
+        if stamp not in self._complete and all(v is not None for v in group):
+            self._complete.append(stamp)
+
+    def _discard_complete(self, stamp: int) -> None:
+        if stamp in self._complete:
+            self._complete.remove(stamp)
+
+    def pop_newest(self) -> Optional[Tuple[int, List[Any]]]:
+        """(stamp, values) of the newest complete sample, or None; older pending ones are
+        dropped and counted (module docstring)."""
+        if not self._complete:
             return None
-        del self._pending[stamp_ns]
-        if last is not None and not 0 < stamp_ns - last <= self.max_jump_ns:
+        stamp = max(self._complete)
+        last = self.last_stamp
+        if last is not None and not 0 < stamp - last <= self.max_jump_ns:
             cand = self._candidate
-            if cand is None or not 0 < stamp_ns - cand <= self.max_jump_ns:
-                self._candidate = stamp_ns
+            if cand is None or not 0 < stamp - cand <= self.max_jump_ns:
+                self._candidate = stamp
                 self.rejected_jump += 1
+                del self._groups[stamp]
+                self._discard_complete(stamp)
                 return None
             self.time_base_changes += 1
-            self._pending.clear()
+            self._groups = {stamp: self._groups[stamp]}
+            self._complete = [stamp]
+            self._orphans = [[] for _ in range(self.n_sources)]
         self._candidate = None
-        older = [s for s in self._pending if s < stamp_ns]
-        for s in older:
-            del self._pending[s]
-        self.dropped_incomplete += len(older)
-        self.last_stamp = stamp_ns
-        return stamp_ns, slot
+        values = self._groups.pop(stamp)
+        for s in [s for s in self._groups if s < stamp]:
+            del self._groups[s]
+            if s in self._complete:
+                self.skipped_stale += 1
+            else:
+                self.dropped_incomplete += 1
+        self._complete = [s for s in self._complete if s > stamp]
+        floor = stamp + self.tolerance_ns
+        self._orphans = [[(s, v) for s, v in o if s > floor] for o in self._orphans]
+        self.last_stamp = stamp
+        return stamp, values

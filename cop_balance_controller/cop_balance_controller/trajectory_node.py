@@ -1,10 +1,13 @@
-"""Streams the desired CoP schedule on /cop/desired, timed by the simulation clock.
+"""Streams the desired CoP schedule on /cop/desired.
 
-With use_sim_time the node evaluates P_d(t) on every update of its clock from /clock (a clock
-jump callback of rclpy's time source, so no second /clock subscription) and publishes it at
-``publish_rate_hz`` and at once whenever the scheduled value changes, stamped with the clock time
-it was evaluated at. Without sim time a steady timer at ``publish_rate_hz`` does the same on the
-system clock.
+The schedule's time is relative to the node's start: t = 0 is the node clock at its first tick
+(with use_sim_time the first /clock it receives, e.g. 0.001 s when it runs from the start of a
+lockstep sim; on wall time the first timer tick, e.g. against a hardware driver). With
+use_sim_time the node evaluates P_d(t) on every update of its clock from /clock (a clock jump
+callback of rclpy's time source, so no second /clock subscription) and publishes it at
+``publish_rate_hz`` and at once whenever the scheduled value changes, stamped with the clock
+time it was evaluated at. Without sim time a steady timer at ``publish_rate_hz`` does the same on
+the system clock.
 """
 
 import sys
@@ -43,6 +46,7 @@ class TrajectoryNode(Node):
         self._msg.header.frame_id = WORLD_FRAME
         self._last_value = None
         self._next_ns = 0
+        self._origin_ns = None
         clock = self.get_clock()
         if self.get_parameter('use_sim_time').value:
             self._jump = clock.create_jump_callback(
@@ -61,7 +65,10 @@ class TrajectoryNode(Node):
 
     def _tick(self, now) -> None:
         ns = now.nanoseconds
-        value = self.schedule(ns * 1e-9)
+        if self._origin_ns is None:
+            self._origin_ns = ns
+            self.get_logger().info(f'schedule starts at node time {ns * 1e-9:.6f} s')
+        value = self.schedule((ns - self._origin_ns) * 1e-9)
         if value == self._last_value and ns < self._next_ns:
             return
         self._last_value = value

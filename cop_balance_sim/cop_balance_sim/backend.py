@@ -58,9 +58,15 @@ class Observation:
 
 
 class SimBackend(abc.ABC):
-    """Interface every simulator backend implements (upkie-style)."""
+    """Interface every simulator backend implements (upkie-style).
+
+    A pybullet backend sets ``self._robot``, ``self._joints`` (pybullet joint indices in
+    ``joint_names`` order) and ``self._q_hold`` (the initial posture) in reset()."""
 
     joint_names: Tuple[str, ...] = ()
+    #: Force limit of the position motors that hold the initial posture [N m] (settling before
+    #: t = 0, and :meth:`hold`): a robot on its brakes, not its actuators.
+    HOLD_FORCE = 50.0
 
     def _connect(self, config) -> None:
         """Open the pybullet client (GUI when ``config.gui``) and reset; for __init__."""
@@ -72,6 +78,7 @@ class SimBackend(abc.ABC):
         self.ground_slope = 0.0
         self._effort = (0.0,) * len(self.joint_names)
         self._t = 0.0
+        self._holding = False
         self.reset()
 
     def _new_world(self) -> None:
@@ -84,6 +91,60 @@ class SimBackend(abc.ABC):
                                     physicsClientId=c)
         plane_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self._plane = p.createMultiBody(0, plane_shape, physicsClientId=c)
+
+    def _hold_motors(self, on: bool) -> None:
+        """Position motors at the initial posture on, or every motor off (torque control needs
+        pybullet's default velocity motors off: VELOCITY_CONTROL with force 0)."""
+        p, c, n = self._p, self._client, len(self._joints)
+        if on:
+            p.setJointMotorControlArray(self._robot, self._joints, p.POSITION_CONTROL,
+                                        targetPositions=list(self._q_hold),
+                                        forces=[self.HOLD_FORCE] * n, physicsClientId=c)
+        else:
+            p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
+                                        forces=[0.0] * n, physicsClientId=c)
+        self._holding = on
+
+    def _settle(self) -> None:
+        """For reset(): let the feet settle onto the ground (the contact needs a few steps to
+        carry the weight) with the posture held; time starts after that, motors off."""
+        self._hold_motors(True)
+        for _ in range(self.config.settle_steps):
+            self._p.stepSimulation(physicsClientId=self._client)
+        self._hold_motors(False)
+        self._effort = (0.0,) * len(self.joint_names)
+        self._t = 0.0
+
+    def hold(self) -> Observation:
+        """One time step with the joints held at the initial posture by position motors, as a
+        real driver holds a robot (brakes, position hold) until its controller commands; the
+        observed effort is the holding torque. The next :meth:`step` releases the hold."""
+        p, c = self._p, self._client
+        if not self._holding:
+            self._hold_motors(True)
+        self._push()
+        p.stepSimulation(physicsClientId=c)
+        states = p.getJointStates(self._robot, self._joints, physicsClientId=c)
+        self._effort = tuple(float(st[3]) for st in states)
+        self._t += self.config.time_step
+        return self.observe()
+
+    def _torque_step(self, tau: Sequence[float]) -> Observation:
+        """One time step with the efforts tau [N m] (already clamped) applied; for step()."""
+        p, c = self._p, self._client
+        if self._holding:
+            self._hold_motors(False)
+        p.setJointMotorControlArray(self._robot, self._joints, p.TORQUE_CONTROL, forces=tau,
+                                    physicsClientId=c)
+        self._push()
+        p.stepSimulation(physicsClientId=c)
+        self._effort = tuple(tau)
+        self._t += self.config.time_step
+        return self.observe()
+
+    @abc.abstractmethod
+    def _push(self) -> None:
+        """Apply ``self.external_force`` for the coming time step (pybullet clears it)."""
 
     @abc.abstractmethod
     def reset(self) -> Observation:
@@ -149,25 +210,15 @@ class PybulletBackend(SimBackend):
         self._feet = [self._link_index[n] for n in FOOT_LINKS]
         # Initial posture of section 4: theta_RA = theta_LA = a, pelvis level. In URDF angles
         # (tree pelvis -> leg -> foot): q_RA = -a, q_RH = a, q_LH = -a, q_LA = a.
-        for name, q0 in zip(JOINTS, (-a, a, -a, a)):
+        self._q_hold = (-a, a, -a, a)
+        for name, q0 in zip(JOINTS, self._q_hold):
             p.resetJointState(self._robot, self._joint_index[name], q0, 0.0, physicsClientId=c)
         for link in [-1] + list(range(p.getNumJoints(self._robot, physicsClientId=c))):
             p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
         self._apply_gravity()
-        # Let the feet settle onto the ground (the contact needs a few steps to carry the
-        # weight) while position motors hold the initial posture; time starts after that.
-        p.setJointMotorControlArray(self._robot, self._joints, p.POSITION_CONTROL,
-                                    targetPositions=[-a, a, -a, a], forces=[50.0] * 4,
-                                    physicsClientId=c)
-        for _ in range(cfg.settle_steps):
-            p.stepSimulation(physicsClientId=c)
-        # Torque control needs the default velocity motors off (force 0).
-        p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
-                                    forces=[0.0] * 4, physicsClientId=c)
-        self._effort = (0.0, 0.0, 0.0, 0.0)
-        self._t = 0.0
+        self._settle()
         return self.observe()
 
     def effort_limits(self) -> Tuple[float, float, float, float]:
@@ -184,19 +235,16 @@ class PybulletBackend(SimBackend):
         cfg = self.config
         lim = (cfg.effort_limit_ankle, cfg.effort_limit_hip, cfg.effort_limit_hip,
                cfg.effort_limit_ankle)
-        tau = [min(max(v, -m), m) for v, m in zip(tau, lim)]
+        return self._torque_step([min(max(v, -m), m) for v, m in zip(tau, lim)])
+
+    def _push(self) -> None:
+        """The external force acts on the body (pelvis) CoG."""
         p, c = self._p, self._client
-        p.setJointMotorControlArray(self._robot, self._joints, p.TORQUE_CONTROL, forces=tau,
-                                    physicsClientId=c)
         F_x, F_y = self.external_force
         if F_x != 0.0 or F_y != 0.0:
             com = p.getBasePositionAndOrientation(self._robot, physicsClientId=c)[0]
             p.applyExternalForce(self._robot, -1, [F_x, 0.0, F_y], com, p.WORLD_FRAME,
                                  physicsClientId=c)
-        p.stepSimulation(physicsClientId=c)
-        self._effort = tuple(tau)
-        self._t += cfg.time_step
-        return self.observe()
 
     def observe(self) -> Observation:
         p, c = self._p, self._client

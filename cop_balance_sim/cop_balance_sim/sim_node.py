@@ -9,7 +9,19 @@ applies /effort_controller/commands. Two timing modes:
   are matched (no sleeping and hoping).
 * ``realtime``: a steady timer at ``rate_hz`` steps with the last command held, like hardware,
   but only for ``command_timeout``: after that without a command (controller dead) the watchdog
-  applies zero effort until commands return. In lockstep a missing command stops the clock; the
+  applies zero effort until commands return. Until the first command arrives the joints are
+  held at the initial posture (a robot on its brakes or a position-holding driver) and the
+  measured effort is the holding torque, so the controller starts bumplessly from it. It starts
+  streaming once the same subscribers as in lockstep are matched (``min_subscribers`` 0:
+  at once, as a hardware driver does). Every step counts a deadline miss when no new command
+  came since the previous step, and the latency of each applied command: from the publication
+  of the newest sample at the command's arrival (the one it answers, as the controller acts on
+  the newest complete sample) to the step that applies it, on the system clock. A command that
+  arrives only after the next sample went out is a deadline miss, and its latency is counted
+  from that next sample (so the latency figures describe the commands in time). Both are
+  reported on
+  /diagnostics (``cop_balance_sim: timing``) and in the closing log line.
+  In lockstep a missing command stops the clock; the
   node says so every ``wait_log_period`` and offers the pending sample again every
   ``resend_period`` (for a restarted controller).
 
@@ -19,16 +31,20 @@ limits are clamped. Both are logged once per episode (and counted).
 The sim is the clock source: it stamps with its own simulation time and does not use /clock.
 """
 
+import collections
 import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
 from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
-                                 NODE_SIM, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_JOINT_STATES)
+                                 NODE_SIM, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS,
+                                 TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
                                      JointStateEncoder, WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
-from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import decode_raw, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -67,17 +83,20 @@ PARAMS = (
               (-0.3, 0.3)),
     ParamSpec('max_sim_time', 0.0, 'stop stepping at this sim time (0: never)', 's',
               (0.0, 1.0e6)),
-    ParamSpec('min_subscribers', 1, 'lockstep: subscribers each sensor topic needs before the '
-              'first sample', '', (0, 100), read_only=True),
+    ParamSpec('min_subscribers', 1, 'subscribers each sensor topic needs before the first '
+              'sample (both modes; 0 in realtime: stream at once, as hardware does)', '',
+              (0, 100), read_only=True),
     ParamSpec('command_timeout', 0.1, 'realtime: hold the last command this long, then apply '
               'zero effort (watchdog)', 's', (0.001, 60.0)),
     ParamSpec('wait_log_period', 5.0, 'lockstep: log a waiting message after this long without '
               'a command, and again every period', 's', (0.1, 3600.0)),
     ParamSpec('resend_period', 0.5, 'lockstep: publish the pending sample again after this '
               'long without a command (a restarted controller missed it)', 's', (0.05, 3600.0)),
-    ParamSpec('min_clock_subscribers', 0, 'lockstep: subscribers /clock needs before the first '
-              'sample (the sim-time nodes: a trajectory that misses the first ticks would start '
-              'its schedule late)', '', (0, 100), read_only=True),
+    ParamSpec('min_clock_subscribers', 0, 'subscribers /clock needs before the first sample (the '
+              'sim-time nodes: a trajectory that misses the first ticks would start its '
+              'schedule late)', '', (0, 100), read_only=True),
+    ParamSpec('diagnostics_period', 0.5, 'realtime: period of the timing status on '
+              '/diagnostics', 's', (0.05, 60.0), read_only=True),
 )
 
 
@@ -110,6 +129,7 @@ class SimNode(Node):
         # rclpy's message conversion cost more per step than the physics).
         self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,
                                  COMMAND_QOS, raw=True)
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
         self._encode_clock = ClockEncoder()
         self._encode_joints = JointStateEncoder(self.streams.joints)
         self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
@@ -134,13 +154,18 @@ class SimNode(Node):
         self._resent = 0.0
         self.resent = 0
         self._t_start_published = None
+        # Real-time timing: system-clock publication times of the recent samples [ns], the
+        # sample a new command answers, deadline misses, latencies of applied commands [s].
+        self._pub_ns = collections.deque(maxlen=256)
+        self._answers = None
+        self.deadline_misses = 0
+        self.commanded_steps = 0
+        self.latencies = []
+        self.holding = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
         self.create_timer(0.1, self._wait_check, clock=steady)
-        if v['mode'] == 'lockstep':
-            self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
-        else:
-            self.create_timer(self.dt, self._realtime_tick, clock=steady)
-            self._publish(self.obs)
+        self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
 
     # -- parameters ------------------------------------------------------------------------
     def _apply(self, values) -> None:
@@ -157,9 +182,21 @@ class SimNode(Node):
         ready = self.count_publishers(TOPIC_COMMANDS) >= 1 and all(
             p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner) \
             and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
+        if v['mode'] == 'realtime':
+            ready = all(p.get_subscription_count() >= need
+                        for p in [self.pub_joints] + self.pub_corner) \
+                and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
         if not ready:
             return
         self._start_timer.cancel()
+        if v['mode'] == 'realtime':
+            self.get_logger().info(
+                'realtime: sensor and clock subscribers matched, streaming at '
+                f'{v["rate_hz"]:g} Hz; holding the initial posture until the first command')
+            self.create_timer(self.dt, self._realtime_tick, clock=self._steady)
+            self.create_timer(v['diagnostics_period'], self._publish_timing, clock=self._steady)
+            self._publish(self.obs)
+            return
         self.get_logger().info('lockstep: command publisher, sensor and clock subscribers '
                                'matched, starting')
         self._publish(self.obs)
@@ -196,6 +233,13 @@ class SimNode(Node):
         self._waiting_logged = self._resent = 0.0
         if self.table.values['mode'] == 'realtime':
             self._last_cmd = cmd
+            # It answers the newest sample out when it arrived (module docstring). (rclpy 7.1.6's
+            # EventsExecutor cannot hand a callback the message info with the DDS source
+            # timestamp: it passes the (message, info) tuple as one argument.)
+            self._answers = self._pub_ns[-1] if self._pub_ns else None
+            if self.holding:
+                self.holding = False
+                self.get_logger().info('first command: hold released, torque control')
             if self._watchdog_on:
                 self._watchdog_on = False
                 self.get_logger().info('commands resumed: watchdog released')
@@ -213,6 +257,19 @@ class SimNode(Node):
     def _realtime_tick(self) -> None:
         if self.finished:
             return
+        if self.holding:
+            self.obs = self.backend.hold()
+            self.steps += 1
+            self._publish(self.obs)
+            return
+        if self._answers is not None:
+            self.latencies.append((time.time_ns() - self._answers) * 1e-9)
+            if len(self.latencies) > 200000:
+                del self.latencies[:100000]
+            self._answers = None
+        elif not self._watchdog_on:
+            self.deadline_misses += 1
+        self.commanded_steps += 1
         cmd = self._last_cmd
         if self._cmd_wall is not None and \
                 time.monotonic() - self._cmd_wall > self.table.values['command_timeout']:
@@ -269,6 +326,35 @@ class SimNode(Node):
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
                                    f'{self.steps} steps; holding')
 
+    def timing(self) -> dict:
+        """Real-time figures: deadline misses, miss rate and command latency p50/p99/max [ms]."""
+        lat = sorted(self.latencies)
+
+        def pick(q):
+            return lat[min(len(lat) - 1, int(q * len(lat)))] * 1e3 if lat else math.nan
+        n = max(self.commanded_steps, 1)
+        return {'steps': self.steps, 'commanded_steps': self.commanded_steps,
+                'deadline_misses': self.deadline_misses,
+                'miss_rate': self.deadline_misses / n, 'latency_p50_ms': pick(0.5),
+                'latency_p99_ms': pick(0.99), 'latency_max_ms': lat[-1] * 1e3 if lat else math.nan,
+                'watchdog_steps': self.watchdog_steps, 'holding': self.holding}
+
+    def _publish_timing(self) -> None:
+        st = DiagnosticStatus()
+        st.name = f'{NODE_SIM}: timing'
+        st.hardware_id = 'cop_balance'
+        t = self.timing()
+        st.level = bytes([1 if self._watchdog_on else 0])
+        st.message = ('holding the initial posture until the first command' if self.holding
+                      else 'watchdog: zero effort' if self._watchdog_on else 'running')
+        st.values = [KeyValue(key=k, value=f'{x:.6g}' if isinstance(x, float) else str(x))
+                     for k, x in t.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(self.obs.t * 1e9)),
+                                                                1_000_000_000)
+        msg.status = [st]
+        self.pub_diag.publish(msg)
+
     def _publish(self, obs) -> None:
         ns = int(round(obs.t * 1e9))
         sec, nsec = divmod(ns, 1_000_000_000)
@@ -278,6 +364,7 @@ class SimNode(Node):
         # /clock goes last: the controller needs only the five sensor messages, so delivering
         # the clock (to every use_sim_time node) overlaps with its computation.
         self.pub_clock.publish(self._encode_clock(sec, nsec))
+        self._pub_ns.append(time.time_ns())
 
 
 def _close(node: SimNode) -> None:
@@ -289,6 +376,13 @@ def _close(node: SimNode) -> None:
         f'per step: physics {node.physics_time / n * 1e6:.0f} us, publish '
         f'{node.publish_time / n * 1e6:.0f} us, wait for command '
         f'{node.wait_time / n * 1e6:.0f} us')
+    if node.table.values['mode'] == 'realtime':
+        t = node.timing()
+        node.get_logger().info(
+            f'realtime: {t["deadline_misses"]} deadline misses in {t["commanded_steps"]} '
+            f'commanded steps ({t["miss_rate"] * 100:.3f} %), command latency p50 '
+            f'{t["latency_p50_ms"]:.3f} ms, p99 {t["latency_p99_ms"]:.3f} ms, max '
+            f'{t["latency_max_ms"]:.3f} ms')
     node.backend.close()
 
 

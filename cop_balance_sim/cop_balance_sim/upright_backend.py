@@ -53,7 +53,8 @@ class UprightBackend(SimBackend):
         p, c, cfg = self._p, self._client, self.config
         self._robot = p.loadURDF(UPRIGHT_URDF_PATH, [0.0, 0.0, 0.0], [0, 0, 0, 1],
                                  flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
-        self._joint = 0
+        self._joints = [0]
+        self._q_hold = (cfg.theta0,)
         if p.getJointInfo(self._robot, 0, physicsClientId=c)[1].decode() != 'ankle':
             raise RuntimeError(f'URDF {UPRIGHT_URDF_PATH} lacks the ankle joint')
         for link in (-1, 0):
@@ -62,14 +63,7 @@ class UprightBackend(SimBackend):
         p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
         p.setGravity(0.0, 0.0, -cfg.g, physicsClientId=c)
         p.resetJointState(self._robot, 0, cfg.theta0, 0.0, physicsClientId=c)
-        p.setJointMotorControl2(self._robot, 0, p.POSITION_CONTROL, targetPosition=cfg.theta0,
-                                force=50.0, physicsClientId=c)
-        for _ in range(cfg.settle_steps):
-            p.stepSimulation(physicsClientId=c)
-        p.setJointMotorControl2(self._robot, 0, p.VELOCITY_CONTROL, force=0.0,
-                                physicsClientId=c)
-        self._effort = (0.0,)
-        self._t = 0.0
+        self._settle()
         return self.observe()
 
     def effort_limits(self) -> Tuple[float]:
@@ -81,18 +75,16 @@ class UprightBackend(SimBackend):
         if len(tau) != 1 or not math.isfinite(tau[0]):
             raise ValueError(f'step needs 1 finite effort, got {tau!r}')
         lim = self.config.effort_limit
-        t = min(max(tau[0], -lim), lim)
+        return self._torque_step([min(max(tau[0], -lim), lim)])
+
+    def _push(self) -> None:
+        """The external force acts on the body's CoG (link 0)."""
         p, c = self._p, self._client
-        p.setJointMotorControl2(self._robot, 0, p.TORQUE_CONTROL, force=t, physicsClientId=c)
         F_x, F_y = self.external_force
         if F_x != 0.0 or F_y != 0.0:
             com = p.getLinkState(self._robot, 0, physicsClientId=c)[0]
             p.applyExternalForce(self._robot, 0, [F_x, 0.0, F_y], com, p.WORLD_FRAME,
                                  physicsClientId=c)
-        p.stepSimulation(physicsClientId=c)
-        self._effort = (t,)
-        self._t += self.config.time_step
-        return self.observe()
 
     def observe(self) -> Observation:
         p, c = self._p, self._client

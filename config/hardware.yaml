@@ -1,0 +1,15 @@
+# A real robot (a ros2_control stack or any driver of the topic contract): no /clock, so the
+# controller, the trajectory and the recorder run on wall time. Layer over cop_balance.yaml:
+#   cop-balance run --no-sim --params-file config/hardware.yaml
+# with the driver already streaming (README, "Swapping the simulator for a hardware driver").
+# The trajectory's schedule starts when the trajectory node starts (run --no-sim starts it
+# once the controller commands).
+cop_balance_controller:
+  ros__parameters:
+    use_sim_time: false
+cop_balance_trajectory:
+  ros__parameters:
+    use_sim_time: false
+cop_balance_recorder:
+  ros__parameters:
+    use_sim_time: false

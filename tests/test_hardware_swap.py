@@ -1,0 +1,99 @@
+"""The hardware swap end to end: a driver that behaves as a ros2_control stack does
+(tests/ros2_control_driver.py: per-stream stamps microseconds apart, independent skipped
+messages, NaN in unused wrench axes, no /clock, an effort controller that deactivates on a
+wrong-length command), driving the pybullet robot in real time. check-driver passes against it
+and leaves its effort controller active; `cop-balance run --no-sim --params-file
+config/hardware.yaml` balances the robot behind it through the paper's schedule on wall time."""
+
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cop_balance_controller.analysis import compute_metrics, load_series
+from cop_balance_controller.bag import bag_info
+
+ROOT = Path(__file__).resolve().parents[1]
+COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
+X_F, L_F = 0.0969929, 0.03     # the shipped robot: x_f = l_B + L sin(0.05), l_f
+
+
+class Driver:
+    def __init__(self, *args):
+        self.proc = subprocess.Popen(
+            [sys.executable, str(ROOT / 'tests' / 'ros2_control_driver.py'), *args],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in self.proc.stdout:       # pybullet's banner, then 'ready'
+            if line.strip() == 'ready':
+                break
+        else:
+            raise AssertionError('the driver did not start')
+
+    def stop(self) -> str:
+        self.proc.send_signal(signal.SIGINT)
+        out, _ = self.proc.communicate(timeout=60)
+        return out
+
+
+def test_check_driver_passes_and_leaves_the_effort_controller_active():
+    driver = Driver()
+    try:
+        r = subprocess.run([COP_BALANCE, 'check-driver'], capture_output=True, text=True,
+                           timeout=120)
+    finally:
+        out = driver.stop()
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert '0 failed' in r.stdout
+    # The broadcasters skipped ~1.5 % each: the samples row says how many were complete.
+    assert 'samples stamped within 0.3 of a period' in r.stdout
+    assert 'deactivations 0 active True' in out, out
+
+
+def test_wrong_length_probe_is_opt_in_and_says_how_to_reactivate():
+    driver = Driver()
+    try:
+        r = subprocess.run([COP_BALANCE, 'check-driver', '--probe-wrong-length'],
+                           capture_output=True, text=True, timeout=120)
+    finally:
+        out = driver.stop()
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'switch_controllers --activate effort_controller' in r.stdout
+    assert 'deactivations 1 active False' in out, out
+
+
+def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path):
+    driver = Driver('--skip', '0.015')
+    try:
+        r = subprocess.run([COP_BALANCE, 'run', '--no-sim', '--params-file',
+                            str(ROOT / 'config' / 'hardware.yaml'), '--duration', '10',
+                            '--out', str(tmp_path / 'run')], capture_output=True, text=True,
+                           timeout=300, cwd=ROOT)
+    finally:
+        out = driver.stop()
+    assert r.returncode == 0, r.stdout + r.stderr + out
+    bag = tmp_path / 'run' / 'bag'
+    topics = {t['topic']: t['count'] for t in bag_info(bag)['topics']}
+    assert topics.get('/clock', 0) == 0                  # wall time: nobody publishes /clock
+    # The tracking measured from the driver's own forces: eq. (18) of the recorded load cells
+    # (grouped with their joint states as the controller groups them) against the recorded
+    # desired CoP.
+    s = load_series(bag)
+    F = s['F']
+    F_all = F.sum(axis=1)
+    s['t_cop'] = s['t_force']
+    s['P_cop'] = ((F[:, 3] - F[:, 0]) * (X_F + L_F) + (F[:, 2] - F[:, 1]) * (X_F - L_F)) / F_all
+    controlled = (s['t_cop'] >= s['t_des'][0]) & (s['t_cop'] <= s['t_des'][-1])
+    s['t_cop'], s['P_cop'] = s['t_cop'][controlled], s['P_cop'][controlled]
+    m = compute_metrics(s)
+    assert m['desired_changes'] == 3
+    changes = [g for g in m['segments'] if g['is_change']]
+    assert [round(g['P_d'], 3) for g in changes] == [0.04, -0.04, 0.04]
+    for g in changes:
+        assert g['settling_time_s'] <= 1.0, g
+        assert g['tail_mean_abs_error_mm'] <= 0.5, g
+    assert not m['fell']
+    # The schedule ran on wall time: its changes are 3 s apart in driver stamps.
+    assert np.diff([g['start'] for g in changes]) == pytest.approx([3.0, 3.0], abs=0.05)

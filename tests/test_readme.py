@@ -1,0 +1,130 @@
+"""Every command the README shows works as written.
+
+The README's fenced code blocks are of three kinds, by their info string:
+
+* ``sh``: commands for this checkout after ``make demo`` / ``make test``. Every line is run
+  here as written, in order, from the repository root, with bash: it must exit 0 and print
+  no traceback and no "not found". A line ending in ``&`` starts a node in the background (a
+  driver, a controller) for the lines after it; at the end of its block it gets SIGINT and
+  must exit 0.
+* ``sh full-ros``: commands for a full ROS 2 install (colcon, ``ros2 launch``, ``ros2 param``,
+  none installable here): skipped, and only such commands may stand in these blocks.
+* anything else (output, usage synopses, YAML): not commands; no line in them may look like
+  one of this checkout's commands (``.venv/bin/...``, ``make ...``), so none hides there.
+
+``make test`` is the one ``sh`` line not run as such: this suite is its run. It is checked with
+``make -n test`` (what it would run) instead.
+"""
+
+from pathlib import Path
+import re
+import signal
+import subprocess
+import tempfile
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FULL_ROS = ('colcon ', 'source ', 'ros2 ')
+LOCAL = re.compile(r'^(\.venv/bin/|make\b)')
+
+
+def blocks(text: str):
+    """(info string, [command lines]) of every fenced block; continuation lines joined."""
+    out = []
+    for info, body in re.findall(r'^```([^\n]*)\n(.*?)^```', text, flags=re.M | re.S):
+        lines, current = [], ''
+        for raw in body.splitlines():
+            current += raw.rstrip()
+            if current.endswith('\\'):
+                current = current[:-1] + ' '
+                continue
+            if current.strip():
+                lines.append(current.strip())
+            current = ''
+        out.append((info.strip(), lines))
+    return out
+
+
+README_BLOCKS = blocks((ROOT / 'README.md').read_text())
+COMMANDS = [(k, line) for k, (info, lines) in enumerate(README_BLOCKS) if info == 'sh'
+            for line in lines if not line.startswith('#')]
+
+
+def test_blocks_are_marked():
+    infos = {info for info, _ in README_BLOCKS}
+    assert 'sh' in infos and 'sh full-ros' in infos
+    for info, lines in README_BLOCKS:
+        if info == 'sh full-ros':
+            assert all(line.startswith(FULL_ROS) for line in lines), lines
+        elif info != 'sh':
+            hidden = [line for line in lines if LOCAL.match(line)]
+            assert not hidden, f'commands in a ```{info} block: {hidden}'
+    assert len(COMMANDS) >= 20
+
+
+def _strip_comment(line: str) -> str:
+    return re.sub(r'\s+#.*$', '', line)
+
+
+def _check(line: str, proc) -> None:
+    output = (proc.stdout or '') + (proc.stderr or '')
+    assert proc.returncode == 0, f'{line}\nexit {proc.returncode}\n{output[-4000:]}'
+    for bad in ('Traceback', 'command not found', 'No such file or directory'):
+        assert bad not in output, f'{line}\n{output[-4000:]}'
+
+
+def test_every_command_runs_as_written():
+    background = []
+    block = None
+    try:
+        for k, line in COMMANDS:
+            if k != block:
+                _stop(background)
+                block = k
+            command = _strip_comment(line)
+            if command == 'make test':
+                dry = subprocess.run(['make', '-n', 'test'], cwd=ROOT, capture_output=True,
+                                     text=True, timeout=60)
+                _check(line, dry)
+                assert '-m pytest tests' in dry.stdout
+                continue
+            if command.endswith('&'):
+                log = tempfile.TemporaryFile('w+')
+                background.append((line, log, subprocess.Popen(
+                    ['bash', '-c', 'exec ' + command[:-1]], cwd=ROOT, text=True,
+                    stdout=log, stderr=subprocess.STDOUT)))
+                continue
+            proc = subprocess.run(['bash', '-c', command], cwd=ROOT, capture_output=True,
+                                  text=True, timeout=900)
+            _check(line, proc)
+            for bg_line, log, bg in background:
+                assert bg.poll() is None, f'{bg_line} exited early:\n{_read(log)}'
+    finally:
+        _stop(background)
+
+
+def _read(log) -> str:
+    log.seek(0)
+    return log.read()
+
+
+def _stop(background) -> None:
+    """SIGINT to the block's background nodes; each must exit 0."""
+    for _, _, proc in background:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    failures = []
+    for line, log, proc in background:
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        out = _read(log)
+        log.close()
+        if proc.returncode != 0 or 'Traceback' in out:
+            failures.append(f'{line}: exit {proc.returncode}\n{out[-3000:]}')
+    background.clear()
+    if failures:
+        pytest.fail('\n'.join(failures))
