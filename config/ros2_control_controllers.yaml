@@ -7,12 +7,17 @@
 #   sensors right_outer_load_cell, right_inner_load_cell, left_inner_load_cell,
 #           left_outer_load_cell: state interface force.z (single-axis load cells) [N]
 #
-# Topic remapping onto the contract (e.g. in the launch file of the robot):
-#   /right_outer_broadcaster/wrench -> /foot_forces/right_outer   (likewise the other three)
+# Topic remapping onto the contract, by each broadcaster's spawner (remaps given to
+# ros2_control_node are deprecated on Jazzy):
+#   ros2 run controller_manager spawner right_outer_broadcaster \
+#       --controller-ros-args "-r ~/wrench:=/foot_forces/right_outer"   (likewise the other three)
 #   /effort_controller/commands is the contract name already; /joint_states likewise.
-# Then run cop_balance_controller's controller_node and trajectory_node unchanged, and check the
-# stack with `cop-balance check-driver` (with the controllers active, before the balance
-# controller runs).
+# The broadcasters send NaN in the wrench axes not named in interface_names (ignored). A command
+# of the wrong length makes the effort controller's update fail and the controller manager
+# deactivates it (zero effort until `ros2 control switch_controllers --activate
+# effort_controller`). Check the stack with `cop-balance check-driver` (controllers active, no
+# balance controller running), then run the controller with config/hardware.yaml (wall time):
+#   cop-balance run --no-sim --params-file config/hardware.yaml
 controller_manager:
   ros__parameters:
     update_rate: 1000  # Hz, the contract's nominal rate

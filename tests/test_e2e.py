@@ -7,6 +7,7 @@ total vertical force 49.05 N +/- 1 % at rest.
 """
 
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -20,16 +21,20 @@ from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPI
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 
 M_G = 2.5 * 9.81  # body weight M g [N]
+ROOT = Path(__file__).resolve().parents[1]
+#: The documented executable (.venv/bin/cop-balance, next to the interpreter running the tests).
+COP_BALANCE = str(Path(sys.executable).parent / 'cop-balance')
 
 
 def run(tmp_path_factory, name, params=None, duration=10.0):
     out = tmp_path_factory.mktemp(name)
-    cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
-           '--duration', str(duration)]
-    if params:
-        pf = out / 'params.yaml'
-        pf.write_text(yaml.safe_dump(params))
-        cmd += ['--params-file', str(pf)]
+    cmd = [COP_BALANCE, 'run', '--out', str(out), '--duration', str(duration)]
+    for k, p in enumerate([params] if isinstance(params, dict) else params or []):
+        if isinstance(p, dict):
+            pf = out / f'params{k}.yaml'
+            pf.write_text(yaml.safe_dump(p))
+            p = pf
+        cmd += ['--params-file', str(p)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
     metrics = json.loads((out / 'metrics.json').read_text())
@@ -92,6 +97,40 @@ def test_bag_is_complete_and_cop_reproducible(paper):
     assert all(np.isfinite(cmd.data).all() for cmd in msgs[TOPIC_COMMANDS])
 
 
+def test_bag_metadata_is_what_rosbag2_writes(paper):
+    # As rosbag2 on Jazzy writes it (rosbag2_storage_mcap, rosbag2_cpp): the distro in
+    # ros_distro, the type hash in every MCAP channel's metadata (topic_type_hash, equal to the
+    # metadata.yaml's type_description_hash), and one offered QoS profile per publisher.
+    from mcap.reader import make_reader
+    out, _, _ = paper
+    bag = out / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['ros_distro'] == 'jazzy'
+    topics = {t['topic_metadata']['name']: t['topic_metadata']
+              for t in meta['topics_with_message_count']}
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        summary = make_reader(f).get_summary()
+    channels = {c.topic: c.metadata for c in summary.channels.values()}
+    assert set(channels) == set(topics)
+    for topic, md in channels.items():
+        assert md['topic_type_hash'].startswith('RIHS01_')
+        assert md['topic_type_hash'] == topics[topic]['type_description_hash']
+    embedded = [m for m in make_reader(open(next(bag.glob('*.mcap')), 'rb')).iter_metadata()]
+    assert 'ros_distro: jazzy' in embedded[0].metadata['serialized_metadata']
+
+    def offered(topic):
+        return topics[topic]['offered_qos_profiles']     # version 9: a list of profiles
+    # One publisher each (the sim; the trajectory); /diagnostics: the controller, and the sim
+    # if it was up when the first message came (it starts last).
+    assert len(offered(TOPIC_JOINT_STATES)) == 1
+    # What discovery tells of a publisher (rosbag2 records the same): its reliability and
+    # durability; history and depth are not announced (unknown, 0).
+    assert offered(TOPIC_JOINT_STATES)[0]['reliability'] == 'reliable'
+    assert offered(TOPIC_JOINT_STATES)[0]['durability'] == 'volatile'
+    assert len(offered('/cop/desired')) == 1
+    assert 1 <= len(offered('/diagnostics')) <= 2
+
+
 def test_external_force_biases_phi_against_it(paper, paper_fx):
     # Fig. 4: with F_x = 0.1 M g to the left, the CoP tracks the same, phi shifts to the right.
     _, m0, _ = paper
@@ -119,3 +158,23 @@ def test_bad_params_file_is_a_clear_error(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1
     assert 'missing.yaml' in proc.stderr and 'Traceback' not in proc.stderr
+
+
+def test_realtime_run_starts_at_once_and_meets_targets(tmp_path_factory):
+    # The sim in real time (config/realtime.yaml): it streams once controller and recorder have
+    # matched it, holds the posture until the first command, and the controller commands from
+    # the first samples on (before: the sim was discovered ~3 s late in 2 of 3 runs and the
+    # robot fell meanwhile).
+    out, m, stdout = run(tmp_path_factory, 'realtime', [ROOT / 'config' / 'realtime.yaml'])
+    assert_targets(m)
+    log = (out / 'logs' / 'cop_balance_sim.log').read_text()
+    assert 'holding the initial posture until the first command' in log
+    assert 'first command: hold released' in log
+    msgs, _ = read_independently(out / 'bag')
+    stamp = [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9
+             for c in msgs['/cop_balance_controller/state']]
+    assert stamp[0] < 0.05, stamp[0]           # the controller's first sample [s of sim time]
+    assert len(msgs[TOPIC_JOINT_STATES]) >= 10000 - 1
+    rt = m['realtime']
+    assert rt['commanded_steps'] >= 9000 and rt['miss_rate'] < 0.5
+    assert 'deadline misses' in stdout

@@ -224,7 +224,9 @@ def test_trajectory_follows_clock(ros):
     clock = h.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
     assert spin_until(ros, lambda: clock.get_subscription_count() >= 1
                       and h.count_publishers(TOPIC_COP_DESIRED) >= 1)
-    for t_ms in (1, 400, 500, 3600):  # t = 0 is no forward jump of the clock
+    # The schedule's t = 0 is the first tick the node gets (here 1 ms: t = 0 is no forward
+    # jump of the clock), so it runs at 0, 0.399, 0.501 and 3.599 s.
+    for t_ms in (1, 400, 502, 3600):
         c = Clock()
         c.clock.sec, c.clock.nanosec = divmod(t_ms * 1_000_000, 1_000_000_000)
         clock.publish(c)

@@ -2,6 +2,7 @@
 regression on the committed bags) and clear errors for bad bags."""
 
 import os
+import re
 from pathlib import Path
 import shutil
 import signal
@@ -177,15 +178,19 @@ def test_controller_runs_unchanged_against_play_as_driver():
         node.destroy_node()
         rclpy.try_shutdown()
         ctrl.terminate()
-        ctrl.communicate(timeout=30)
+        ctrl.wait(timeout=30)
     from replay_helpers import complete_samples_after
     expected = complete_samples_after(BAGS / 'paper_fx0', 8.0)
     assert expected in (2000, 2001)
     # When the replay ends, the controller's sensor timeout (0.1 s) sends its one safe-mode
     # zero command; every other command answers a replayed sample (none is zero: the robot
-    # holds 0.4 N m at the ankles then).
+    # holds 0.4 N m at the ankles then). A sample the controller took together with a newer
+    # one (it fell behind the replay) is skipped as stale and counted, never computed late.
     computed = [c for c in got if list(c) != [0.0] * 4]
-    assert len(computed) == expected
+    log = ctrl.stdout.read() if ctrl.stdout else ''
+    skipped = int(re.search(r'skipped stale (\d+)', log).group(1))
+    assert len(computed) + skipped == expected, log[-2000:]
+    assert skipped <= expected // 10
     assert len(got) - len(computed) <= 1
     assert all(len(c) == 4 for c in got)
 
@@ -253,7 +258,7 @@ def test_play_delivers_every_message_to_a_subscriber_that_was_up_before(tmp_path
     try:
         assert sub.stdout.readline().strip() == 'ready'
         r = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'play',
-                            str(BAGS / 'paper_fx0'), '--rate', '5'],
+                            str(BAGS / 'paper_fx0'), '--rate', '5', '--topics', *topics],
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stdout + r.stderr
     finally:

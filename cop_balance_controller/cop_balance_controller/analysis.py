@@ -16,9 +16,10 @@ from typing import Dict
 
 import numpy as np
 
-from cop_balance_msgs_py import (CORNER_NAMES, STATE_JOINT_PHI, STATE_JOINT_THETA,
-                                 TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
-                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, UPRIGHT_CORNER_NAMES)
+from cop_balance_msgs_py import (CORNER_NAMES, NODE_CONTROLLER, NODE_SIM, STATE_JOINT_PHI,
+                                 STATE_JOINT_THETA, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
+                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
+                                 TOPIC_JOINT_STATES, UPRIGHT_CORNER_NAMES)
 
 from cop_balance_controller.bag import read_decoded
 
@@ -64,7 +65,7 @@ def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERA
 def load_series(bag) -> Dict[str, np.ndarray]:
     """Time series of the contract topics, on header stamps [s]."""
     topics = [TOPIC_COP_MEASURED, TOPIC_COP_DESIRED, TOPIC_CONTROLLER_STATE, TOPIC_JOINT_STATES,
-              *TOPIC_FOOT_FORCES.values()]
+              TOPIC_DIAGNOSTICS, *TOPIC_FOOT_FORCES.values()]
     data = read_decoded(bag, topics)
     out: Dict[str, np.ndarray] = {}
     first = [_stamp_ns(series[0][1])
@@ -100,6 +101,13 @@ def load_series(bag) -> Dict[str, np.ndarray]:
     out['F'] = np.array([[corners[k][j][1].wrench.force.z for k, j in enumerate(row)]
                          for row in zip(*picks)]).reshape(-1, len(names))
     out['n_joint_states'] = np.array(len(joints))
+    # The last status of each node on /diagnostics: the sim's real-time timing (deadline
+    # misses, command latency) and the controller's sample counters.
+    last = {}
+    for _, msg in data.get(TOPIC_DIAGNOSTICS, []):
+        for st in msg.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    out['diagnostics'] = last
     return out
 
 
@@ -174,6 +182,16 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
                  'heel_toe_imbalance_final': float(np.mean((F[end, 0] - F[end, 1])
                                                            / F_all[end])),
                  'total_force_final_N': float(np.mean(F_all[end]))}
+    timing = s.get('diagnostics', {}).get(f'{NODE_SIM}: timing')
+    if timing:
+        extra['realtime'] = {k: float(timing[k]) for k in (
+            'commanded_steps', 'deadline_misses', 'miss_rate', 'latency_p50_ms',
+            'latency_p99_ms', 'latency_max_ms') if k in timing}
+    ctrl = s.get('diagnostics', {}).get(f'{NODE_CONTROLLER}: balance')
+    if ctrl:
+        extra['controller_samples'] = {k: int(ctrl[k]) for k in (
+            'samples', 'dropped_incomplete', 'skipped_stale_samples', 'rejected_stale_stamps')
+            if k in ctrl}
     change_segments = [g for g in segments if g['is_change']]
     return {
         'samples': int(len(t)),

@@ -2,8 +2,15 @@
 
 Writing uses rosbags' rosbag2 writer (metadata version 9, the Jazzy default) with message
 definitions from its ROS 2 Jazzy typestore; reading uses rosbags' reader. Both take raw CDR.
+Three things rosbag2 writes and rosbags' writer does not are added in :class:`_McapStorage`
+(the one place that uses rosbags' internals; tests/test_bags.py fails when they change): the
+channels' ``topic_type_hash`` (needed to read the ``.mcap`` without its metadata.yaml, e.g.
+``ros2 bag reindex``), the ROS distro instead of ``rosbags`` in ``ros_distro``, and closing a
+chunk on demand (:meth:`BagWriter.flush`).
 """
 
+from io import BytesIO
+import os
 from pathlib import Path
 from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
@@ -11,7 +18,11 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
 from rosbags.typesys import Stores, get_typestore
+
+#: ``ros_distro`` of the bags written here (rosbag2 writes the distro it runs on).
+ROS_DISTRO = os.environ.get('ROS_DISTRO', 'jazzy')
 
 _TYPESTORE = None
 
@@ -43,6 +54,44 @@ def qos_from_rclpy(profile) -> Qos:
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
 
 
+class _McapStorage(McapWriter):
+    """rosbags' MCAP storage plus what rosbag2_storage_mcap writes (module docstring)."""
+
+    def add_connection(self, connection, offered_qos_profiles: str) -> None:
+        """The channel with the metadata rosbag2 gives it: offered_qos_profiles and
+        topic_type_hash (the RIHS01 hash of the type)."""
+        metadata = BytesIO()
+        for key, value in (('offered_qos_profiles', offered_qos_profiles),
+                           ('topic_type_hash', connection.digest)):
+            write_string(metadata, key)
+            write_string(metadata, value)
+        self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                     connection.ext.serialization_format,
+                                     metadata.getvalue()))
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _with_distro(metadata))
+
+    def flush(self) -> None:
+        """Close the open chunk and push it to the disk."""
+        self.close_chunk()
+        self.bio.flush()
+
+
+def _with_distro(metadata: str) -> str:
+    return metadata.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}')
+
+
+class _Writer(Writer):
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _McapStorage}
+
+    def close(self) -> None:
+        super().close()
+        self.metapath.write_text(_with_distro(self.metapath.read_text()))
+
+
 class BagWriter:
     """A rosbag2 MCAP bag being written (not thread-safe: use from one thread)."""
 
@@ -52,7 +101,7 @@ class BagWriter:
             raise FileExistsError(f'bag {self.path} exists already; not overwriting')
         if not self.path.parent.exists():
             raise FileNotFoundError(f'parent directory {self.path.parent} does not exist')
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer = _Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections: Dict[str, object] = {}
@@ -77,11 +126,9 @@ class BagWriter:
         loses at most what came after this call. ``cop-balance bag recover`` makes a bag
         whose writer died readable again. (rosbags' MCAP storage would otherwise keep 1 MiB,
         about 0.5 s of the 1 kHz graph, in memory.)"""
-        storage = getattr(self._writer, 'storage', None)
-        if storage is None or not self.pending:
+        if self._writer.storage is None or not self.pending:
             return
-        storage.close_chunk()
-        storage.bio.flush()
+        self._writer.storage.flush()
         self.pending = 0
 
     def close(self) -> None:
@@ -221,7 +268,7 @@ def recover_bag(path) -> Dict:
         shutil.rmtree(tmp_root)
     tmp_root.mkdir()
     tmp = tmp_root / path.name
-    writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer = _Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     writer.open()
     ts = typestore()

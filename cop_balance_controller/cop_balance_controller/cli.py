@@ -49,6 +49,16 @@ def _print_metrics(m) -> None:
         print(f"total vertical force at rest {m['total_force_at_rest_N']:.3f} N "
               f"({m['total_force_error_at_rest_pct']:.3f} % from 49.05 N); min foot load "
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
+    rt = m.get('realtime')
+    if rt:
+        print(f"real time: {rt['deadline_misses']:.0f} deadline misses in "
+              f"{rt['commanded_steps']:.0f} commanded steps ({rt['miss_rate'] * 100:.2f} %); "
+              f"command latency p50 {rt['latency_p50_ms']:.3f} / p99 {rt['latency_p99_ms']:.3f}"
+              f" / max {rt['latency_max_ms']:.3f} ms")
+    cs = m.get('controller_samples')
+    if cs and (cs.get('dropped_incomplete') or cs.get('skipped_stale_samples')):
+        print(f"controller: {cs['samples']} samples computed, {cs['dropped_incomplete']} "
+              f"incomplete dropped, {cs['skipped_stale_samples']} stale skipped")
     if m.get('min_edge') is not None:
         print(f"min edge force {m['min_edge_force_N']:.2f} N ({m['min_edge']}, "
               f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")

@@ -571,7 +571,8 @@ def _summary(node: ControllerNode) -> None:
         p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6
         node.get_logger().info(
             f'{node.samples} samples; compute+publish latency p50 {p50:.1f} us, p99 {p99:.1f} us;'
-            f' dropped incomplete {node.assembler.dropped_incomplete}, stale '
+            f' dropped incomplete {node.assembler.dropped_incomplete}, skipped stale '
+            f'{node.assembler.skipped_stale}, rejected stale stamps '
             f'{node.assembler.rejected_stale}')
 
 

@@ -2,7 +2,10 @@
 
 Subscriptions take raw CDR (``raw=True``) and hand it to a writer thread through a queue, so the
 executor never waits on compression or disk. The contract topics are subscribed at start-up, so
-nothing from the first sample on is missed; other topics are discovered periodically.
+nothing from the first sample on is missed; other topics are discovered periodically. As
+rosbag2 does, a topic's entry in the bag lists the QoS each of its publishers offers (one entry
+per publisher), read from the graph when its first message arrives (a topic without messages:
+when the bag closes).
 SIGINT/SIGTERM drain the queue and close the bag (metadata.yaml is written on close).
 
 Log times are the node clock at reception, as rosbag2's: with use_sim_time the newest /clock
@@ -76,6 +79,7 @@ class RecorderNode(Node):
         self.unwritten = 0    # messages received but not stored (write error)
         self.flush_period = v['flush_period']
         self._subs = {}
+        self._types = {}      # topic -> message type of the subscribed topics
         # Log times from the recorded /clock (module docstring); the node clock follows it.
         self._clock_ns = 0
         self._clock_backup = None
@@ -116,10 +120,9 @@ class RecorderNode(Node):
             raise ValueError('bag_path must be set')
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile, contract=False) -> None:
-        offered = qos
         # KEEP_ALL on the recorder's side: a reliable writer then waits for the recorder instead
         # of overwriting samples it has not taken yet (bursts, fast replays). The bag keeps the
-        # QoS the publishers offer.
+        # QoS the publishers offer (_announce).
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=qos.reliability,
                          durability=qos.durability)
         if not known_type(msgtype):
@@ -132,20 +135,27 @@ class RecorderNode(Node):
             self.get_logger().warning(f'not recording {topic}: cannot import {msgtype}')
             self._subs[topic] = None
             return
-        self.queue.put(('topic', topic, msgtype, [qos_from_rclpy(offered)]))
+        self._types[topic] = msgtype
         self.received[topic] = 0
         put, clock, received = self.queue.put, self.get_clock(), self.received
+        announce = self._announce
         if not self._clock_from_stream:
             def callback(data, topic=topic):
+                if not received[topic]:
+                    announce(topic)
                 put(('msg', topic, clock.now().nanoseconds, data))
                 received[topic] += 1
         elif topic == TOPIC_CLOCK:
             def callback(data, topic=topic):
+                if not received[topic]:
+                    announce(topic)
                 self._on_clock(data)
                 put(('msg', topic, self._clock_ns, data))
                 received[topic] += 1
         else:
             def callback(data, topic=topic):
+                if not received[topic]:
+                    announce(topic)
                 put(('msg', topic, self._clock_ns, data))
                 received[topic] += 1
 
@@ -172,6 +182,12 @@ class RecorderNode(Node):
                                             incompatible_qos=on_incompatible)
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True,
                                                      event_callbacks=events)
+
+    def _announce(self, topic: str) -> None:
+        """The bag's entry for ``topic``: its type and each publisher's offered QoS."""
+        offered = [qos_from_rclpy(i.qos_profile)
+                   for i in self.get_publishers_info_by_topic(topic)]
+        self.queue.put(('topic', topic, self._types[topic], offered))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -236,6 +252,9 @@ class RecorderNode(Node):
             f'(what was flushed before is kept: cop-balance bag recover {self.bag.path})')
 
     def close(self) -> None:
+        for topic, n in self.received.items():
+            if not n:          # subscribed, nothing came: still listed, as rosbag2 does
+                self._announce(topic)
         for sub in list(self._subs.values()) + [self._clock_backup]:
             if sub is not None:
                 self.destroy_subscription(sub)
