@@ -4,7 +4,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-PACKAGES := cop_balance_msgs_py cop_balance_sim cop_balance_controller
+PACKAGES := cop_balance_msgs_py cop_balance_sim cop_balance_controller cop_balance_tools
 
 .PHONY: demo test bench venv clean
 

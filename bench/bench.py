@@ -126,7 +126,7 @@ def run_system(duration, record=True, executor='events', nice=None, profile=None
         path.write_text(profile)
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_'))
-    cmd = [sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out', str(out),
+    cmd = [sys.executable, '-m', 'cop_balance_tools.cli', 'run', '--out', str(out),
            '--duration', str(duration)]
     if nice is not None:
         cmd += ['--background-nice', str(nice)]
@@ -144,17 +144,17 @@ def run_system(duration, record=True, executor='events', nice=None, profile=None
 def bench_replay(rate):
     """Play bags/paper_fx0 (contract topics) into a recorder; (delivered, sent, p50, p99 ms)."""
     import signal
-    from cop_balance_controller.bag import read_messages
+    from cop_balance_tools.bag import read_messages
     from cop_balance_msgs_py import TOPIC_TYPES
     root = Path(__file__).resolve().parents[1]
     bag = root / 'bags' / 'paper_fx0'
     topics = sorted(TOPIC_TYPES)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_play_')) / 'bag'
-    rec = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.recorder_node',
+    rec = subprocess.Popen([sys.executable, '-m', 'cop_balance_tools.recorder_node',
                             '--ros-args', '-p', f'bag_path:={out}'],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        proc = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'play',
+        proc = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'play',
                                str(bag), '--rate', str(rate), '--topics', *topics,
                                '--wait-subscribers', '1'], capture_output=True, text=True,
                               timeout=600)

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import setup
 
 package_name = 'cop_balance_controller'
@@ -11,22 +9,18 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
-        ('share/' + package_name + '/config', glob('../config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
     maintainer='cop_balance team',
     maintainer_email='team@cop-balance.invalid',
-    description='CoP feedback balance controller (Ito et al., IFAC 2003), trajectory, recorder '
-                'and bring-up.',
+    description='CoP feedback balance controller (Ito et al., IFAC 2003) and the desired-CoP '
+                'trajectory: numpy core, plant models, nodes.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'controller_node = cop_balance_controller.controller_node:main',
             'trajectory_node = cop_balance_controller.trajectory_node:main',
-            'recorder_node = cop_balance_controller.recorder_node:main',
-            'cop-balance = cop_balance_controller.cli:main',
         ],
     },
 )

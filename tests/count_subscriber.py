@@ -9,7 +9,7 @@ import json
 import signal
 import sys
 
-from cop_balance_controller.replay import message_class
+from cop_balance_tools.replay import message_class
 from cop_balance_msgs_py import TOPIC_TYPES
 import rclpy
 from rclpy.node import Node

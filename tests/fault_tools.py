@@ -42,9 +42,12 @@ REPORT_ROWS = []
 
 
 def report(section, row, tried, reaction, passed, **numbers):
-    """One row of the fault matrix (written to $COP_BALANCE_FAULT_REPORT at the end)."""
+    """One row of the fault matrix (written to $COP_BALANCE_FAULT_REPORT at the end), with the
+    test it came from: bench/fault_report.py shows the tests that failed (and wrote no row) as
+    FAIL rows."""
+    test = os.environ.get('PYTEST_CURRENT_TEST', '').split(' ')[0]
     REPORT_ROWS.append({'section': section, 'row': row, 'tried': tried, 'reaction': reaction,
-                        'passed': passed, **numbers})
+                        'passed': passed, 'test': test, **numbers})
 
 
 def write_report():

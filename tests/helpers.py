@@ -27,7 +27,7 @@ def closed_loop(schedule, duration, F_ext=(0.0, 0.0), slope=0.0, **gains):
     for _ in range(int(round(duration / backend.config.time_step))):
         P_d = schedule(obs.t)
         r = ctrl.step(backend.config.time_step, obs.q, obs.q_dot, obs.F, P_d)
-        for k, v in (('t', obs.t), ('P', r.P_cop), ('P_d', r.P_d), ('phi', r.phi),
+        for k, v in (('t', obs.t), ('P', r.P_cop), ('P_d', r.P_d), ('phi', r.coordinate),
                      ('F_all', r.F_all), ('base', obs.base_position), ('feet', obs.foot_positions),
                      ('orn', obs.base_orientation), ('theta', theta_of(obs.q))):
             log[k].append(v)

@@ -12,7 +12,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def check(rate, *extra):
-    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'check-driver',
+    return subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'check-driver',
                            '--duration', '2', '--rate', str(rate), *extra],
                           capture_output=True, text=True, timeout=120)
 

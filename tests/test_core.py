@@ -128,7 +128,7 @@ def test_controller_step_hand_computed():
     assert r.status == OK
     assert r.P_cop == pytest.approx(0.0, abs=1e-15)
     assert r.integral == pytest.approx(1e-5)
-    assert r.tau_phi == pytest.approx(0.01, rel=1e-9)
+    assert r.generalized_force == pytest.approx(0.01, rel=1e-9)
     J = core.jacobian(MODEL.initial_theta(), MODEL.L, MODEL.l_B)
     # Minimum-norm: tau_theta = J * tau_phi / |J|^2 ; efforts in URDF signs.
     expected = [j * 0.01 / float(np.dot(J, J)) * s for j, s in zip(J, JOINT_SIGN)]
@@ -197,7 +197,7 @@ def test_low_load_damps_only_and_freezes_integral():
     assert r.status == LOW_LOAD
     assert c.integral == 0.003
     assert math.isnan(r.P_cop)
-    assert r.tau_phi == pytest.approx(-2.0, rel=1e-9)
+    assert r.generalized_force == pytest.approx(-2.0, rel=1e-9)
     assert all(math.isfinite(t) for t in r.tau)
 
 
@@ -251,13 +251,16 @@ def test_params_validation():
 def test_core_imports_no_ros():
     import ast
     import inspect
-    for module in (core, __import__('cop_balance_controller.model', fromlist=['x'])):
+    import cop_balance_controller.law as law
+    for module in (core, law, __import__('cop_balance_controller.model', fromlist=['x'])):
         tree = ast.parse(inspect.getsource(module))
         names = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
                  for a in n.names}
         names |= {n.module.split('.')[0] for n in ast.walk(tree)
                   if isinstance(n, ast.ImportFrom) and n.module}
-        assert names <= {'dataclasses', 'math', 'typing', 'numpy'}, names
+        # The package's own modules count when they are in this list too (law).
+        assert names <= {'dataclasses', 'math', 'typing', 'numpy', 'cop_balance_controller'}, \
+            names
 
 
 def test_gain_change_is_bumpless():
@@ -269,4 +272,4 @@ def test_gain_change_is_bumpless():
     assert c.integral == pytest.approx(0.001)
     q = q_from_theta(MODEL.initial_theta())
     r = c.step(0.001, q, [0.0] * 4, [10.0] * 4, 0.0)
-    assert r.tau_phi == pytest.approx(2.0, rel=1e-9)
+    assert r.generalized_force == pytest.approx(2.0, rel=1e-9)

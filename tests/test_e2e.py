@@ -153,7 +153,7 @@ def test_other_conditions_meet_targets(tmp_path_factory, name, params):
 
 
 def test_bad_params_file_is_a_clear_error(tmp_path):
-    proc = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+    proc = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'run', '--out',
                            str(tmp_path), '--params-file', str(tmp_path / 'missing.yaml')],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1

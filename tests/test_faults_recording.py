@@ -15,7 +15,7 @@ import pytest
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
-from cop_balance_controller.bag import bag_info, read_messages
+from cop_balance_tools.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_COP_DESIRED
 from cop_balance_msgs_py.qos import STATUS_QOS
 from fault_tools import report, spin_until, stop, write_report
@@ -30,7 +30,7 @@ def _report():
 
 
 def recorder(bag, log, *params, preexec_fn=None):
-    args = [sys.executable, '-m', 'cop_balance_controller.recorder_node', '--ros-args',
+    args = [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
             '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=false',
             '-p', f'topics:=[{TOPIC_COP_DESIRED}]']
     for p in params:
@@ -119,10 +119,10 @@ def test_sigkill_loses_at_most_100_ms_and_bag_recover_rebuilds(ros, tmp_path):
         r.rec.wait()
     bag = r.bag
     assert not (bag / 'metadata.yaml').exists()
-    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'info', str(bag)],
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'info', str(bag)],
                        capture_output=True, text=True)
     assert r.returncode == 1 and 'metadata.yaml' in r.stderr and 'Traceback' not in r.stderr
-    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'bag', 'recover',
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'bag', 'recover',
                         str(bag)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     got = stamps_in(bag)
@@ -132,7 +132,7 @@ def test_sigkill_loses_at_most_100_ms_and_bag_recover_rebuilds(ros, tmp_path):
     assert lost_ms <= 100.0
     assert list(bag.glob('*.mcap.unrecovered'))
     # The recovered bag replays.
-    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(bag),
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'play', str(bag),
                         '--rate', '20'], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     report('recording and bags', 'SIGKILL to the recorder', 1,
@@ -152,7 +152,7 @@ def test_full_disk_is_reported_and_the_written_part_recovers(ros, tmp_path):
     text = r.log.read_text()
     assert r.code == 1, text
     assert 'File too large' in text and 'bag recover' in text and 'Traceback' not in text
-    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'bag', 'recover',
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'bag', 'recover',
                         str(bag)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     got = stamps_in(bag)
@@ -199,7 +199,7 @@ def test_burst_of_ten_times_the_rate_loses_nothing(ros, tmp_path):
 def test_signal_to_run_leaves_a_complete_bag(tmp_path, sig):
     out = tmp_path / 'run'
     env = dict(os.environ)
-    p = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+    p = subprocess.Popen([sys.executable, '-m', 'cop_balance_tools.cli', 'run', '--out',
                           str(out), '--duration', '120'], cwd=ROOT, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 120

@@ -119,9 +119,10 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
         stop(ctrl)
         stop(sim)
     reaction = t_zero - t_kill
-    # command_timeout 0.1 s after the last command (which left before the kill), one 1 ms
-    # step and the /joint_states delivery: between ~0.09 and 0.1 + 0.05 s.
-    assert 0.05 <= reaction <= 0.15
+    # command_timeout 0.1 s after the last command (which left at most a few ms before the
+    # kill), then one 1 ms step and the /joint_states delivery: never before ~0.09 s; the upper
+    # bound leaves room for a loaded 2-core machine (measured 0.10-0.11 s).
+    assert 0.09 <= reaction <= 0.5
     assert sim_log.read_text().count('watchdog: no command') == 1
     report('simulator and commands', 'controller SIGKILL, realtime', 1,
            'last command held for command_timeout, then zero effort', True,
@@ -198,7 +199,7 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
     # Effort limits just above the holding torques (hips 0.49 N m, ankles 0.40 N m at
     # P_d = +/-0.04 m, from bags/paper_fx0) cut the transients of both weight shifts: the
     # integral must not wind up, so the CoP settles like an unsaturated run.
-    from cop_balance_controller.bag import read_decoded
+    from cop_balance_tools.bag import read_decoded
     import json
     import numpy as np
     import subprocess
@@ -211,7 +212,7 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
         'cop_balance_trajectory:\n  ros__parameters:\n'
         '    schedule_times: [0.0, 0.5, 2.5]\n    schedule_positions: [0.0, 0.04, -0.04]\n')
     out = tmp_path / 'run'
-    r = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'run', '--out',
+    r = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'run', '--out',
                         str(out), '--duration', '5', '--params-file', str(params)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr

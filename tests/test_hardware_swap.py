@@ -13,8 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from cop_balance_controller.analysis import compute_metrics, load_series
-from cop_balance_controller.bag import bag_info
+from cop_balance_tools.analysis import compute_metrics, load_series
+from cop_balance_tools.bag import bag_info
 
 ROOT = Path(__file__).resolve().parents[1]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')

@@ -7,7 +7,7 @@ import re
 import subprocess
 import sys
 
-from cop_balance_controller.launcher import ros_environment
+from cop_balance_tools.launcher import ros_environment
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 
 # A reliable reader in one process, a reliable writer in another that publishes a burst of 100

@@ -15,9 +15,9 @@ from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.controller_node import ControllerNode
 from cop_balance_controller.core import ControllerParams, CopBalanceController
-from cop_balance_controller.bag import read_messages
+from cop_balance_tools.bag import read_messages
 from cop_balance_controller.model import BipedModel
-from cop_balance_controller.recorder_node import RecorderNode
+from cop_balance_tools.recorder_node import RecorderNode
 from cop_balance_controller.trajectory_node import TrajectoryNode
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
                                  NODE_CONTROLLER, TOPIC_CLOCK, TOPIC_COMMANDS,
@@ -25,7 +25,7 @@ from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_sim.sim_node import SimNode
-from ros_tools import spin_for, spin_until
+from ros_tools import spin_until
 
 MODEL = BipedModel()
 Q0 = [(t - o) / s for t, s, o in zip(MODEL.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
@@ -92,10 +92,10 @@ def test_controller_computes_once_per_complete_sample(controller, ros):
     h.pub_des.publish(d)
     assert spin_until(ros, lambda: node.P_d == 0.01)
     h.sample(1_000_000, drop=2)  # one corner missing: no command
-    spin_for(ros, 0.3)
-    assert h.commands == []
     h.sample(2_000_000)
-    assert spin_until(ros, lambda: len(h.commands) == 1)
+    assert spin_until(ros, lambda: len(h.commands) >= 1)
+    # One command, the complete sample's (below): the incomplete one produced none.
+    assert len(h.commands) == 1 and node.assembler.dropped_incomplete == 1
     # First sample: dt = 1 / nominal_rate_hz = 1 ms, integral 0.01 * 0.001 (see test_core).
     np.testing.assert_allclose(h.commands[0], expected_command(0.01), rtol=1e-12)
     assert spin_until(ros, lambda: len(h.cops) == 1 and len(h.states) == 1)
@@ -116,9 +116,9 @@ def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):
     np.testing.assert_allclose(h.commands[0], [0.0] * 4, atol=1e-12)
     missing = ('right_ankle', 'right_hip', 'left_hip', 'left_knee')
     h.sample(2_000_000, q=Q0, names=missing)
-    spin_for(ros, 0.3)
     # The sample is never computed; after sensor_timeout (0.1 s) without a complete sample the
     # node enters safe mode and sends one zero command.
+    assert spin_until(ros, lambda: node.safe_commands >= 1)
     assert node.samples == 1 and node.rejected['joint_names'] == 1
     assert h.commands[1:] == [[0.0] * 4] and node.safe_commands == 1
 
@@ -195,8 +195,8 @@ def test_sim_lockstep_and_command_refusal(sim, ros):
         {c + '_load_cell' for c in CORNER_NAMES}
     pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))           # wrong length
     pub.publish(Float64MultiArray(data=[0.0, math.nan, 0.0, 0.0]))  # non-finite
-    spin_for(ros, 0.3)
-    assert len(samples) == 1 and sim.refused == 2
+    assert spin_until(ros, lambda: sim.refused == 2)
+    assert len(samples) == 1
     pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0]))
     assert spin_until(ros, lambda: len(samples) == 2)
     # One physics step of 1 ms per command; all five streams carry the same stamp.

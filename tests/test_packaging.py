@@ -1,5 +1,8 @@
-"""The three packages are proper ament_python packages: colcon builds them and the node
-executables land in lib/<pkg>/ where `ros2 run` looks for them."""
+"""The four packages are proper ament_python packages: colcon builds them and the node
+executables land in lib/<pkg>/ where `ros2 run` looks for them. They are layered by what a
+deployment needs (package.xml dependencies and the import graph, checked here): the contract
+(cop_balance_msgs_py) at the bottom, the controller (numpy core + its nodes) and the sim above
+it and independent of each other, the tools (bring-up, recorder, bags, reports) on top."""
 
 import os
 from pathlib import Path
@@ -14,8 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {
     'cop_balance_msgs_py': [],
     'cop_balance_sim': ['sim_node'],
-    'cop_balance_controller': ['controller_node', 'trajectory_node', 'recorder_node',
-                               'cop-balance'],
+    'cop_balance_controller': ['controller_node', 'trajectory_node'],
+    'cop_balance_tools': ['recorder_node', 'cop-balance'],
 }
 
 
@@ -43,7 +46,7 @@ def test_colcon_build_installs_executables(tmp_path):
         marker = tmp_path / 'install' / pkg / 'share' / 'ament_index' / 'resource_index' / \
             'packages' / pkg
         assert marker.is_file()
-    share = tmp_path / 'install' / 'cop_balance_controller' / 'share' / 'cop_balance_controller'
+    share = tmp_path / 'install' / 'cop_balance_tools' / 'share' / 'cop_balance_tools'
     assert (share / 'config' / 'cop_balance.yaml').is_file()
     assert (share / 'launch' / 'cop_balance.launch.py').is_file()
     urdf = list((tmp_path / 'install' / 'cop_balance_sim').rglob('cop_biped.urdf'))
@@ -52,14 +55,109 @@ def test_colcon_build_installs_executables(tmp_path):
     assert list((tmp_path / 'install' / 'cop_balance_msgs_py').rglob('fastdds.xml'))
 
 
-def test_launch_file_compiles():
-    src = (ROOT / 'cop_balance_controller' / 'launch' / 'cop_balance.launch.py').read_text()
-    compile(src, 'cop_balance.launch.py', 'exec')
+def test_launch_file_starts_the_installed_nodes():
+    # ros2 launch is not installable here, so the launch file is read instead of run: every
+    # Node it starts is an executable its package installs, under the contract's node name.
+    import ast
+    from cop_balance_msgs_py import NODE_NAMES
+    src = (ROOT / 'cop_balance_tools' / 'launch' / 'cop_balance.launch.py').read_text()
+    nodes = [{k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
+             for call in ast.walk(ast.parse(src))
+             if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node']
+    assert sorted(n['name'] for n in nodes) == sorted(NODE_NAMES)
+    for n in nodes:
+        assert n['executable'] in PACKAGES[n['package']], n
+
+
+# What each package may import besides the standard library (the import graph's arrows).
+ROS = {'rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'diagnostic_msgs',
+       'rosgraph_msgs', 'builtin_interfaces'}
+ALLOWED = {
+    'cop_balance_msgs_py': ROS,
+    'cop_balance_controller': ROS | {'numpy', 'cop_balance_msgs_py'},
+    'cop_balance_sim': ROS | {'numpy', 'pybullet', 'cop_balance_msgs_py'},
+    'cop_balance_tools': ROS | {'numpy', 'yaml', 'matplotlib', 'rosbags', 'mcap',
+                                'cop_balance_msgs_py', 'cop_balance_controller',
+                                'cop_balance_sim', 'ament_index_python', 'launch',
+                                'launch_ros'},
+}
+#: The controller's functional core and the contract's constants and codec import no ROS.
+NO_ROS = [('cop_balance_controller', m) for m in (
+    'core', 'law', 'model', 'upright', 'plants', 'sampling', 'trajectory', 'controller_params',
+    'episodes')] + [('cop_balance_msgs_py', m) for m in ('contract', 'paramspec', 'cdr')]
+
+
+def _imports(path: Path, module_level: bool = False) -> set:
+    """Top-level package names a module imports (with ``module_level``, only those imported
+    when it is imported: not the ones deferred into a function)."""
+    import ast
+    tree = ast.parse(path.read_text())
+    nodes = tree.body if module_level else list(ast.walk(tree))
+    names = {a.name.split('.')[0] for n in nodes if isinstance(n, ast.Import) for a in n.names}
+    names |= {n.module.split('.')[0] for n in nodes
+              if isinstance(n, ast.ImportFrom) and n.module and n.level == 0}
+    return names - set(sys.stdlib_module_names)
+
+
+@pytest.mark.parametrize('pkg', sorted(ALLOWED))
+def test_import_graph_follows_the_layers(pkg):
+    paths = [p for p in (ROOT / pkg).rglob('*.py') if p.name != 'setup.py']
+    assert paths
+    for path in paths:
+        extra = _imports(path) - ALLOWED[pkg] - {pkg}
+        assert not extra, f'{path.relative_to(ROOT)} imports {sorted(extra)}'
+    for package, module in NO_ROS:
+        if package == pkg:
+            ros = _imports(ROOT / package / package / f'{module}.py', module_level=True) & ROS
+            assert not ros, f'{package}.{module} imports {sorted(ros)}'
+
+
+def test_package_xml_dependencies_follow_the_layers():
+    def deps(pkg):
+        root = ET.parse(ROOT / pkg / 'package.xml').getroot()
+        return {e.text for e in root.iter('exec_depend')}
+    ctrl = deps('cop_balance_controller')
+    assert not ctrl & {'cop_balance_sim', 'cop_balance_tools', 'python3-pybullet-pip',
+                       'python3-matplotlib', 'python3-rosbags-pip', 'python3-yaml', 'launch',
+                       'launch_ros'}, ctrl
+    assert 'cop_balance_controller' not in deps('cop_balance_sim')
+    assert {'cop_balance_controller', 'cop_balance_sim'} <= deps('cop_balance_tools')
+
+
+# The controller node with every package a robot deployment does not need made unimportable
+# (yaml stays: rclpy itself needs it).
+BLOCKED = """
+import importlib.abc, sys
+BLOCK = {'pybullet', 'matplotlib', 'rosbags', 'mcap', 'mcap_ros2', 'cop_balance_sim',
+         'cop_balance_tools', 'launch', 'launch_ros'}
+class Blocker(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in BLOCK:
+            raise ImportError(f'{name} is not installed on the robot')
+sys.meta_path.insert(0, Blocker())
+from cop_balance_controller.controller_node import main
+sys.exit(main(['controller_node', '--ros-args', '-p', 'use_sim_time:=false']))
+"""
+
+
+def test_controller_node_runs_without_the_simulator_and_the_tools():
+    import signal
+    proc = subprocess.Popen([sys.executable, '-c', BLOCKED], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if 'closed-loop poles' in line:      # parameters applied, gains checked: it runs
+            break
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    text = ''.join(lines) + out
+    assert proc.returncode == 0 and 'closed-loop poles' in text and 'Traceback' not in text, text
 
 
 def test_config_defaults_match_declared_parameters():
     # The YAML defaults and the declared parameter defaults are the same numbers.
-    from cop_balance_controller.controller_node import PARAMS as CTRL
+    from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
     from cop_balance_sim.sim_node import PARAMS as SIM
     cfg = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())

@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 NODE = '/cop_balance_controller'
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def controller():
+    """A fresh controller process per test: no test sees another's parameter changes."""
     proc = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
          '--params-file', str(ROOT / 'config' / 'cop_balance.yaml')],
@@ -26,7 +27,7 @@ def controller():
 
 
 def param(*args):
-    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'param', *args],
+    return subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'param', *args],
                           capture_output=True, text=True, timeout=60)
 
 
@@ -86,7 +87,7 @@ def test_dump_load_round_trip_and_atomic_batch(controller, tmp_path):
 
 
 def test_unknown_node_is_a_clear_error():
-    result = subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', 'param', 'get',
+    result = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'param', 'get',
                              '/no_such_node', 'kp'], capture_output=True, text=True, timeout=60,
                             env={**__import__('os').environ})
     assert result.returncode == 1

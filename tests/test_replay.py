@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from cop_balance_controller.bag import bag_info, read_messages
+from cop_balance_tools.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_TYPES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,7 +21,7 @@ CONTRACT = sorted(TOPIC_TYPES)
 
 
 def cli(*args, timeout=300):
-    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', *args],
+    return subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', *args],
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -61,7 +61,7 @@ def test_play_while_recording_gives_same_messages(tmp_path):
     # same payload bytes in the same order.
     bag2 = tmp_path / 'rerecorded'
     rec = subprocess.Popen(
-        [sys.executable, '-m', 'cop_balance_controller.recorder_node', '--ros-args',
+        [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
          '-p', f'bag_path:={bag2}', '-p', 'use_sim_time:=true'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -164,7 +164,7 @@ def test_controller_runs_unchanged_against_play_as_driver():
         while node.count_publishers(TOPIC_COMMANDS) < 1 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         player = subprocess.Popen(
-            [sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(BAGS / 'paper_fx0'),
+            [sys.executable, '-m', 'cop_balance_tools.cli', 'play', str(BAGS / 'paper_fx0'),
              '--start', '8', '--topics', *SENSOR_TOPICS, TOPIC_COP_DESIRED,
              '--wait-subscribers', '1'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True)
@@ -199,7 +199,7 @@ def test_sqlite3_bag_info_and_play(tmp_path):
     # A rosbag2 sqlite3 bag (the other storage of ros2 bag record), written with rosbags from
     # the first second of the sample bag: info reads it, play publishes every message of it.
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from cop_balance_controller.bag import typestore
+    from cop_balance_tools.bag import typestore
     src = list(read_messages(BAGS / 'paper_fx0', ['/cop/measured', '/joint_states']))
     src = [m for m in src if m[2] < 1_000_000_000]
     bag = tmp_path / 'sqlite_bag'
@@ -228,7 +228,7 @@ def test_play_clock_and_ctrl_c():
     node.create_subscription(Clock, '/clock',
                              lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
     player = subprocess.Popen(
-        [sys.executable, '-m', 'cop_balance_controller.cli', 'play', str(BAGS / 'paper_fx0'),
+        [sys.executable, '-m', 'cop_balance_tools.cli', 'play', str(BAGS / 'paper_fx0'),
          '--clock', '--start', '9', '--topics', '/cop/desired', '--loop',
          '--wait-subscribers', '0'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -270,3 +270,32 @@ def test_play_delivers_every_message_to_a_subscriber_that_was_up_before(tmp_path
         expected[topic] += 1
     assert expected['/joint_states'] == 10001
     assert counts == expected
+
+
+def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
+    # The first 2 s of the sample bag with one recorded command lost (the 500th): the check
+    # pairs each command with the state (stamp) published after it, so only that sample goes
+    # uncompared and every other command still matches to 1e-9 N m (paired by position, all
+    # 1500 after it would be compared with their neighbour's command).
+    from cop_balance_tools.bag import BagWriter
+    src = BAGS / 'paper_fx0'
+    out = tmp_path / 'lost_command'
+    writer = BagWriter(out)
+    n_cmd = 0
+    for topic, msgtype, t, data in read_messages(src):
+        if t > 2_000_000_000:
+            break
+        if topic == '/effort_controller/commands':
+            n_cmd += 1
+            if n_cmd == 500:
+                continue
+        writer.add_topic(topic, msgtype)
+        writer.write(topic, t, data)
+    writer.close()
+    r = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check', str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = re.search(r'replayed (\d+) samples into a fresh controller \((\d+) with a recorded '
+                  r'command\)', r.stdout)
+    assert m and int(m.group(2)) == int(m.group(1)) - 1, r.stdout
+    assert 'OK' in r.stdout

@@ -201,8 +201,8 @@ def test_equilibrium_torque_matches_model():
     for k in range(2500):
         r = ctrl.step(0.001, obs.q, obs.q_dot, obs.F, 0.04)
         if k >= 2000:
-            tau.append(r.tau_phi)
-            phi.append(r.phi)
+            tau.append(r.generalized_force)
+            phi.append(r.coordinate)
         obs = b.step(r.tau)
     b.close()
     from cop_balance_controller.model import generalized_gravity

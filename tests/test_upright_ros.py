@@ -16,7 +16,7 @@ M, g = 4.5, 9.81
 
 
 def cli(*args, timeout=600):
-    return subprocess.run([sys.executable, '-m', 'cop_balance_controller.cli', *args],
+    return subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', *args],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 

@@ -33,14 +33,12 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
-                                 MODELS, model_streams, NODE_CONTROLLER,
-                                 TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
-                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES,
-                                 WORLD_FRAME)
+from cop_balance_msgs_py import (NODE_CONTROLLER, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
+                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS,
+                                 TOPIC_JOINT_STATES, WORLD_FRAME)
 from cop_balance_msgs_py.cdr import (CdrError, decode_wrench_force_z, JointStateDecoder,
                                      Float64ArrayEncoder, JointStateEncoder, PointStampedEncoder)
-from cop_balance_msgs_py.params import ParameterTable, ParamSpec
+from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns
 from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -50,182 +48,27 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cop_balance_controller.core import (ANKLE_MODES, CopBalanceController, ControllerParams,
-                                         INVALID_INPUT, LOW_LOAD, OK)
-from cop_balance_controller.model import (BipedModel, closed_loop_poles,
-                                          controllability_determinant, linearize)
+from cop_balance_controller.controller_params import PARAMS
+from cop_balance_controller.episodes import Episodes
+from cop_balance_controller.law import INVALID_INPUT, LOW_LOAD, OK
+from cop_balance_controller.plants import format_pole, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
-from cop_balance_controller import upright
-
-PARAMS = (
-    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: law (26) on the frontal biped; '
-              'upright: law (4)/(17) on the sagittal body-on-foot model of section 2',
-              choices=MODELS, read_only=True),
-    ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
-    ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
-    ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),
-    ParamSpec('phi_desired', 0.0, 'phi_d of eq. (26)', 'rad', (-0.5, 0.5)),
-    ParamSpec('ankle_mode', 'distribute',
-              'distribute: minimum-norm joint torques with ankle limits (eq. 35); free: hips only',
-              choices=ANKLE_MODES),
-    ParamSpec('ankle_margin', 0.8, 'fraction of the foot half width the foot CoP may use', '',
-              (0.0, 1.0)),
-    ParamSpec('hip_effort_limit', 20.0, 'hip effort limit', 'N m', (0.0, 200.0)),
-    ParamSpec('ankle_effort_limit', 5.0, 'ankle effort limit', 'N m', (0.0, 200.0)),
-    ParamSpec('integral_limit', 0.05, 'cap of the integral (double_support: of the CoP error '
-              '[m s]; upright: of F_H - F_T [N s])', '', (0.0, 1000.0)),
-    ParamSpec('min_total_force', 5.0, 'below this total vertical force the CoP is undefined',
-              'N', (0.0, 1000.0)),
-    ParamSpec('cop_margin', 0.005, 'desired CoP kept this far inside the support polygon', 'm',
-              (0.0, 0.1)),
-    ParamSpec('x_f', 0.0969929, 'ankle distance from the midpoint of the ankles', 'm',
-              (0.0, 1.0), read_only=True),
-    ParamSpec('l_f', 0.03, 'ankle to the side edge of the foot', 'm', (0.0, 0.5),
-              read_only=True),
-    ParamSpec('L', 0.34, 'leg length', 'm', (0.01, 2.0), read_only=True),
-    ParamSpec('l_B', 0.08, 'half the distance between the hip joints', 'm', (0.01, 1.0),
-              read_only=True),
-    ParamSpec('allow_unstable_gains', False,
-              'accept gains whose linearized closed loop is unstable (experiments only)'),
-    ParamSpec('nominal_rate_hz', 1000.0, 'expected sample rate (dt of the first sample)', 'Hz',
-              (1.0, 100000.0), read_only=True),
-    ParamSpec('max_corner_force', 1000.0, 'a corner force beyond this is a sensor fault', 'N',
-              (1.0, 1.0e6)),
-    ParamSpec('max_joint_speed', 100.0, 'a joint speed beyond this is a sensor fault', 'rad/s',
-              (0.1, 1.0e4)),
-    ParamSpec('max_joint_angle', 6.2832, 'a |joint angle| beyond this is a sensor fault', 'rad',
-              (0.1, 100.0)),
-    ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
-              (0.005, 60.0)),
-    ParamSpec('stamp_tolerance', 0.3, 'a load-cell message belongs to the sample whose '
-              'joint-state stamp is this close, as a fraction of the nominal period (< 0.5: '
-              'neighbouring samples never share a window)', '', (0.0, 0.49), read_only=True),
-    ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
-              '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
-    ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
-              's', (0.05, 60.0), read_only=True),
-    ParamSpec('theta_desired', 0.0, 'upright: theta_d of eq. (4)', 'rad', (-0.5, 0.5)),
-    ParamSpec('body_mass', 4.5, 'upright: body mass M (stability check)', 'kg', (0.01, 1000.0),
-              read_only=True),
-    ParamSpec('body_com_height', 0.30, 'upright: ankle to body CoG L', 'm', (0.01, 10.0),
-              read_only=True),
-    ParamSpec('body_inertia', 0.465, 'upright: body inertia I about the ankle', 'kg m^2',
-              (1e-4, 1000.0), read_only=True),
-    ParamSpec('foot_half_length', 0.06, 'upright: ankle to heel / toe l', 'm', (0.001, 1.0),
-              read_only=True),
-    ParamSpec('episode_hold', 0.5, 'a condition counts as ended after this long without it '
-              '(one log line per episode, not per sample)', 's', (0.0, 60.0)),
-)
-CORE_FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin', 'hip_effort_limit',
-               'ankle_effort_limit', 'integral_limit', 'min_total_force', 'cop_margin', 'x_f',
-               'l_f', 'L', 'l_B', 'max_corner_force', 'max_joint_speed', 'max_joint_angle')
-
-
-def core_params(values):
-    """The frozen core dataclass from a parameter dict (raises ValueError with the reason)."""
-    if values['model'] == MODEL_UPRIGHT:
-        return upright.UprightParams(
-            kp=values['kp'], kd=values['kd'], kf=values['kf'],
-            theta_desired=values['theta_desired'], effort_limit=values['ankle_effort_limit'],
-            integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
-            cop_margin=values['cop_margin'], l=values['foot_half_length'],
-            max_force=values['max_corner_force'], max_speed=values['max_joint_speed'],
-            max_angle=values['max_joint_angle'])
-    return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET,
-                            **{k: values[k] for k in CORE_FIELDS})
-
-
-def make_core(params):
-    if isinstance(params, upright.UprightParams):
-        return upright.UprightController(params)
-    return CopBalanceController(params)
-
-
-def stability_report(values, phi: float):
-    """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway phi and the
-    controllability determinant (eq. 45), for the geometry in ``values``; for the upright model
-    the roots of its characteristic polynomial (theorem of section 2, A = M g) and conditions
-    (5)-(7)."""
-    fmt = lambda z: f'{z.real:.3f}{z.imag:+.3f}j'  # noqa: E731
-    if values['model'] == MODEL_UPRIGHT:
-        r = upright.stability_report(values['body_mass'] * 9.81, values['body_com_height'],
-                                     values['body_inertia'], values['foot_half_length'],
-                                     values['kp'], values['kd'], values['kf'])
-        held = ', '.join(f'({k}) {"holds" if v else "violated"}'
-                         for k, v in r['conditions'].items())
-        return {'poles': ', '.join(fmt(z) for z in r['poles']), 'worst': fmt(r['worst']),
-                'max_real': r['max_real'], 'extra': f'theorem conditions {held}'}
-    L, l_B = values['L'], values['l_B']
-    model = BipedModel(L=L, l_B=l_B, l_f=values['l_f'],
-                       theta_A0=math.asin(min(max((values['x_f'] - l_B) / L, -1.0), 1.0)))
-    lin = linearize(model, phi)
-    poles = closed_loop_poles(lin, values['kp'], values['kd'], values['kf'])
-    worst = max(poles, key=lambda z: z.real)
-    det = controllability_determinant(lin)
-    return {'poles': ', '.join(fmt(z) for z in poles), 'worst': fmt(worst),
-            'max_real': float(worst.real), 'det': det,
-            'extra': f'controllability determinant (eq. 45) {det:.4g}'}
-
-
-LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR'}
-
-
-class Episodes:
-    """Conditions that start and end: logged once at each edge, reported with a level.
-
-    A condition starts at once and ends only after ``hold`` s (node time) without it, so a
-    condition that flickers from sample to sample is one episode, one log line.
-    """
-
-    def __init__(self, logger) -> None:
-        self.logger = logger
-        self.active = {}        # key -> (level, text)
-        self.last_seen = {}     # key -> time [s]
-        self.count = {}         # key -> number of episodes
-        self.changed = False
-
-    def update(self, key: str, present: bool, now: float, hold: float, level: int = 1,
-               text: str = '') -> None:
-        if present:
-            self.last_seen[key] = now
-            if key not in self.active:
-                self.active[key] = (level, text)
-                self.count[key] = self.count.get(key, 0) + 1
-                # Two call sites: rclpy refuses one call site logging at two severities.
-                if level >= 2:
-                    self.logger.error(text)
-                else:
-                    self.logger.warning(text)
-                self.changed = True
-        elif key in self.active and now - self.last_seen.get(key, now) >= hold:
-            del self.active[key]
-            self.logger.info(f'recovered: {key}')
-            self.changed = True
-
-    def end(self, key: str) -> None:
-        """End a condition at once (its cause is known to be gone)."""
-        if key in self.active:
-            del self.active[key]
-            self.logger.info(f'recovered: {key}')
-            self.changed = True
-
-    def level(self) -> int:
-        return max((lv for lv, _ in self.active.values()), default=0)
 
 
 class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_CONTROLLER)
-        self.controller = None
-        self._phi_now = 0.0
-        self._allow_unstable = False
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
-        self.model = v['model']
-        self.streams = model_streams(self.model)
+        self.plant = PLANTS[v['model']]
+        self.model = self.plant.name
+        self.streams = self.plant.streams
         n_joints = len(self.streams.joints)
-        self.controller = make_core(self._params)
+        self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
+        self._params = self._allow_unstable = None
+        self._apply(v)                  # raises ValueError with the reason on a bad set
+        self.controller = self.plant.make_law(self._params)
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
         self.assembler = SampleAssembler(
             1 + len(self.streams.corners),
@@ -277,23 +120,28 @@ class ControllerNode(Node):
         self.create_timer(0.02, self._watchdog, clock=self._steady)
 
     def _apply(self, values) -> None:
-        params = core_params(values)
-        old = getattr(self, '_params', None)
+        """A new parameter set (start-up or a change): the law's parameters, gains checked on
+        the plant's linearized closed loop at the present operating point. Raises ValueError
+        with the reason, which refuses the change."""
+        params = self.plant.law_params(values)
+        old = self._params
         gains = (params.kp, params.kd, params.kf)
         if old is None or gains != (old.kp, old.kd, old.kf) or \
                 values['allow_unstable_gains'] != self._allow_unstable:
-            report = stability_report(values, self._phi_now)
-            if report['max_real'] >= 0.0 and not values['allow_unstable_gains']:
+            at = self._operating_point
+            report = self.plant.stability(values, at)
+            where = f'{self.plant.coordinate}={at:.4f} rad'
+            if report.max_real >= 0.0 and not values['allow_unstable_gains']:
                 raise ValueError(
                     f'gains kp={params.kp} kd={params.kd} kf={params.kf} make the linearized '
-                    f'loop unstable at phi={self._phi_now:.4f} rad: pole {report["worst"]} '
+                    f'loop unstable at {where}: pole {format_pole(report.worst)} '
                     f'(set allow_unstable_gains to override)')
             self.get_logger().info(
                 f'gains kp={params.kp} kd={params.kd} kf={params.kf}: closed-loop poles '
-                f'{report["poles"]} at phi={self._phi_now:.4f} rad; {report["extra"]}')
+                f'{report.text()} at {where}; {report.note}')
         self._allow_unstable = values['allow_unstable_gains']
         self._params = params
-        if self.controller is not None:
+        if old is not None:
             self.controller.set_params(params)
 
     # -- episodes and diagnostics --------------------------------------------------------------
@@ -371,7 +219,7 @@ class ControllerNode(Node):
                   'time_base_changes': a.time_base_changes,
                   'dropped_incomplete': a.dropped_incomplete,
                   'skipped_stale_samples': a.skipped_stale,
-                  'integral_m_s': f'{self.controller.integral:.6g}',
+                  'integral': f'{self.controller.integral:.6g} {self.plant.integral_unit}',
                   **{f'rejected_{k}': n for k, n in self.rejected.items()},
                   **{f'episodes_{k}': n for k, n in sorted(ep.count.items())}}
         st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]
@@ -517,11 +365,11 @@ class ControllerNode(Node):
         sec, nsec = divmod(stamp, 1_000_000_000)
         if math.isfinite(r.P_cop):
             self.pub_cop.publish(self._encode_cop(sec, nsec, r.P_cop))
-        phi = r.phi if math.isfinite(r.phi) else 0.0
-        phi_dot = r.phi_dot if math.isfinite(r.phi_dot) else 0.0
+        x = r.coordinate if math.isfinite(r.coordinate) else 0.0
+        x_dot = r.coordinate_rate if math.isfinite(r.coordinate_rate) else 0.0
         self.pub_state.publish(self._encode_state(
-            sec, nsec, (phi, r.integral, r.P_d), (phi_dot, 0.0, 0.0),
-            (r.tau_phi, self._params.kf * r.integral, 0.0)))
+            sec, nsec, (x, r.integral, r.P_d), (x_dot, 0.0, 0.0),
+            (r.generalized_force, self._params.kf * r.integral, 0.0)))
         self.samples += 1
         self._after_step(r, P_d, stamp)
 
@@ -534,8 +382,8 @@ class ControllerNode(Node):
         # safe mode on its first sample.)
         self._sample_ros, self._sample_wall = (now_ns if now_ns > 0 else stamp), time.monotonic()
         now = now_ns * 1e-9
-        if r.phi == r.phi:  # not NaN
-            self._phi_now = r.phi
+        if math.isfinite(r.coordinate):
+            self._operating_point = r.coordinate
         if self._safe:
             self._safe = False
             self.episodes.end('sensor_timeout')

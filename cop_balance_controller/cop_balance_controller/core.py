@@ -13,16 +13,18 @@ Angles in rad, lengths in m, forces in N, torques in N m, time in s.
 
 from dataclasses import dataclass
 import math
-from typing import NamedTuple, Sequence, Tuple
+from typing import Sequence, Tuple
 
 import numpy as np
 
-ANKLE_MODES = ('distribute', 'free')
+from cop_balance_controller.law import (check_numbers, clamp, IntegralLaw, INVALID_INPUT,
+                                        LOW_LOAD, OK, StepResult)
 
-# Status codes of a step (also used by the node for its log and diagnostics).
-OK = 'ok'
-LOW_LOAD = 'low_load'            # F_all below min_total_force: CoP undefined, no integration
-INVALID_INPUT = 'invalid_input'  # a non-finite or out-of-range input: safe command only
+__all__ = ['ANKLE_MODES', 'ControllerParams', 'CopBalanceController', 'cop_from_corners',
+           'distribute', 'distribute_pinv', 'INVALID_INPUT', 'jacobian', 'LOW_LOAD', 'OK',
+           'StepResult', 'sway']
+
+ANKLE_MODES = ('distribute', 'free')
 
 
 @dataclass(frozen=True)
@@ -55,15 +57,11 @@ class ControllerParams:
     l_B: float = 0.08                 # half hip distance [m]
 
     def __post_init__(self) -> None:
-        problems = []
-        for name in ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
-                     'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
-                     'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle'):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                problems.append(f'{name} must be a finite number, got {value!r}')
-            elif name != 'phi_desired' and value < 0.0:
-                problems.append(f'{name} must be >= 0, got {value!r}')
+        problems = check_numbers(
+            self, ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
+                   'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
+                   'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle'),
+            signed=('phi_desired',))
         if self.ankle_mode not in ANKLE_MODES:
             problems.append(f'ankle_mode must be one of {ANKLE_MODES}, got {self.ankle_mode!r}')
         if not 0.0 <= self.ankle_margin <= 1.0:
@@ -164,26 +162,7 @@ def distribute_pinv(tau_phi: float, J: Sequence[float], ankle_mode: str, ankle_l
     return tau + N @ p, True
 
 
-class StepResult(NamedTuple):
-    """Outputs of one control step."""
-
-    tau: Tuple[float, float, float, float]  # joint efforts in /joint_states convention [N m]
-    P_cop: float        # measured CoP, eq. (18) [m] (nan when undefined)
-    P_d: float          # desired CoP after clamping to the support polygon [m]
-    F_all: float        # total vertical force, eq. (19) [N]
-    phi: float          # sway, eq. (25) [rad]
-    phi_dot: float      # [rad/s]
-    tau_phi: float      # generalized force actually produced, eq. (34) [N m]
-    integral: float     # int (P_d - P_CoP) dt [m s]
-    status: str         # OK, LOW_LOAD or INVALID_INPUT
-    saturated: bool     # an effort or ankle limit was active
-    clipped: bool = False  # an effort limit cut the torques (the integral was held)
-
-
-_new_tuple = tuple.__new__
-
-
-class CopBalanceController:
+class CopBalanceController(IntegralLaw):
     """Stateful controller: holds the CoP-error integral of eq. (26).
 
     ``step`` never returns a non-finite torque: invalid input (non-finite, negative or
@@ -193,21 +172,20 @@ class CopBalanceController:
     not jump when the load returns.
     """
 
-    def __init__(self, params: ControllerParams) -> None:
-        self.integral = 0.0
-        self.set_params(params)
-
-    def reset(self, integral: float = 0.0) -> None:
-        """Reset the integral state [m s]."""
-        self.integral = float(integral)
+    def _configure(self, params: ControllerParams) -> None:
+        self._cop_limit = params.cop_limit()
 
     def cop(self, F: Sequence[float]) -> float:
         """P_CoP of eq. (18) for F = (F_RO, F_RI, F_LI, F_LO), or 0 below min_total_force."""
         p = self.params
-        F_all = F[0] + F[1] + F[2] + F[3]
-        if not F_all > p.min_total_force:
-            return 0.0
-        return ((F[3] - F[0]) * (p.x_f + p.l_f) + (F[2] - F[1]) * (p.x_f - p.l_f)) / F_all
+        P_cop, F_all = cop_from_corners(*F, p.x_f, p.l_f)
+        return P_cop if F_all > p.min_total_force else 0.0
+
+    def theta(self, q: Sequence[float]) -> Tuple[float, float, float, float]:
+        """The paper's joint angles from the /joint_states positions [rad]."""
+        s, o = self.params.joint_sign, self.params.joint_offset
+        return (s[0] * q[0] + o[0], s[1] * q[1] + o[1], s[2] * q[2] + o[2],
+                s[3] * q[3] + o[3])
 
     def restart_from(self, q: Sequence[float], q_dot: Sequence[float],
                      tau_measured: Sequence[float]) -> float:
@@ -219,39 +197,30 @@ class CopBalanceController:
         or K_f = 0 leaves the integral at 0. Returns the new integral [m s].
         """
         p = self.params
-        s, o = p.joint_sign, p.joint_offset
+        s = p.joint_sign
         try:
-            theta = [s[i] * q[i] + o[i] for i in range(4)]
-            phi = 0.5 * (theta[0] - theta[3])
-            phi_dot = 0.5 * (s[0] * q_dot[0] - s[3] * q_dot[3])
+            theta = self.theta(q)
+            phi, phi_dot = sway(theta, [s[i] * q_dot[i] for i in range(4)])
             J = jacobian(theta, p.L, p.l_B)
             tau_phi = sum(J[i] * s[i] * tau_measured[i] for i in range(4))
             value = (tau_phi + p.kd * phi_dot - p.kp * (p.phi_desired - phi)) / p.kf
         except (TypeError, ValueError, IndexError, ZeroDivisionError):
             value = math.nan
-        if not math.isfinite(value):
-            value = 0.0
-        lim = p.integral_limit
-        self.integral = lim if value > lim else (-lim if value < -lim else value)
-        return self.integral
+        return self._start_integral(value)
 
-    def set_params(self, params: ControllerParams) -> None:
-        """Swap parameters between steps, bumplessly: when K_f changes the integral is rescaled
-        so that its torque K_f * integral (which holds G(phi) at rest) stays the same."""
-        old = getattr(self, 'params', None)
-        if old is not None and params.kf != old.kf and params.kf > 0.0:
-            scaled = self.integral * old.kf / params.kf
-            lim = params.integral_limit
-            self.integral = lim if scaled > lim else (-lim if scaled < -lim else scaled)
-        self.params = params
-        self._cop_limit = params.cop_limit()
-        self._effort_limits = (params.ankle_effort_limit, params.hip_effort_limit)
-        # The constants of step() in one tuple: one unpack instead of ~20 attribute reads.
-        p = params
-        self._k = (p.max_corner_force, p.max_joint_speed, p.max_joint_angle, *p.joint_sign,
-                   *p.joint_offset, p.L, p.l_B, p.min_total_force, p.x_f + p.l_f,
-                   p.x_f - p.l_f, p.integral_limit, p.kp, p.kd, p.kf, p.phi_desired,
-                   p.ankle_margin * p.l_f, p.ankle_mode)
+    def _valid(self, dt, q, q_dot, F, P_d) -> bool:
+        """All inputs finite and plausible (a sensor fault otherwise)."""
+        p = self.params
+        try:
+            values = (dt, P_d, *q, *q_dot, *F)
+            if len(q) != 4 or len(q_dot) != 4 or len(F) != 4:
+                return False
+            return (all(math.isfinite(v) for v in values) and dt > 0.0
+                    and all(0.0 <= f <= p.max_corner_force for f in F)
+                    and all(abs(w) <= p.max_joint_speed for w in q_dot)
+                    and all(abs(a) <= p.max_joint_angle for a in q))
+        except TypeError:  # not numbers
+            return False
 
     def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
              F: Sequence[float], P_d: float) -> StepResult:
@@ -261,71 +230,48 @@ class CopBalanceController:
         order right_ankle, right_hip, left_hip, left_ankle; F: vertical forces [N] at the corners
         RO, RI, LI, LO; P_d: desired CoP [m].
         """
-        (f, v, a, s0, s1, s2, s3, o0, o1, o2, o3, L, l_B, F_min, x_out, x_in, i_lim, kp, kd, kf,
-         phi_d, m, ankle_mode) = self._k
-        try:
-            q0, q1, q2, q3 = q
-            w0, w1, w2, w3 = q_dot
-            F_RO, F_RI, F_LI, F_LO = F
-            # One sum is non-finite iff any term is NaN/inf (or so huge that it overflows,
-            # which is a bad input too): a cheaper test than 14 isfinite calls.
-            total = dt + P_d + q0 + q1 + q2 + q3 + w0 + w1 + w2 + w3 + F_RO + F_RI + F_LI + F_LO
-            valid = math.isfinite(total) and dt > 0.0 \
-                and 0.0 <= F_RO <= f and 0.0 <= F_RI <= f and 0.0 <= F_LI <= f \
-                and 0.0 <= F_LO <= f and -v <= w0 <= v and -v <= w1 <= v and -v <= w2 <= v \
-                and -v <= w3 <= v and -a <= q0 <= a and -a <= q1 <= a and -a <= q2 <= a \
-                and -a <= q3 <= a
-        except (TypeError, ValueError):  # wrong lengths or not numbers
-            valid = False
-        if not valid:
+        p = self.params
+        if not self._valid(dt, q, q_dot, F, P_d):
             return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
                               0.0, self.integral, INVALID_INPUT, False)
-        theta = (s0 * q0 + o0, s1 * q1 + o1, s2 * q2 + o2, s3 * q3 + o3)
-        phi = 0.5 * (theta[0] - theta[3])              # eq. (25)
-        phi_dot = 0.5 * (s0 * w0 - s3 * w3)
-        limit = self._cop_limit
-        P_d = limit if P_d > limit else (-limit if P_d < -limit else P_d)
-        F_all = F_RO + F_RI + F_LI + F_LO             # eq. (19)
-        J = jacobian(theta, L, l_B)
-        if F_all < F_min:
+        s = p.joint_sign
+        theta = self.theta(q)
+        phi, phi_dot = sway(theta, [s[i] * q_dot[i] for i in range(4)])          # eq. (25)
+        P_d = clamp(P_d, self._cop_limit)
+        J = jacobian(theta, p.L, p.l_B)
+        P_cop, F_all = cop_from_corners(*F, p.x_f, p.l_f)                        # eq. (18)
+        if F_all < p.min_total_force:
             # CoP undefined (robot lifted): damping only, the integral frozen.
-            tau_phi = -kd * phi_dot
-            tau_t, _ = self._clip(distribute(tau_phi, J, 'free', 0.0, 0.0)[0])
-            return self._finish(tau_t, math.nan, P_d, F_all, phi, phi_dot, LOW_LOAD, False, J)
-        P_cop = ((F_LO - F_RO) * x_out + (F_LI - F_RI) * x_in) / F_all   # eq. (18)
+            tau, _ = distribute(-p.kd * phi_dot, J, 'free', 0.0, 0.0)
+            tau, _ = self._clip(tau)
+            return self._result(tau, math.nan, P_d, F_all, phi, phi_dot, LOW_LOAD, False, J)
         error = P_d - P_cop
-        candidate = self.integral + error * dt
-        candidate = i_lim if candidate > i_lim else (-i_lim if candidate < -i_lim else candidate)
-        tau_phi = -kd * phi_dot + kp * (phi_d - phi) + kf * candidate  # eq. (26)
-        tau_t, limited = distribute(tau_phi, J, ankle_mode, m * (F_RO + F_RI), m * (F_LI + F_LO))
-        tau_t, clipped = self._clip(tau_t)
-        saturated = limited or clipped
-        if clipped and (error * kf) * tau_phi > 0.0:
+        candidate = clamp(self.integral + error * dt, p.integral_limit)
+        tau_phi = -p.kd * phi_dot + p.kp * (p.phi_desired - phi) + p.kf * candidate  # eq. (26)
+        margin = p.ankle_margin * p.l_f
+        tau, limited = distribute(tau_phi, J, p.ankle_mode, margin * (F[0] + F[1]),
+                                  margin * (F[2] + F[3]))
+        tau, clipped = self._clip(tau)
+        if clipped and (error * p.kf) * tau_phi > 0.0:
             # Conditional integration (anti-windup): keep the integral while the efforts saturate
             # and the error would drive them further.
             candidate = self.integral
         self.integral = candidate
-        return self._finish(tau_t, P_cop, P_d, F_all, phi, phi_dot, OK, saturated, J, clipped)
+        return self._result(tau, P_cop, P_d, F_all, phi, phi_dot, OK, limited or clipped, J,
+                            clipped)
 
-    def _clip(self, tau_t):
-        """Efforts clipped to the limits, and whether any was cut (conditional expressions:
-        a third of the time of min/max calls, the step's largest share)."""
-        a, h = self._effort_limits
-        t0, t1, t2, t3 = tau_t
-        clipped = not (-a <= t0 <= a and -h <= t1 <= h and -h <= t2 <= h and -a <= t3 <= a)
-        if clipped:
-            t0 = a if t0 > a else (-a if t0 < -a else t0)
-            t1 = h if t1 > h else (-h if t1 < -h else t1)
-            t2 = h if t2 > h else (-h if t2 < -h else t2)
-            t3 = a if t3 > a else (-a if t3 < -a else t3)
-        return (t0, t1, t2, t3), clipped
+    def _clip(self, tau: Sequence[float]) -> Tuple[Tuple[float, ...], bool]:
+        """Efforts clipped to the ankle and hip limits, and whether any was cut."""
+        p = self.params
+        limits = (p.ankle_effort_limit, p.hip_effort_limit, p.hip_effort_limit,
+                  p.ankle_effort_limit)
+        clipped = tuple(clamp(t, m) for t, m in zip(tau, limits))
+        return clipped, clipped != tuple(tau)
 
-    def _finish(self, tau_t, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J,
-                clipped=False):
-        s0, s1, s2, s3 = self.params.joint_sign
-        t0, t1, t2, t3 = tau_t
-        tau_phi = J[0] * t0 + J[1] * t1 + J[2] * t2 + J[3] * t3    # eq. (34)
-        # tuple.__new__ builds the NamedTuple without its Python-level __new__ (0.15 us of ~5).
-        return _new_tuple(StepResult, ((s0 * t0, s1 * t1, s2 * t2, s3 * t3), P_cop, P_d, F_all,
-                                       phi, phi_dot, tau_phi, self.integral, status, saturated,
-                                       clipped))
+    def _result(self, tau, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J,
+                clipped=False) -> StepResult:
+        """The step's outputs; tau_phi is what the clipped torques produce (eq. 34)."""
+        s = self.params.joint_sign
+        tau_phi = J[0] * tau[0] + J[1] * tau[1] + J[2] * tau[2] + J[3] * tau[3]
+        return StepResult(tuple(s[i] * tau[i] for i in range(4)), P_cop, P_d, F_all, phi,
+                          phi_dot, tau_phi, self.integral, status, saturated, clipped)

@@ -41,6 +41,7 @@ class TrajectoryNode(Node):
         super().__init__(NODE_TRAJECTORY, **node_kwargs)
         self.schedule = None
         self.table = ParameterTable(self, PARAMS, self._apply)
+        self._apply(self.table.values)
         self.pub = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
         self._msg = PointStamped()
         self._msg.header.frame_id = WORLD_FRAME

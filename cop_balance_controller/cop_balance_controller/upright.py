@@ -20,7 +20,8 @@ from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
-from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK, StepResult
+from cop_balance_controller.law import (check_numbers, clamp, IntegralLaw, INVALID_INPUT,
+                                        LOW_LOAD, OK, StepResult)
 from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
 
 
@@ -42,15 +43,10 @@ class UprightParams:
     max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]
 
     def __post_init__(self) -> None:
-        problems = []
-        for name in ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
-                     'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed',
-                     'max_angle'):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                problems.append(f'{name} must be a finite number, got {value!r}')
-            elif name != 'theta_desired' and value < 0.0:
-                problems.append(f'{name} must be >= 0, got {value!r}')
+        problems = check_numbers(
+            self, ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
+                   'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed', 'max_angle'),
+            signed=('theta_desired',))
         if not problems and self.l <= 0.0:
             problems.append('l must be > 0')
         if problems:
@@ -101,32 +97,15 @@ def stability_report(A: float, L: float, I: float, l: float, kp: float, kd: floa
             'conditions': upright_conditions(A, L, I, l, kp, kd, kf)}
 
 
-class UprightController:
+class UprightController(IntegralLaw):
     """Stateful controller for eq. (4)/(17): holds tau_f = int (F_H - F_T - D_d) dt (eq. 8).
 
     step(dt, q, q_dot, F, P_d) with q = (theta,), q_dot = (theta_dot,), F = (F_H, F_T), like
     the double-support core; invalid input gives zero torque, low load damping only.
     """
 
-    def __init__(self, params: UprightParams) -> None:
-        self.integral = 0.0
-        self.set_params(params)
-
-    def reset(self, integral: float = 0.0) -> None:
-        self.integral = float(integral)
-
-    def set_params(self, params: UprightParams) -> None:
-        """Between steps; a change of K_f rescales tau_f so that K_f tau_f stays (bumpless)."""
-        old = getattr(self, 'params', None)
-        if old is not None and params.kf != old.kf and params.kf > 0.0:
-            self.integral = self._cap(self.integral * old.kf / params.kf, params)
-        self.params = params
+    def _configure(self, params: UprightParams) -> None:
         self._cop_limit = max(params.l - params.cop_margin, 0.0)
-
-    @staticmethod
-    def _cap(value: float, p: UprightParams) -> float:
-        lim = p.integral_limit
-        return lim if value > lim else (-lim if value < -lim else value)
 
     def cop(self, F: Sequence[float]) -> float:
         """P_CoP of eq. (14) for F = (F_H, F_T), or 0 below min_total_force."""
@@ -143,8 +122,7 @@ class UprightController:
             value = (tau_measured[0] + p.kd * q_dot[0] - p.kp * (p.theta_desired - q[0])) / p.kf
         except (TypeError, ValueError, IndexError, ZeroDivisionError):
             value = math.nan
-        self.integral = self._cap(value if math.isfinite(value) else 0.0, p)
-        return self.integral
+        return self._start_integral(value)
 
     def step(self, dt: float, q: Sequence[float], q_dot: Sequence[float],
              F: Sequence[float], P_d: float) -> StepResult:
@@ -160,8 +138,7 @@ class UprightController:
         if not valid:
             return StepResult((0.0,), math.nan, P_d, math.nan, math.nan, math.nan, 0.0,
                               self.integral, INVALID_INPUT, False)
-        lim = self._cop_limit
-        P_d = lim if P_d > lim else (-lim if P_d < -lim else P_d)
+        P_d = clamp(P_d, self._cop_limit)
         F_all = F_H + F_T
         if F_all < p.min_total_force:
             tau, clipped = self._clip(-p.kd * theta_dot)
@@ -169,7 +146,7 @@ class UprightController:
                               self.integral, LOW_LOAD, clipped, clipped)
         P_cop = p.l * (F_T - F_H) / F_all                       # eq. (14)
         error = (F_H - F_T) + P_d * F_all / p.l                 # (F_H - F_T) - (F_H - F_T)_d
-        candidate = self._cap(self.integral + error * dt, p)
+        candidate = clamp(self.integral + error * dt, p.integral_limit)
         tau = -p.kd * theta_dot + p.kp * (p.theta_desired - theta) + p.kf * candidate  # eq. (4)
         tau, clipped = self._clip(tau)
         if clipped and error * p.kf * tau > 0.0:
@@ -179,6 +156,5 @@ class UprightController:
                           clipped, clipped)
 
     def _clip(self, tau: float) -> Tuple[float, bool]:
-        lim = self.params.effort_limit
-        out = lim if tau > lim else (-lim if tau < -lim else tau)
+        out = clamp(tau, self.params.effort_limit)
         return out, out != tau

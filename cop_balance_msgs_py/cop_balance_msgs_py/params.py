@@ -4,63 +4,17 @@ The pattern of generate_parameter_library, in plain rclpy: a node lists ``ParamS
 ``ParameterTable`` declares them with full ``ParameterDescriptor``s (so ``ros2 param describe``
 shows unit and range), refuses a batch of changes whole if any value is non-finite, out of range,
 not one of the allowed choices, or rejected by the node's own ``apply`` (which builds the core's
-frozen dataclass), and calls ``apply`` with the merged values otherwise.
+frozen dataclass), and calls ``apply`` with the merged values otherwise. The start-up values
+(``table.values``, range-checked) are the node's to apply, once it is ready to.
 """
 
-from dataclasses import dataclass
-import math
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Sequence
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One parameter: name, default, human description and unit, optional range or choices."""
-
-    name: str
-    default: Any
-    description: str
-    unit: str = ''
-    range: Optional[Tuple[float, float]] = None
-    choices: Optional[Tuple[str, ...]] = None
-    read_only: bool = False
-
-    def descriptor(self) -> ParameterDescriptor:
-        text = self.description + (f' [{self.unit}]' if self.unit else '')
-        d = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
-        if self.choices:
-            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
-        if self.range is not None:
-            lo, hi = self.range
-            if isinstance(self.default, bool):
-                pass
-            elif isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-            elif isinstance(self.default, float):
-                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                             to_value=float(hi), step=0.0)]
-            else:
-                d.additional_constraints = f'each element in [{lo}, {hi}]'
-        return d
-
-    def check(self, value: Any) -> Optional[str]:
-        """A reason why ``value`` is not acceptable, or None."""
-        values = list(value) if isinstance(value, (list, tuple)) else [value]
-        for v in values:
-            if isinstance(v, float) and not math.isfinite(v):
-                return f'{self.name}: value {v} is not finite'
-            if self.range is not None and isinstance(v, (int, float)) \
-                    and not isinstance(v, bool):
-                lo, hi = self.range
-                if not lo <= v <= hi:
-                    return f'{self.name}: {v} is outside the range [{lo}, {hi}] {self.unit}'
-            if self.choices is not None and v not in self.choices:
-                return f'{self.name}: {v!r} is not one of {", ".join(self.choices)}'
-        return None
+from cop_balance_msgs_py.paramspec import ParamSpec  # noqa: F401 (re-exported)
 
 
 class ParameterTable:
@@ -78,7 +32,6 @@ class ParameterTable:
         problems = [r for s in specs if (r := s.check(self.values[s.name]))]
         if problems:
             raise ValueError('invalid parameters: ' + '; '.join(problems))
-        apply(dict(self.values))  # raises ValueError with the reason on a bad start-up set
         node.add_on_set_parameters_callback(self._on_set)
 
     @staticmethod

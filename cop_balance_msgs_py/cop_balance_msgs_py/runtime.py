@@ -21,27 +21,29 @@ def make_executor():
     return EventsExecutor()
 
 
+#: rclpy 7.1.6's EventsExecutor sometimes fails to hand a callback its argument (seen once in
+#: a benchmark run); that one callback is lost (a lockstep sim re-offers its sample).
+_LOST_CALLBACK = 'Unable to convert call argument'
+
+
 def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
     """Spin until the context shuts down (or ``until()`` is true).
 
     A spin_once loop with a constant timeout: EventsExecutor.spin() of rclpy 7.1.6 busy-waits
-    at 100 % CPU and does not return on shutdown here, while spin_once returns promptly.
+    at 100 % CPU and does not return on shutdown here, while spin_once returns promptly. The
+    executor's known lost-callback error is logged and spinning goes on; any other error ends
+    the node with its traceback.
     """
-    errors = 0
     while rclpy.ok() and not (until is not None and until()):
         try:
             executor.spin_once(timeout_sec=0.1)
         except RuntimeError as exc:
-            # rclpy 7.1.6's EventsExecutor occasionally fails to hand a callback its argument
-            # ("Unable to convert call argument '0' to Python object"), seen once in a
-            # benchmark run. During shutdown that is harmless; while running, one callback is
-            # lost (a lockstep sim re-offers its sample), so say so and go on - but not forever.
             if not rclpy.ok():
-                return
-            errors += 1
-            print(f'executor error #{errors} (continuing): {exc}', file=sys.stderr, flush=True)
-            if errors >= 100:
+                return                       # shut down while a callback was in flight
+            if _LOST_CALLBACK not in str(exc):
                 raise
+            print(f'executor lost one callback (continuing): {exc}', file=sys.stderr,
+                  flush=True)
 
 
 def stamp_to_ns(stamp) -> int:
@@ -123,7 +125,11 @@ def run_node(factory: Callable[[], Node], args=None,
     executor = make_executor()
 
     try:
-        node = factory()
+        try:
+            node = factory()
+        except (ValueError, OSError) as exc:  # a bad parameter set or bag path at start-up
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
         executor.add_node(node)
         spin(executor, until=lambda: bool(stop))
         if drain is not None and rclpy.ok():
@@ -135,9 +141,6 @@ def run_node(factory: Callable[[], Node], args=None,
                     last, still_since = now, time.monotonic()
         if rclpy.ok():
             wait_for_acks(node)
-    except (ValueError, OSError) as exc:  # a bad parameter set or bag path at start-up
-        print(f'error: {exc}', file=sys.stderr)
-        code = 2
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:

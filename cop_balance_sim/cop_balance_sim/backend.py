@@ -189,6 +189,13 @@ class PybulletBackend(SimBackend):
         self._plane = None
         self._connect(config)
 
+    @classmethod
+    def from_parameters(cls, values, time_step: float, gui: bool) -> 'PybulletBackend':
+        """The backend the sim node's parameter values describe."""
+        return cls(SimConfig(time_step=time_step, solver_iterations=values['solver_iterations'],
+                             friction=values['friction'], theta_A0=values['theta_A0'],
+                             gui=gui))
+
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
         self._new_world()

@@ -54,8 +54,11 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cop_balance_sim.backend import PybulletBackend, SimConfig
-from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
+from cop_balance_sim.backend import PybulletBackend
+from cop_balance_sim.upright_backend import UprightBackend
+
+#: The backend simulating each model (the contract's model names).
+BACKENDS = {MODEL_DOUBLE_SUPPORT: PybulletBackend, MODEL_UPRIGHT: UprightBackend}
 
 PARAMS = (
     ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
@@ -104,21 +107,11 @@ class SimNode(Node):
 
     def __init__(self, gui: bool = False) -> None:
         super().__init__(NODE_SIM)
-        self.backend = None
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
         self.dt = 1.0 / v['rate_hz']
         self.streams = model_streams(v['model'])
-        if v['model'] == MODEL_UPRIGHT:
-            if v['ground_slope'] != 0.0:
-                raise ValueError('ground_slope: the upright model stands on level ground')
-            self.backend = UprightBackend(UprightConfig(
-                time_step=self.dt, solver_iterations=v['solver_iterations'],
-                friction=v['friction'], theta0=v['theta0'], gui=v['gui'] or gui))
-        else:
-            self.backend = PybulletBackend(SimConfig(
-                time_step=self.dt, solver_iterations=v['solver_iterations'],
-                friction=v['friction'], theta_A0=v['theta_A0'], gui=v['gui'] or gui))
+        self.backend = BACKENDS[v['model']].from_parameters(v, self.dt, v['gui'] or gui)
         self.joints = self.backend.joint_names
         self._apply(v)
         self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS)
@@ -169,8 +162,6 @@ class SimNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _apply(self, values) -> None:
-        if self.backend is None:
-            return
         self.backend.set_external_force(values['external_force_x'], values['external_force_y'])
         self.backend.set_ground_slope(values['ground_slope'])
         self.max_sim_time = values['max_sim_time']

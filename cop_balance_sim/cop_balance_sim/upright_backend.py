@@ -48,6 +48,15 @@ class UprightBackend(SimBackend):
     def __init__(self, config: UprightConfig = UprightConfig()) -> None:
         self._connect(config)   # external_force: (F_x forward, F_y up) on the body CoG [N]
 
+    @classmethod
+    def from_parameters(cls, values, time_step: float, gui: bool) -> 'UprightBackend':
+        """The backend the sim node's parameter values describe (level ground only)."""
+        if values['ground_slope'] != 0.0:
+            raise ValueError('ground_slope: the upright model stands on level ground')
+        return cls(UprightConfig(time_step=time_step,
+                                 solver_iterations=values['solver_iterations'],
+                                 friction=values['friction'], theta0=values['theta0'], gui=gui))
+
     def reset(self) -> Observation:
         self._new_world()
         p, c, cfg = self._p, self._client, self.config

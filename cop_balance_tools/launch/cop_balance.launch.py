@@ -1,4 +1,4 @@
-"""ros2 launch cop_balance_controller cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
+"""ros2 launch cop_balance_tools cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
 
 The four nodes of the paper scenario on a full ROS 2 install (the same processes that
 `cop-balance run` starts where ros2 launch is not available). The sim runs for max_sim_time.
@@ -18,7 +18,7 @@ from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory('cop_balance_controller'), 'config',
+    config = os.path.join(get_package_share_directory('cop_balance_tools'), 'config',
                           'cop_balance.yaml')
     params_file = LaunchConfiguration('params_file')
     files = [config, params_file]
@@ -31,7 +31,7 @@ def generate_launch_description():
                               description='bag directory the recorder creates'),
         DeclareLaunchArgument('duration', default_value='10.0',
                               description='sim time to run [s]'),
-        Node(package='cop_balance_controller', executable='recorder_node',
+        Node(package='cop_balance_tools', executable='recorder_node',
              name='cop_balance_recorder', output='screen',
              parameters=files + [{'bag_path': LaunchConfiguration('bag')}]),
         Node(package='cop_balance_controller', executable='controller_node',

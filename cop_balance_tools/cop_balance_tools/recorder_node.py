@@ -42,7 +42,7 @@ from rclpy.time import Time
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from cop_balance_controller.bag import BagWriter, known_type, qos_from_rclpy
+from cop_balance_tools.bag import BagWriter, known_type, qos_from_rclpy
 
 PARAMS = (
     ParamSpec('bag_path', '', 'directory of the bag to create (must not exist)',
@@ -65,12 +65,21 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
+def detach_time_source(node: Node) -> None:
+    """Stop rclpy's time source of ``node`` from subscribing /clock: the recorder sets its clock
+    from the /clock it records. rclpy has no public API for this; it uses ``Node._time_source``
+    (rclpy 7.1.6), and tests/test_nodes.py checks that the recorder then has one /clock
+    subscription only, so a change in rclpy fails there instead of doubling the readers."""
+    node._time_source.detach_node()
+
+
 class RecorderNode(Node):
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__(NODE_RECORDER, **node_kwargs)
         self.table = ParameterTable(self, PARAMS, self._check)
         v = self.table.values
+        self._check(v)
         self.only = {t for t in v['topics'] if t}
         self.bag = BagWriter(v['bag_path'])
         self.queue = queue.SimpleQueue()
@@ -84,10 +93,9 @@ class RecorderNode(Node):
         self._clock_ns = 0
         self._clock_backup = None
         self._clock_from_stream = bool(self.get_parameter('use_sim_time').value) and \
-            (not self.only or TOPIC_CLOCK in self.only) and \
-            getattr(self, '_time_source', None) is not None
+            (not self.only or TOPIC_CLOCK in self.only)
         if self._clock_from_stream:
-            self._time_source.detach_node()
+            detach_time_source(self)
         self.add_on_set_parameters_callback(self._fixed_time_base)
         self._thread = threading.Thread(target=self._write_loop, name='bag_writer', daemon=True)
         self.write_error = None

@@ -1,23 +1,12 @@
-"""``cop-balance``: bring-up, reports and gain design for the cop_balance system.
+"""``cop-balance run`` and ``cop-balance report``: the whole graph as OS processes, its bag,
+figure and metrics."""
 
-  cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
-  cop-balance report BAG [-o DIR]
-  cop-balance gains [--pole P | --bandwidth HZ | --q Q Q Q --r R]
-  cop-balance param list|get|set|dump|load NODE ...
-"""
-
-import argparse
 import json
-import os
 from pathlib import Path
 import struct
-import sys
 import time
 
-from cop_balance_controller.bag import BagError
-from cop_balance_controller.param_client import ParamError
-from cop_balance_controller.launcher import (config_dir, node_args, Process, ros_environment,
-                                             wait_until)
+from cop_balance_tools.launcher import config_dir, node_args, Process, ros_environment, wait_until
 
 
 def _round(value, digits):
@@ -40,7 +29,7 @@ def _print_metrics(m) -> None:
     if m['phi_asymmetry'] is not None:
         print(f"phi plateaus left {m['phi_left_plateau']:+.5f} / right "
               f"{m['phi_right_plateau']:+.5f} rad, asymmetry {m['phi_asymmetry'] * 100:.2f} %")
-    if m.get('model') == 'upright':
+    if 'theta_final' in m:       # the upright model's balance (its plant's extra metrics)
         print(f"upright model: theta over the last 0.5 s {m['theta_final']:+.5f} rad, "
               f"(F_H - F_T) / (F_H + F_T) {m['heel_toe_imbalance_final'] * 100:+.4f} %, "
               f"F_H + F_T {m['total_force_final_N']:.3f} N; min end load "
@@ -271,7 +260,7 @@ def cmd_run(args) -> int:
     if args.no_record:
         print(json.dumps(stats))
         return 0
-    from cop_balance_controller.analysis import write_report
+    from cop_balance_tools.analysis import write_report
     metrics = write_report(bag, out, title=args.title, extra={'loop': stats})
     _print_metrics(metrics)
     print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
@@ -279,7 +268,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from cop_balance_controller.analysis import write_report
+    from cop_balance_tools.analysis import write_report
     bag = Path(args.bag)
     if not (bag / 'metadata.yaml').exists():
         raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
@@ -288,146 +277,7 @@ def cmd_report(args) -> int:
     return 0
 
 
-def cmd_gains(args) -> int:
-    import math
-
-    from cop_balance_controller.model import (BipedModel, closed_loop_poles,
-                                              controllability_determinant, design_gains,
-                                              linearize, lqr_gains)
-    if args.model == 'upright':
-        return _gains_upright(args)
-    lin = linearize(BipedModel(), 0.0)
-    if args.gains is not None:
-        kp, kd, kf = args.gains
-        how = 'given gains (no design)'
-    elif args.q is not None or args.r is not None:
-        if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
-            raise ValueError('LQR needs --q Q_phi Q_phidot Q_integral and --r R > 0')
-        kp, kd, kf = lqr_gains(lin, args.q, args.r)
-        how = f'LQR, Q = diag({args.q}), R = {args.r}'
-    else:
-        pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
-        if pole <= 0:
-            raise ValueError('the pole / bandwidth must be > 0')
-        kp, kd, kf = design_gains(lin, pole)
-        how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
-    # The poles are those of the printed (rounded) values: a triple pole splits visibly under
-    # rounding (the shipped 81.89 / 14.59 / 787.5 of the triple pole at -8 give -8.41 +/- 0.84j
-    # and -7.16), so what the YAML below gives is what is reported.
-    kp, kd, kf = (float(f'{k:.6g}') for k in (kp, kd, kf))
-    poles = closed_loop_poles(lin, kp, kd, kf)
-    print(f'# linear model at phi = 0: M = {lin["M"]:.6f} kg m^2, dG/dphi = {lin["dG"]:.4f} '
-          f'N m/rad, dP/dphi = {lin["a"]:.6f} m/rad, dP/dphi_dd = {lin["c"]:.6f} m s^2/rad')
-    print(f'# design: {how}')
-    print(f'# closed-loop poles of the values below: {format_poles(poles)}')
-    print(f'# controllability determinant (eq. 45): {controllability_determinant(lin):.6g}')
-    if max(p.real for p in poles) >= 0:
-        print('# WARNING: unstable closed loop')
-    print('cop_balance_controller:\n  ros__parameters:')
-    print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
-    return 0
-
-
-def format_poles(poles) -> str:
-    """'-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' [1/s]."""
-    return ', '.join(f'{p.real:.3f}{p.imag:+.3f}j' for p in poles)
-
-
-def _gains_upright(args) -> int:
-    import math
-
-    from cop_balance_controller import upright
-    if args.q is not None or args.r is not None:
-        raise ValueError('--q/--r (LQR) is for the double-support model; the upright model '
-                         'uses --pole or --bandwidth')
-    pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
-    if pole <= 0:
-        raise ValueError('the pole / bandwidth must be > 0')
-    M, L, I, l_ = args.body_mass, args.body_com_height, args.body_inertia, args.foot_half_length
-    A = M * 9.81
-    kp, kd, kf = upright.design_gains(I, L, l_, A, pole)
-    r = upright.stability_report(A, L, I, l_, kp, kd, kf)
-    print(f'# upright model (section 2): M = {M} kg, L = {L} m, I = {I} kg m^2, l = {l_} m, '
-          f'A = M g = {A:.4f} N (eq. 2 without external force)')
-    print(f'# design: pole placement, triple pole at s = -{pole:.4g} 1/s on I l s^3 + '
-          '(l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f')
-    print(f'# closed-loop poles: {", ".join(f"{p.real:.3f}{p.imag:+.3f}j" for p in r["poles"])}')
-    print('# theorem conditions: ' + ', '.join(f'({k}) {"holds" if v else "VIOLATED"}'
-                                               for k, v in r['conditions'].items()))
-    print('cop_balance_controller:\n  ros__parameters:\n    model: upright')
-    print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
-    return 0
-
-
-def cmd_info(args) -> int:
-    from cop_balance_controller.bag import bag_info
-    info = bag_info(args.bag)
-    print(f"bag {info['path']}: {info['storage']} (rosbag2 v{info['version']}), "
-          f"{info['messages']} messages, {info['duration_s']:.3f} s from "
-          f"t = {info['start_s']:.3f} s")
-    width = max(len(t['topic']) for t in info['topics']) if info['topics'] else 10
-    for t in info['topics']:
-        print(f"  {t['topic']:<{width}}  {t['type']:<36} {t['count']:>8}  "
-              f"{t['rate_hz']:9.2f} Hz")
-    return 0
-
-
-def cmd_plot(args) -> int:
-    from cop_balance_controller.analysis import load_series, plot
-    from cop_balance_controller.bag import check_bag_path
-    bag = check_bag_path(args.bag)
-    out = Path(args.output or bag.parent / (bag.name + '.png'))
-    plot(load_series(bag), out, title=args.title or str(bag))
-    print(f'figure: {out}')
-    return 0
-
-
-def cmd_play(args) -> int:
-    from cop_balance_controller.replay import play
-    stats = play(args.bag, rate=args.rate, topics=args.topics, loop=args.loop, start=args.start,
-                 clock=args.clock, wait_subscribers=args.wait_subscribers)
-    print(f"published {stats['messages']} messages; timing error p50 "
-          f"{stats['lateness_p50_s'] * 1e3:.3f} ms, p99 {stats['lateness_p99_s'] * 1e3:.3f} ms")
-    return 0
-
-
-def cmd_replay_check(args) -> int:
-    from cop_balance_controller.replay import replay_check
-    r = replay_check(args.bag, args.params_file, tolerance=args.tolerance)
-    print(f"replayed {r['samples']} samples into a fresh controller: largest command "
-          f"difference {r['max_abs_difference']:.3g} N m (sample {r['worst_sample']}, "
-          f"t = {r['worst_stamp_s']:.3f} s); tolerance {r['tolerance']:g}: "
-          f"{'OK' if r['ok'] else 'MISMATCH'}")
-    return 0 if r['ok'] else 1
-
-
-def cmd_check_driver(args) -> int:
-    from cop_balance_controller.driver_check import check_driver, print_table
-    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass,
-                          stamp_tolerance=args.stamp_tolerance,
-                          effort_tolerance=args.effort_tolerance,
-                          zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length)
-    print_table(checks)
-    return 0 if all(c[1] for c in checks) else 1
-
-
-def cmd_bag_recover(args) -> int:
-    from cop_balance_controller.bag import recover_bag
-    r = recover_bag(args.bag)
-    print(f"recovered {args.bag}: {r['messages']} messages on {len(r['counts'])} topics, up to "
-          f"t = {r['end_ns'] * 1e-9:.3f} s; the original is kept as *.mcap.unrecovered")
-    if r['truncated']:
-        print(f"  the original ended in a cut-off record ({r['truncated']}); data after the "
-              'last complete chunk is lost')
-    for topic, msgtype in r['skipped'].items():
-        print(f'  not recovered: {topic} ({msgtype or "no schema"}: unknown message type)')
-    return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest='command', required=True)
+def add_parser(sub) -> None:
     run = sub.add_parser('run', help='run the scenario through the four nodes and record it')
     run.add_argument('--out', default='out/run', help='output directory (figure, metrics, logs)')
     run.add_argument('--bag', default=None, help='bag directory to create (default OUT/bag)')
@@ -449,103 +299,3 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('bag')
     rep.add_argument('-o', '--output', default=None, help='output directory')
     rep.set_defaults(func=cmd_report)
-    gains = sub.add_parser('gains', help='design K_p, K_d, K_f on the linearized model')
-    gains.add_argument('--pole', type=float, default=8.0,
-                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the design '
-                            'the shipped gains are rounded from)')
-    gains.add_argument('--gains', type=float, nargs=3, default=None, metavar=('KP', 'KD', 'KF'),
-                       help='no design: the poles of these gains')
-    gains.add_argument('--bandwidth', type=float, default=None,
-                       help='triple pole at s = -2 pi HZ [Hz]')
-    gains.add_argument('--q', type=float, nargs=3, default=None,
-                       help='LQR state weights on phi, phi_dot and the CoP-error integral')
-    gains.add_argument('--r', type=float, default=None, help='LQR input weight on tau_phi')
-    gains.add_argument('--model', choices=('double_support', 'upright'),
-                       default='double_support', help='which model (default double_support)')
-    gains.add_argument('--body-mass', type=float, default=4.5, help='upright: M [kg]')
-    gains.add_argument('--body-com-height', type=float, default=0.30, help='upright: L [m]')
-    gains.add_argument('--body-inertia', type=float, default=0.465,
-                       help='upright: I about the ankle [kg m^2]')
-    gains.add_argument('--foot-half-length', type=float, default=0.06, help='upright: l [m]')
-    gains.set_defaults(func=cmd_gains)
-    from cop_balance_controller.param_client import add_parser
-    add_parser(sub)
-    info = sub.add_parser('info', help='topics, types, counts, duration and rates of a bag')
-    info.add_argument('bag')
-    info.set_defaults(func=cmd_info)
-    plot = sub.add_parser('plot', help="the paper's figure (desired vs measured CoP, phi)")
-    plot.add_argument('bag')
-    plot.add_argument('-o', '--output', default=None, help='PNG file (default BAG.png)')
-    plot.add_argument('--title', default='')
-    plot.set_defaults(func=cmd_plot)
-    play = sub.add_parser('play', help='publish a bag with its recorded timing and QoS')
-    play.add_argument('bag')
-    play.add_argument('--rate', type=float, default=1.0, help='time scale (2: twice as fast)')
-    play.add_argument('--topics', nargs='+', default=None, help='only these topics')
-    play.add_argument('--loop', action='store_true', help='start over at the end')
-    play.add_argument('--start', type=float, default=0.0, help='skip the first S seconds')
-    play.add_argument('--clock', action='store_true', help='publish /clock from the bag time')
-    play.add_argument('--wait-subscribers', type=int, default=0,
-                      help='wait until every topic has N subscribers before starting')
-    play.set_defaults(func=cmd_play)
-    cd = sub.add_parser('check-driver', help='check a live driver against the topic contract')
-    cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
-    cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
-    cd.add_argument('--mass', type=float, default=5.0, help='robot mass [kg]')
-    cd.add_argument('--stamp-tolerance', type=float, default=0.3,
-                    help='load cells stamped within this fraction of a period of the joint '
-                         'states belong to its sample (the controller\'s stamp_tolerance)')
-    cd.add_argument('--effort-tolerance', type=float, default=0.05,
-                    help='reported effort within this [N m] (+5 %%) of the commanded one')
-    cd.add_argument('--zero-effort', action='store_true',
-                    help='probe with zero effort instead of the measured one (the robot must '
-                         'be supported: it falls otherwise)')
-    cd.add_argument('--probe-wrong-length', action='store_true',
-                    help='also send a command of the wrong length (ros2_control then '
-                         'deactivates the effort controller; the check prints how to '
-                         're-activate it)')
-    cd.set_defaults(func=cmd_check_driver)
-    rc = sub.add_parser('replay-check',
-                        help='feed a bag into a fresh controller; compare the commands')
-    rc.add_argument('bag')
-    rc.add_argument('--params-file', action='append', default=[],
-                    help='parameters of the recorded run, layered over the defaults')
-    rc.add_argument('--tolerance', type=float, default=1e-9, help='[N m]')
-    rc.set_defaults(func=cmd_replay_check)
-    bag = sub.add_parser('bag', help='bag maintenance')
-    bag_sub = bag.add_subparsers(dest='bag_command', required=True)
-    rec = bag_sub.add_parser('recover', help='rebuild metadata.yaml and the MCAP summary of a '
-                             'bag whose recorder was killed')
-    rec.add_argument('bag')
-    rec.set_defaults(func=cmd_bag_recover)
-    return parser
-
-
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    # This process's own participants (the run monitor, play's publishers) take the same
-    # middleware settings as the nodes it starts (Fast DDS reads them at their creation).
-    os.environ.update(ros_environment())
-    if getattr(args, 'duration', 1.0) <= 0:
-        print('error: --duration must be > 0', file=sys.stderr)
-        return 2
-    try:
-        return args.func(args)
-    except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError,
-            ParamError, BagError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print('interrupted', file=sys.stderr)
-        return 130
-    except Exception as exc:
-        # SIGTERM: rclpy's handler shut the context down (the nodes were stopped on the way
-        # out, the recorder last, so the bag is complete).
-        if type(exc).__name__ == 'ExternalShutdownException':
-            print('terminated', file=sys.stderr)
-            return 143
-        raise
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -16,12 +16,12 @@ from typing import Dict
 
 import numpy as np
 
-from cop_balance_msgs_py import (CORNER_NAMES, NODE_CONTROLLER, NODE_SIM, STATE_JOINT_PHI,
-                                 STATE_JOINT_THETA, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
-                                 TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
-                                 TOPIC_JOINT_STATES, UPRIGHT_CORNER_NAMES)
+from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_SIM, TOPIC_CONTROLLER_STATE,
+                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS,
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 
-from cop_balance_controller.bag import read_decoded
+from cop_balance_tools.bag import read_decoded
+from cop_balance_controller.plants import plant_of_state
 
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
@@ -83,15 +83,15 @@ def load_series(bag) -> Dict[str, np.ndarray]:
     out['t_des'] = np.array([_stamp(m) for _, m in des])
     out['P_des'] = np.array([m.point.x for _, m in des])
     st = data.get(TOPIC_CONTROLLER_STATE, [])
-    # The upright model (section 2) reports theta where the double support reports phi.
-    upright = bool(st) and STATE_JOINT_THETA in list(st[0][1].name)
-    out['model'] = 'upright' if upright else 'double_support'
-    key = STATE_JOINT_THETA if upright else STATE_JOINT_PHI
-    phi_index = [list(m.name).index(key) for _, m in st]
+    # The plant model the bag was recorded with, by the names of its controller state.
+    plant = plant_of_state(list(st[0][1].name) if st else [])
+    out['plant'], out['model'] = plant, plant.name
+    key = plant.streams.state_names[0]
+    index = [list(m.name).index(key) for _, m in st]
     out['t_state'] = np.array([_stamp(m) for _, m in st])
-    out['phi'] = np.array([m.position[i] for (_, m), i in zip(st, phi_index)])
-    out['tau_phi'] = np.array([m.effort[i] for (_, m), i in zip(st, phi_index)])
-    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    out['coordinate'] = np.array([m.position[i] for (_, m), i in zip(st, index)])
+    out['generalized_force'] = np.array([m.effort[i] for (_, m), i in zip(st, index)])
+    names = plant.streams.corners
     corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
     joints = data.get(TOPIC_JOINT_STATES, [])
     anchors = [_stamp_ns(m) for _, m in (joints or corners[0])]
@@ -147,7 +147,8 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
             'tail_mean_abs_error_mm': float(np.mean(err[tail]) * 1e3) if np.any(tail) else None,
             'max_abs_error_after_1s_mm': float(np.max(err[tt >= a + SETTLE_LIMIT]) * 1e3)
             if np.any(tt >= a + SETTLE_LIMIT) else None,
-            'phi_tail_mean': float(np.mean(s['phi'][phi_m])) if np.any(phi_m) else None,
+            'phi_tail_mean': float(np.mean(s['coordinate'][phi_m])) if np.any(phi_m)
+            else None,
         })
     lefts = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] > 0]
     rights = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] < 0]
@@ -162,26 +163,14 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     F_all = F.sum(axis=1) if len(F) else np.array([])
     rest = t_force < (changes[0] if changes else float(t_force[-1]) + 1)
     rest &= t_force >= min(0.2, changes[0] / 2 if changes else 0.2)
-    upright = s.get('model') == 'upright'
-    if upright:   # heel and toe of one foot: the smaller end load
-        min_foot = float(np.min(F)) if len(F) else math.nan
-    else:
-        F_right, F_left = (F[:, 0] + F[:, 1], F[:, 2] + F[:, 3]) if len(F) else ([], [])
-        min_foot = float(min(np.min(F_right), np.min(F_left))) if len(F) else math.nan
+    plant = s['plant']
+    min_foot = plant.min_foot_load(F) if len(F) else math.nan
     # The smallest edge (corner) force: a foot rolling onto one edge shows here long before the
     # foot's total load drops.
-    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    names = plant.streams.corners
     edge = np.unravel_index(int(np.argmin(F)), F.shape) if len(F) else None
     min_edge = float(F[edge]) if edge is not None else math.nan
-    extra = {}
-    if upright and len(F):
-        end = t_force >= t_force[-1] - TAIL
-        end_state = s['t_state'] >= s['t_state'][-1] - TAIL
-        extra = {'model': 'upright',
-                 'theta_final': float(np.mean(s['phi'][end_state])),
-                 'heel_toe_imbalance_final': float(np.mean((F[end, 0] - F[end, 1])
-                                                           / F_all[end])),
-                 'total_force_final_N': float(np.mean(F_all[end]))}
+    extra = plant.extra_metrics(s, F, F_all, t_force, s['t_state'])
     timing = s.get('diagnostics', {}).get(f'{NODE_SIM}: timing')
     if timing:
         extra['realtime'] = {k: float(timing[k]) for k in (
@@ -230,21 +219,16 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     P_d = desired_at(s['t_cop'], s['t_des'], s['P_des'])
     ax1.plot(s['t_cop'], P_d * 100, 'k--', label='desired $P_d$')
     ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C0', label='measured $P_{CoP}$')
-    upright = s.get('model') == 'upright'
-    ax1.set_ylabel('CoP x [cm] (+ toe)' if upright else 'CoP x [cm] (+ left)')
+    plant = s['plant']
+    ax1.set_ylabel(plant.cop_axis)
     ax1.legend(loc='lower right')
     ax1.grid(True, alpha=0.3)
-    ax1.set_title(title or ('Upright posture control (Ito et al. 2003, section 2)' if upright
-                            else 'CoP weight shift (Ito et al. 2003, Figs. 2-4)'))
-    if upright:
-        ax2.plot(s['t_state'], s['phi'], 'C1', label=r'body lean $\theta$')
-        ax2.set_ylabel(r'$\theta$ [rad]')
-    else:
-        ax2.plot(s['t_state'], s['phi'], 'C1', label=r'sway $\phi$')
-        ax2.set_ylabel(r'$\phi$ [rad]')
+    ax1.set_title(title or plant.title)
+    ax2.plot(s['t_state'], s['coordinate'], 'C1', label=plant.coordinate_label)
+    ax2.set_ylabel(rf'$\{plant.coordinate}$ [rad]')
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc='lower right')
-    names = UPRIGHT_CORNER_NAMES if upright else CORNER_NAMES
+    names = plant.streams.corners
     F = s['F']
     for k, name in enumerate(names):
         ax3.plot(s['t_force'], F[:, k] if len(F) else [], lw=0.8, label=name)

@@ -20,7 +20,7 @@ from typing import Dict, List, Optional, Sequence
 from cop_balance_msgs_py import TOPIC_CLOCK
 from cop_balance_msgs_py.qos import CLOCK_QOS
 
-from cop_balance_controller.bag import BagError, offered_qos, read_messages
+from cop_balance_tools.bag import BagError, offered_qos, read_messages
 
 
 def message_class(msgtype: str):
@@ -192,61 +192,67 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from cop_balance_controller.launcher import config_dir, ros_environment
-    from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
-                                     STATE_JOINT_DESIRED, STATE_JOINT_THETA, TOPIC_COMMANDS,
+    from cop_balance_controller.plants import plant_of_state
+    from cop_balance_msgs_py import (STATE_JOINT_DESIRED, TOPIC_COMMANDS,
                                      TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
                                      TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+    from cop_balance_tools.analysis import group_by_stamp
+    from cop_balance_tools.launcher import config_dir, ros_environment
 
-    # The model the bag was recorded with: the upright controller's state has 'theta'.
-    model = MODEL_DOUBLE_SUPPORT
+    # The model the bag was recorded with, by the names of the controller's state.
+    plant = None
     for topic, _, _, data in read_messages(bag, [TOPIC_CONTROLLER_STATE]):
-        if STATE_JOINT_THETA in deserialize_message(data, JointState).name:
-            model = MODEL_UPRIGHT
+        plant = plant_of_state(deserialize_message(data, JointState).name)
         break
-    streams = model_streams(model)
+    if plant is None:
+        raise BagError(f'{bag}: no {TOPIC_CONTROLLER_STATE} messages (no controller recorded)')
+    streams = plant.streams
     sensor_topics = list(streams.sensor_topics)
-    wanted = sensor_topics + [TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED]
-    samples: Dict[int, List[Optional[bytes]]] = {}
-    commands: List[List[float]] = []
-    used_desired: List[float] = []
-    desired_stream = []
+    wanted = sensor_topics + [TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE]
+    raw = {t: [] for t in sensor_topics}       # topic -> [(stamp, bytes)]
+    recorded: Dict[int, List[float]] = {}      # sample stamp -> the command that answered it
+    used_desired: Dict[int, float] = {}        # sample stamp -> the P_d its step used
+    pending = None
+    # The controller publishes the command, then its state with the sample's stamp: in the
+    # bag's (reception) order, a state pairs with the command just before it. Pairing by the
+    # state's stamp, a lost message costs its own sample, not every comparison after it.
     for topic, _, _, data in read_messages(bag, wanted):
-        if topic in sensor_topics:
-            slot = samples.setdefault(header_stamp_ns(data), [None] * len(sensor_topics))
-            slot[sensor_topics.index(topic)] = data
+        if topic in raw:
+            raw[topic].append((header_stamp_ns(data), data))
         elif topic == TOPIC_COMMANDS:
-            commands.append(list(deserialize_message(data, Float64MultiArray).data))
-        elif topic == TOPIC_CONTROLLER_STATE:
+            pending = list(deserialize_message(data, Float64MultiArray).data)
+        else:
             st = deserialize_message(data, JointState)
+            stamp = header_stamp_ns(data)
             if STATE_JOINT_DESIRED in st.name:
-                used_desired.append(st.position[list(st.name).index(STATE_JOINT_DESIRED)])
-        elif topic == TOPIC_COP_DESIRED:
-            m = deserialize_message(data, PointStamped)
-            desired_stream.append((header_stamp_ns(data), m.point.x))
-    stamps = sorted(s for s, v in samples.items() if all(x is not None for x in v))
-    if not stamps or not commands:
+                used_desired[stamp] = st.position[list(st.name).index(STATE_JOINT_DESIRED)]
+            if pending is not None:
+                recorded[stamp], pending = pending, None
+    joints = raw[TOPIC_JOINT_STATES]
+    anchors = [t for t, _ in joints]
+    idx, picks = group_by_stamp(anchors, [[t for t, _ in raw[c]] for c in streams.corner_topics])
+    samples = {anchors[i]: [joints[i][1]] + [raw[c][int(p[k])][1] for c, p in
+                                             zip(streams.corner_topics, picks)]
+               for k, i in enumerate(idx)}
+    # The samples the recorded controller computed (it has a state for them), in order.
+    stamps = sorted(set(samples) & set(used_desired))
+    if not stamps or not recorded:
         raise BagError(f'{bag}: no complete sensor samples or no commands to compare')
-    n = min(len(stamps), len(commands))
-    if len(used_desired) < n:
-        # An older bag without the used P_d: latest desired stamped before the sample.
-        used_desired = []
-        for s in stamps[:n]:
-            before = [x for t, x in desired_stream if t < s]
-            used_desired.append(before[-1] if before else math.nan)
+    n = len(stamps)
 
     files = [config_dir() / 'cop_balance.yaml'] + list(params_files)
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
     args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \
-        ['-p', f'model:={model}', '-p', 'sensor_timeout:=60.0']
+        ['-p', f'model:={plant.name}', '-p', 'sensor_timeout:=60.0']
     proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
                              *args], env=ros_environment(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     rclpy.init(args=['cop_balance_replay_check'])
     node = Node('cop_balance_replay_check')
     got: List[List[float]] = []
+    fresh: Dict[int, List[float]] = {}
     try:
         pub_sensor = [node.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)] + [
             node.create_publisher(WrenchStamped, t, SENSOR_QOS) for t in streams.corner_topics]
@@ -266,8 +272,8 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                    and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
         desired = PointStamped()
         last = None
-        for k in range(n):
-            P_d = used_desired[k]
+        for k, stamp in enumerate(stamps):
+            P_d = used_desired[stamp]
             if math.isfinite(P_d) and P_d != last:
                 desired.point.x = P_d
                 pub_des.publish(desired)
@@ -277,19 +283,21 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                 # samples, 0.6 N m) and the step would not be the recorded one.
                 if not pub_des.wait_for_all_acked(rclpy.duration.Duration(seconds=timeout)):
                     raise TimeoutError('the controller did not acknowledge the desired CoP')
-            for pub, data in zip(pub_sensor, samples[stamps[k]]):
+            for pub, data in zip(pub_sensor, samples[stamp]):
                 pub.publish(data)
             spin_until(lambda: len(got) > k, f'the command of sample {k}')
+            fresh[stamp] = got[k]
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
         proc.terminate()
         proc.wait(timeout=30)
     worst, worst_k = 0.0, 0
-    for k in range(n):
-        d = max(abs(a - b) for a, b in zip(got[k], commands[k]))
+    compared = [k for k, stamp in enumerate(stamps) if stamp in recorded]
+    for k in compared:
+        d = max(abs(a - b) for a, b in zip(fresh[stamps[k]], recorded[stamps[k]]))
         if d > worst:
             worst, worst_k = d, k
-    return {'samples': n, 'max_abs_difference': worst, 'worst_sample': worst_k,
-            'worst_stamp_s': stamps[worst_k] * 1e-9, 'tolerance': tolerance,
-            'ok': worst <= tolerance}
+    return {'samples': n, 'compared': len(compared), 'max_abs_difference': worst,
+            'worst_sample': worst_k, 'worst_stamp_s': stamps[worst_k] * 1e-9,
+            'tolerance': tolerance, 'ok': worst <= tolerance}

@@ -18,24 +18,24 @@ MODULES = {
     NODE_SIM: 'cop_balance_sim.sim_node',
     NODE_CONTROLLER: 'cop_balance_controller.controller_node',
     NODE_TRAJECTORY: 'cop_balance_controller.trajectory_node',
-    NODE_RECORDER: 'cop_balance_controller.recorder_node',
+    NODE_RECORDER: 'cop_balance_tools.recorder_node',
 }
 
 
 def config_dir() -> Path:
-    """config/ of the source tree, else the installed share/cop_balance_controller/config."""
+    """config/ of the source tree, else the installed share/cop_balance_tools/config."""
     env = os.environ.get('COP_BALANCE_CONFIG_DIR')
     if env:
         return Path(env)
     here = Path(__file__).resolve().parents[2] / 'config'
     if (here / 'cop_balance.yaml').exists():
         return here
-    share = Path(sys.prefix) / 'share' / 'cop_balance_controller' / 'config'
+    share = Path(sys.prefix) / 'share' / 'cop_balance_tools' / 'config'
     if (share / 'cop_balance.yaml').exists():
         return share
     try:
         from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('cop_balance_controller')) / 'config'
+        return Path(get_package_share_directory('cop_balance_tools')) / 'config'
     except Exception:
         raise FileNotFoundError('cannot find config/cop_balance.yaml (set COP_BALANCE_CONFIG_DIR)')
 

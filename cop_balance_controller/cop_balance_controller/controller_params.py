@@ -1,0 +1,60 @@
+"""The controller node's parameters, declared once: the common ones here, the plant models'
+own in :mod:`cop_balance_controller.plants` (every model's are declared, so one params file
+serves any model; the ``model`` parameter picks the one in use)."""
+
+from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.paramspec import ParamSpec
+
+from cop_balance_controller.plants import PLANTS
+
+COMMON = (
+    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'the plant model and its law: '
+              + '; '.join(f'{p.name}: {p.__doc__.splitlines()[0]}' for p in PLANTS.values()),
+              choices=tuple(PLANTS), read_only=True),
+    ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
+    ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
+    ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),
+    ParamSpec('ankle_effort_limit', 5.0, 'ankle effort limit', 'N m', (0.0, 200.0)),
+    ParamSpec('integral_limit', 0.05, 'cap of the integral, in the plant model\'s unit ('
+              + ', '.join(f'{p.name}: {p.integral_unit}' for p in PLANTS.values()) + ')', '',
+              (0.0, 1000.0)),
+    ParamSpec('min_total_force', 5.0, 'below this total vertical force the CoP is undefined',
+              'N', (0.0, 1000.0)),
+    ParamSpec('cop_margin', 0.005, 'desired CoP kept this far inside the support polygon', 'm',
+              (0.0, 0.1)),
+    ParamSpec('allow_unstable_gains', False,
+              'accept gains whose linearized closed loop is unstable (experiments only)'),
+    ParamSpec('nominal_rate_hz', 1000.0, 'expected sample rate (dt of the first sample)', 'Hz',
+              (1.0, 100000.0), read_only=True),
+    ParamSpec('max_corner_force', 1000.0, 'a corner force beyond this is a sensor fault', 'N',
+              (1.0, 1.0e6)),
+    ParamSpec('max_joint_speed', 100.0, 'a joint speed beyond this is a sensor fault', 'rad/s',
+              (0.1, 1.0e4)),
+    ParamSpec('max_joint_angle', 6.2832, 'a |joint angle| beyond this is a sensor fault', 'rad',
+              (0.1, 100.0)),
+    ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
+              (0.005, 60.0)),
+    ParamSpec('stamp_tolerance', 0.3, 'a load-cell message belongs to the sample whose '
+              'joint-state stamp is this close, as a fraction of the nominal period (< 0.5: '
+              'neighbouring samples never share a window)', '', (0.0, 0.49), read_only=True),
+    ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
+              '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
+    ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
+              's', (0.05, 60.0), read_only=True),
+    ParamSpec('episode_hold', 0.5, 'a condition counts as ended after this long without it '
+              '(one log line per episode, not per sample)', 's', (0.0, 60.0)),
+)
+
+
+def _all_specs():
+    specs, seen = list(COMMON), {s.name for s in COMMON}
+    for plant in PLANTS.values():
+        for s in plant.specs:
+            if s.name not in seen:
+                specs.append(s)
+                seen.add(s.name)
+    return tuple(specs)
+
+
+#: Every parameter the node declares.
+PARAMS = _all_specs()

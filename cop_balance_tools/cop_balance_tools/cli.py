@@ -1,0 +1,59 @@
+"""``cop-balance``: bring-up, reports, bag tools, tuning and gain design for cop_balance.
+
+  cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
+                  [--no-sim] [--no-record]
+  cop-balance report BAG [-o DIR]
+  cop-balance gains [--model M] [--pole P | --bandwidth HZ | --q Q Q Q --r R | --gains KP KD KF]
+  cop-balance param list|get|set|dump|load NODE ...
+  cop-balance info|plot|play|replay-check BAG ...; cop-balance bag recover BAG
+  cop-balance check-driver [...]
+"""
+
+import argparse
+import os
+import sys
+
+from rclpy.executors import ExternalShutdownException
+
+from cop_balance_tools import param_client
+from cop_balance_tools.bag import BagError
+from cop_balance_tools.commands import bags, driver, gains, run
+from cop_balance_tools.launcher import ros_environment
+from cop_balance_tools.param_client import ParamError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+    for group in (run, gains, param_client, bags, driver):
+        group.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    # This process's own participants (the run monitor, play's publishers) take the same
+    # middleware settings as the nodes it starts (Fast DDS reads them at their creation).
+    os.environ.update(ros_environment())
+    if getattr(args, 'duration', 1.0) <= 0:
+        print('error: --duration must be > 0', file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError,
+            ParamError, BagError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+    except ExternalShutdownException:
+        # SIGTERM: rclpy's handler shut the context down (the nodes were stopped on the way
+        # out, the recorder last, so the bag is complete).
+        print('terminated', file=sys.stderr)
+        return 143
+
+
+if __name__ == '__main__':
+    sys.exit(main())

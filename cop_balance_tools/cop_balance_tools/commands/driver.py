@@ -1,0 +1,31 @@
+"""``cop-balance check-driver``: a live driver against the topic contract."""
+
+
+def cmd_check_driver(args) -> int:
+    from cop_balance_tools.driver_check import check_driver, print_table
+    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass,
+                          stamp_tolerance=args.stamp_tolerance,
+                          effort_tolerance=args.effort_tolerance,
+                          zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length)
+    print_table(checks)
+    return 0 if all(c[1] for c in checks) else 1
+
+
+def add_parser(sub) -> None:
+    cd = sub.add_parser('check-driver', help='check a live driver against the topic contract')
+    cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
+    cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
+    cd.add_argument('--mass', type=float, default=5.0, help='robot mass [kg]')
+    cd.add_argument('--stamp-tolerance', type=float, default=0.3,
+                    help='load cells stamped within this fraction of a period of the joint '
+                         'states belong to its sample (the controller\'s stamp_tolerance)')
+    cd.add_argument('--effort-tolerance', type=float, default=0.05,
+                    help='reported effort within this [N m] (+5 %%) of the commanded one')
+    cd.add_argument('--zero-effort', action='store_true',
+                    help='probe with zero effort instead of the measured one (the robot must '
+                         'be supported: it falls otherwise)')
+    cd.add_argument('--probe-wrong-length', action='store_true',
+                    help='also send a command of the wrong length (ros2_control then '
+                         'deactivates the effort controller; the check prints how to '
+                         're-activate it)')
+    cd.set_defaults(func=cmd_check_driver)

@@ -1,0 +1,82 @@
+"""``cop-balance gains``: K_p, K_d, K_f for a plant model - pole placement on its linearized
+closed loop, LQR where the model offers it (section 3.4), or the poles of given gains. The
+poles printed are those of the printed (rounded) values: a triple pole splits visibly under
+rounding (the shipped 81.89 / 14.59 / 787.5 of the triple pole at -8 give -8.41 +/- 0.84j and
+-7.16), so what the YAML below gives is what is reported."""
+
+import math
+from pathlib import Path
+
+from cop_balance_controller.controller_params import PARAMS
+from cop_balance_controller.plants import format_pole, PLANTS
+from cop_balance_msgs_py import NODE_CONTROLLER
+
+
+def controller_values(files=()) -> dict:
+    """The controller's parameter values: the declared defaults, then each params file's
+    ``cop_balance_controller`` (or ``/**``) section."""
+    import yaml
+    values = {s.name: s.default for s in PARAMS}
+    for f in files:
+        doc = yaml.safe_load(Path(f).read_text()) or {}
+        for key in ('/**', NODE_CONTROLLER, '/' + NODE_CONTROLLER):
+            values.update(((doc.get(key) or {}).get('ros__parameters') or {}))
+    return values
+
+
+def cmd_gains(args) -> int:
+    values = controller_values(args.params_file)
+    if args.model:
+        values['model'] = args.model
+    plant = PLANTS[values['model']]
+    if args.gains is not None:
+        gains = args.gains
+        how = 'given gains (no design)'
+    elif args.q is not None or args.r is not None:
+        if not hasattr(plant, 'design_lqr'):
+            raise ValueError(f'--q/--r (LQR) is not offered for the {plant.name} model; use '
+                             '--pole or --bandwidth')
+        if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
+            raise ValueError('LQR needs --q Q_coordinate Q_rate Q_integral and --r R > 0')
+        gains = plant.design_lqr(values, args.q, args.r)
+        how = f'LQR, Q = diag({args.q}), R = {args.r}'
+    else:
+        pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
+        if pole <= 0:
+            raise ValueError('the pole / bandwidth must be > 0')
+        gains = plant.design(values, pole)
+        how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
+    kp, kd, kf = (float(f'{k:.6g}') for k in gains)
+    values.update(kp=kp, kd=kd, kf=kf)
+    report = plant.stability(values, 0.0)
+    print(f'# {plant.name}: {plant.describe(values)}')
+    print(f'# design: {how}')
+    print(f'# closed-loop poles of the values below: '
+          f'{", ".join(format_pole(z) for z in report.poles)}')
+    print(f'# {report.note}')
+    if report.max_real >= 0:
+        print('# WARNING: unstable closed loop')
+    print(f'{NODE_CONTROLLER}:\n  ros__parameters:')
+    if plant.name != PARAMS[0].default:
+        print(f'    model: {plant.name}')
+    print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
+    return 0
+
+
+def add_parser(sub) -> None:
+    gains = sub.add_parser('gains', help='design K_p, K_d, K_f on the linearized model')
+    gains.add_argument('--model', choices=tuple(PLANTS), default=None,
+                       help='plant model (default: the params files\' or double_support)')
+    gains.add_argument('--params-file', action='append', default=[],
+                       help='controller parameters (geometry, model) layered over the defaults')
+    gains.add_argument('--pole', type=float, default=8.0,
+                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the design '
+                            'the shipped gains are rounded from)')
+    gains.add_argument('--gains', type=float, nargs=3, default=None, metavar=('KP', 'KD', 'KF'),
+                       help='no design: the poles of these gains')
+    gains.add_argument('--bandwidth', type=float, default=None,
+                       help='triple pole at s = -2 pi HZ [Hz]')
+    gains.add_argument('--q', type=float, nargs=3, default=None,
+                       help='LQR state weights on the coordinate, its rate and the integral')
+    gains.add_argument('--r', type=float, default=None, help='LQR input weight')
+    gains.set_defaults(func=cmd_gains)

@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'cop_balance_tools'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name, package_name + '.commands'],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config', glob('../config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='cop_balance team',
+    maintainer_email='team@cop-balance.invalid',
+    description='Bring-up, recorder, bag tools, replay, reports and studies of cop_balance.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'recorder_node = cop_balance_tools.recorder_node:main',
+            'cop-balance = cop_balance_tools.cli:main',
+        ],
+    },
+)
