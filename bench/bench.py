@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmarks of issue 2 (figures, not pass/fail). Absolute timings on a shared 2-core machine
+"""Benchmarks (figures, not pass/fail). Absolute timings on a shared 2-core machine
 are noisy, so every figure is measured side by side with its reference in the same run.
 
 1. Controller core step (scalar math) against an np.linalg.pinv version of the same step.

@@ -1,9 +1,9 @@
 """End-to-end: `cop-balance run` starts the four real node processes over Fast DDS; the bag is
 checked with an independent reader (mcap + mcap_ros2), the metrics against the targets.
 
-Targets (issue 2): after every change of P_d, |P_CoP - P_d| <= 2 mm within 1.0 s and stays there;
-mean error over the last 0.5 s of each segment <= 0.5 mm; phi plateaus mirror within 5 %; no fall;
-total vertical force 49.05 N +/- 1 % at rest.
+Targets (the paper scenario): after every change of P_d, |P_CoP - P_d| <= 2 mm within 1.0 s
+and stays there; mean error over the last 0.5 s of each segment <= 0.5 mm; phi plateaus mirror
+within 5 %; no fall; total vertical force 49.05 N +/- 1 % at rest.
 """
 
 import json
@@ -163,8 +163,8 @@ def test_bad_params_file_is_a_clear_error(tmp_path):
 def test_realtime_run_starts_at_once_and_meets_targets(tmp_path_factory):
     # The sim in real time (config/realtime.yaml): it streams once controller and recorder have
     # matched it, holds the posture until the first command, and the controller commands from
-    # the first samples on (before: the sim was discovered ~3 s late in 2 of 3 runs and the
-    # robot fell meanwhile).
+    # the first samples on (a sim discovered late would stream into nothing while the robot,
+    # unpowered, collapsed).
     out, m, stdout = run(tmp_path_factory, 'realtime', [ROOT / 'config' / 'realtime.yaml'])
     assert_targets(m)
     log = (out / 'logs' / 'cop_balance_sim.log').read_text()

@@ -118,7 +118,7 @@ def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):
     h.sample(2_000_000, q=Q0, names=missing)
     # The sample is never computed; after sensor_timeout (0.1 s) without a complete sample the
     # node enters safe mode and sends one zero command.
-    assert spin_until(ros, lambda: node.safe_commands >= 1)
+    assert spin_until(ros, lambda: len(h.commands) >= 2)
     assert node.samples == 1 and node.rejected['joint_names'] == 1
     assert h.commands[1:] == [[0.0] * 4] and node.safe_commands == 1
 

@@ -180,3 +180,42 @@ def test_ros2_control_template_matches_contract():
         p = cfg[f'{corner}_broadcaster']['ros__parameters']
         assert p['frame_id'] == frame
         assert p['interface_names']['force']['z'] == f'{frame}/force.z'
+
+
+def test_law_defaults_are_the_shipped_parameters():
+    # The laws' dataclass defaults and the shipped parameter files say the same: the
+    # double-support law against config/cop_balance.yaml, the upright law (whose fields have
+    # the names of the node's parameters, or effort_limit for ankle_effort_limit, l for
+    # foot_half_length) against config/upright.yaml layered over it.
+    import dataclasses
+    from cop_balance_controller.core import ControllerParams
+    from cop_balance_controller.upright import UprightParams
+    base = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())
+    ds = base['cop_balance_controller']['ros__parameters']
+    up = dict(ds, **yaml.safe_load((ROOT / 'config' / 'upright.yaml').read_text())[
+        'cop_balance_controller']['ros__parameters'])
+    checked = 0
+    for cls, values, names in ((ControllerParams, ds, {}),
+                               (UprightParams, up, {'effort_limit': 'ankle_effort_limit',
+                                                    'l': 'foot_half_length'})):
+        for f in dataclasses.fields(cls):
+            key = names.get(f.name, f.name)
+            if key in values and f.default is not dataclasses.MISSING:
+                assert f.default == values[key], (cls.__name__, f.name)
+                checked += 1
+    assert checked >= 20
+
+
+def test_readme_lists_every_declared_parameter():
+    # The README's parameter list (the section "Parameters") names every declared parameter
+    # of the four nodes.
+    import re
+    from cop_balance_controller.controller_params import PARAMS as CTRL
+    from cop_balance_controller.trajectory_node import PARAMS as TRAJ
+    from cop_balance_sim.sim_node import PARAMS as SIM
+    from cop_balance_tools.recorder_node import PARAMS as REC
+    text = (ROOT / 'README.md').read_text()
+    section = text[text.index('## Parameters'):text.index('\n## ', text.index('## Parameters'))]
+    named = set(re.findall(r'`([a-zA-Z_][a-zA-Z0-9_]*)`', section))
+    missing = [s.name for specs in (CTRL, TRAJ, SIM, REC) for s in specs if s.name not in named]
+    assert not missing, missing

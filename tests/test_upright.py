@@ -9,9 +9,9 @@ import pytest
 
 from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
-from cop_balance_controller.upright import (cop_heel_toe, design_gains, load_amplitude, theta_f,
+from cop_balance_controller.upright import (cop_heel_toe, load_amplitude, theta_f, upright_gains,
                                             UprightController, UprightParams)
-from cop_balance_controller import upright_study
+from cop_balance_tools import upright_study
 from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
 
 M, m, g, L, I, l = 4.5, 0.5, 9.81, 0.30, 0.465, 0.06
@@ -117,7 +117,7 @@ def test_characteristic_polynomial_from_the_linearized_loop():
 
 
 def test_design_gains_place_a_triple_pole_and_satisfy_the_theorem():
-    kp, kd, kf = design_gains(I, L, l, M * g, 4.0)
+    kp, kd, kf = upright_gains(I, L, l, M * g, 4.0)
     assert (kp, kd, kf) == pytest.approx((KP, KD, KF), rel=1e-5)
     roots = np.roots(upright_characteristic_polynomial(M * g, L, I, l, kp, kd, kf))
     np.testing.assert_allclose(np.sort(roots.real), [-4.0] * 3, atol=1e-3)

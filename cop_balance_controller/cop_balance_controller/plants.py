@@ -60,6 +60,7 @@ class DoubleSupport:
     cop_axis = 'CoP x [cm] (+ left)'
     title = 'CoP weight shift (Ito et al. 2003, Figs. 2-4)'
     integral_unit = 'm s'                   # int (P_d - P_CoP) dt
+    robot_mass = BipedModel().total_mass    # [kg] 5.0: M + 2 m + 2 m_f of section 4
     specs = (
         ParamSpec('phi_desired', 0.0, 'phi_d of eq. (26)', 'rad', (-0.5, 0.5)),
         ParamSpec('ankle_mode', 'distribute', 'distribute: minimum-norm joint torques with '
@@ -67,13 +68,14 @@ class DoubleSupport:
         ParamSpec('ankle_margin', 0.8, 'fraction of the foot half width the foot CoP may use',
                   '', (0.0, 1.0)),
         ParamSpec('hip_effort_limit', 20.0, 'hip effort limit', 'N m', (0.0, 200.0)),
-        ParamSpec('x_f', 0.0969929, 'ankle distance from the midpoint of the ankles', 'm',
-                  (0.0, 1.0), read_only=True),
-        ParamSpec('l_f', 0.03, 'ankle to the side edge of the foot', 'm', (0.0, 0.5),
-                  read_only=True),
-        ParamSpec('L', 0.34, 'leg length', 'm', (0.01, 2.0), read_only=True),
-        ParamSpec('l_B', 0.08, 'half the distance between the hip joints', 'm', (0.01, 1.0),
-                  read_only=True),
+        # The geometry defaults are the law's (ControllerParams): declared once, there.
+        ParamSpec('x_f', ControllerParams.x_f, 'ankle distance from the midpoint of the ankles',
+                  'm', (0.0, 1.0), read_only=True),
+        ParamSpec('l_f', ControllerParams.l_f, 'ankle to the side edge of the foot', 'm',
+                  (0.0, 0.5), read_only=True),
+        ParamSpec('L', ControllerParams.L, 'leg length', 'm', (0.01, 2.0), read_only=True),
+        ParamSpec('l_B', ControllerParams.l_B, 'half the distance between the hip joints', 'm',
+                  (0.01, 1.0), read_only=True),
     )
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
               'hip_effort_limit', 'ankle_effort_limit', 'integral_limit', 'min_total_force',
@@ -137,6 +139,7 @@ class Upright:
     cop_axis = 'CoP x [cm] (+ toe)'
     title = 'Upright posture control (Ito et al. 2003, section 2)'
     integral_unit = 'N s'                   # tau_f = int (F_H - F_T - D_d) dt, eq. (8)
+    foot_mass = 0.5                         # m [kg] of the shipped upright_biped.urdf
     specs = (
         ParamSpec('theta_desired', 0.0, 'upright: theta_d of eq. (4)', 'rad', (-0.5, 0.5)),
         ParamSpec('body_mass', 4.5, 'upright: body mass M (stability check)', 'kg',
@@ -148,6 +151,14 @@ class Upright:
         ParamSpec('foot_half_length', 0.06, 'upright: ankle to heel / toe l', 'm',
                   (0.001, 1.0), read_only=True),
     )
+
+    @property
+    def robot_mass(self) -> float:
+        """[kg] body and foot (5.0 for the shipped model)."""
+        return self.spec('body_mass').default + self.foot_mass
+
+    def spec(self, name: str) -> ParamSpec:
+        return next(s for s in self.specs if s.name == name)
 
     def law_params(self, values: Mapping) -> upright.UprightParams:
         return upright.UprightParams(
@@ -171,7 +182,7 @@ class Upright:
         """Roots of the characteristic polynomial (theorem of section 2, A = M g) and
         conditions (5)-(7); the loop is linear in theta, so ``at`` does not matter."""
         A, L, I, l_ = self._body(values)
-        r = upright.stability_report(A, L, I, l_, values['kp'], values['kd'], values['kf'])
+        r = upright.theorem_report(A, L, I, l_, values['kp'], values['kd'], values['kf'])
         held = ', '.join(f'({k}) {"holds" if v else "violated"}'
                          for k, v in r['conditions'].items())
         return Stability(tuple(complex(z) for z in r['poles']), f'theorem conditions {held}')
@@ -180,7 +191,7 @@ class Upright:
         """K_p, K_d, K_f of a triple pole at -pole on I l s^3 + (l K_d - I K_f) s^2 +
         l (K_p - A L) s + A L K_f."""
         A, L, I, l_ = self._body(values)
-        return upright.design_gains(I, L, l_, A, pole)
+        return upright.upright_gains(I, L, l_, A, pole)
 
     def describe(self, values: Mapping) -> str:
         A, L, I, l_ = self._body(values)

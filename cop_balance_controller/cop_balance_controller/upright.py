@@ -29,9 +29,9 @@ from cop_balance_controller.model import upright_characteristic_polynomial, upri
 class UprightParams:
     """Gains, limits and geometry of the upright controller (copied from ROS parameters)."""
 
-    kp: float = 35.56           # K_p [N m/rad]
-    kd: float = 6.626           # K_d [N m s/rad]
-    kf: float = 0.1349          # K_f [m/s] on int (F_H - F_T) dt [N s]
+    kp: float = 35.5635         # K_p [N m/rad]   (config/upright.yaml: a triple pole at -4)
+    kd: float = 6.62492         # K_d [N m s/rad]
+    kf: float = 0.134828        # K_f [m/s] on int (F_H - F_T) dt [N s]
     theta_desired: float = 0.0  # theta_d [rad]
     effort_limit: float = 20.0  # |tau| [N m]
     integral_limit: float = 50.0      # |int (F_H - F_T) dt| [N s]
@@ -69,8 +69,8 @@ def theta_f(M: float, g: float, F_x: float, F_y: float) -> float:
     return math.atan2(-F_x, M * g - F_y)
 
 
-def design_gains(I: float, L: float, l: float, A: float, pole: float
-                 ) -> Tuple[float, float, float]:
+def upright_gains(I: float, L: float, l: float, A: float, pole: float
+                  ) -> Tuple[float, float, float]:
     """K_p, K_d, K_f placing a triple pole at s = -pole [1/s] on the characteristic polynomial
     I l s^3 + (l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f (matching s^3 + 3a s^2 + 3a^2 s +
     a^3 after dividing by I l): K_f = a^3 I l / (A L), K_p = A L + 3 a^2 I,
@@ -88,8 +88,8 @@ def poles(A: float, L: float, I: float, l: float, kp: float, kd: float, kf: floa
     return np.roots(upright_characteristic_polynomial(A, L, I, l, kp, kd, kf))
 
 
-def stability_report(A: float, L: float, I: float, l: float, kp: float, kd: float,
-                     kf: float) -> Dict:
+def theorem_report(A: float, L: float, I: float, l: float, kp: float, kd: float,
+                   kf: float) -> Dict:
     """Poles, the dominant one, and conditions (5)-(7) for one gain set."""
     p = poles(A, L, I, l, kp, kd, kf)
     worst = max(p, key=lambda z: z.real)

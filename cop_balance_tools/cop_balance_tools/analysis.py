@@ -26,7 +26,6 @@ from cop_balance_controller.plants import plant_of_state
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
-ROBOT_WEIGHT = 5.0 * 9.81  # [N]
 STAMP_TOLERANCE = 0.3    # fraction of the sample period (the controller's stamp_tolerance)
 #: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
 #: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
@@ -164,6 +163,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     rest = t_force < (changes[0] if changes else float(t_force[-1]) + 1)
     rest &= t_force >= min(0.2, changes[0] / 2 if changes else 0.2)
     plant = s['plant']
+    weight = plant.robot_mass * 9.81   # [N]
     min_foot = plant.min_foot_load(F) if len(F) else math.nan
     # The smallest edge (corner) force: a foot rolling onto one edge shows here long before the
     # foot's total load drops.
@@ -197,14 +197,14 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         'phi_right_plateau': float(np.mean(rights)) if rights else None,
         'phi_asymmetry': symmetry,
         'total_force_at_rest_N': float(np.mean(F_all[rest])) if np.any(rest) else None,
-        'total_force_error_at_rest_pct': float(abs(np.mean(F_all[rest]) - ROBOT_WEIGHT)
-                                               / ROBOT_WEIGHT * 100) if np.any(rest) else None,
+        'total_force_error_at_rest_pct': float(abs(np.mean(F_all[rest]) - weight)
+                                               / weight * 100) if np.any(rest) else None,
         'min_foot_load_N': min_foot,
         'min_edge_force_N': min_edge,
         'min_edge': names[edge[1]] if edge is not None else None,
         'min_edge_time_s': float(t_force[edge[0]]) if edge is not None else None,
         'edge_lifted': bool(edge is None or min_edge <= EDGE_LIFT_N),
-        'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * ROBOT_WEIGHT),
+        'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * weight),
         **extra,
     }
 

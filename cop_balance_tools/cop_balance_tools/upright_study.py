@@ -14,10 +14,16 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from cop_balance_controller.upright import (design_gains, stability_report, theta_f,
+from cop_balance_msgs_py import MODEL_UPRIGHT
+
+from cop_balance_controller.plants import PLANTS
+from cop_balance_controller.upright import (theorem_report, theta_f, upright_gains,
                                             UprightController, UprightParams)
 
-M, m, G, L, I, l = 4.5, 0.5, 9.81, 0.30, 0.465, 0.06   # the shipped model (upright_biped.urdf)
+# The shipped model (upright_biped.urdf), as the upright plant model declares it.
+_PLANT = PLANTS[MODEL_UPRIGHT]
+M, m, G = _PLANT.spec('body_mass').default, _PLANT.foot_mass, 9.81
+L, I, l = (_PLANT.spec(n).default for n in ('body_com_height', 'body_inertia', 'foot_half_length'))
 A0 = M * G
 
 
@@ -32,7 +38,7 @@ class GainSet:
 def gain_sets(margin_in: float = 1.25, margin_out: float = 0.85) -> List[GainSet]:
     """Six sets: for each condition one gain scaled to ``margin_in`` / ``margin_out`` times its
     boundary value, the others chosen so that they do not decide the outcome."""
-    kp0, kd0, kf0 = design_gains(I, L, l, A0, 4.0)
+    kp0, kd0, kf0 = upright_gains(I, L, l, A0, 4.0)
     AL = A0 * L
     sets = []
     # (5) K_p > A L: a small K_f puts the (7) boundary just above A L, so (5) decides.
@@ -56,7 +62,7 @@ def gain_sets(margin_in: float = 1.25, margin_out: float = 0.85) -> List[GainSet
 
 
 def predict(g: GainSet, A: float = A0) -> Dict:
-    r = stability_report(A, L, I, l, g.kp, g.kd, g.kf)
+    r = theorem_report(A, L, I, l, g.kp, g.kd, g.kf)
     return {'conditions': r['conditions'], 'dominant': r['worst'],
             'stable': r['max_real'] < 0.0}
 

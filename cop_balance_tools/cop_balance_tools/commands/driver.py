@@ -1,5 +1,8 @@
 """``cop-balance check-driver``: a live driver against the topic contract."""
 
+from cop_balance_controller.plants import PLANTS
+from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT
+
 
 def cmd_check_driver(args) -> int:
     from cop_balance_tools.driver_check import check_driver, print_table
@@ -15,7 +18,8 @@ def add_parser(sub) -> None:
     cd = sub.add_parser('check-driver', help='check a live driver against the topic contract')
     cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
     cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
-    cd.add_argument('--mass', type=float, default=5.0, help='robot mass [kg]')
+    cd.add_argument('--mass', type=float, default=PLANTS[MODEL_DOUBLE_SUPPORT].robot_mass,
+                    help='robot mass [kg] (default: the double-support model\'s)')
     cd.add_argument('--stamp-tolerance', type=float, default=0.3,
                     help='load cells stamped within this fraction of a period of the joint '
                          'states belong to its sample (the controller\'s stamp_tolerance)')
