@@ -283,13 +283,7 @@ class ControllerNode(Node):
                        f'{len(vel)} velocities, {len(eff)} efforts')
             return None
         i = self._index
-        if len(i) == 4:  # the double-support hot path, unrolled
-            value = ((pos[i[0]], pos[i[1]], pos[i[2]], pos[i[3]]),
-                     (vel[i[0]], vel[i[1]], vel[i[2]], vel[i[3]]),
-                     (eff[i[0]], eff[i[1]], eff[i[2]], eff[i[3]]) if len(eff) else ())
-        else:
-            value = (tuple(pos[k] for k in i), tuple(vel[k] for k in i),
-                     tuple(eff[k] for k in i) if len(eff) else ())
+        value = ([pos[k] for k in i], [vel[k] for k in i], [eff[k] for k in i] if len(eff) else [])
         return stamp, value
 
     def _read_wrench(self, k: int, buf: bytes):
@@ -306,16 +300,11 @@ class ControllerNode(Node):
         if read is None or not self.assembler.add(source, *read):
             return
         # A sample is complete. Messages of newer samples may be waiting already (the node fell
-        # behind): take them first, so the step acts on the newest complete sample.
-        for k, (sub, reader) in enumerate(self._sensor_subs):
-            for _ in range(self.assembler.max_pending):
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                got = reader(taken[0])
-                if got is not None:
-                    self.assembler.add(k, *got)
+        # behind): take them first, so the step acts on the newest complete sample. A newer
+        # sample needs newer joint states, so the load cells are taken only when there were.
+        if self._take_waiting(0):
+            for k in range(1, len(self._sensor_subs)):
+                self._take_waiting(k)
         done = self.assembler.pop_newest()
         if done is None:
             return
@@ -325,6 +314,20 @@ class ControllerNode(Node):
             if rclpy.ok():
                 raise
             # SIGINT/SIGTERM shut the context down while this sample was in flight.
+
+    def _take_waiting(self, k: int) -> int:
+        """Take what stream k's subscription holds into the assembler (outside the executor,
+        which then finds nothing for those messages); returns how many were taken."""
+        sub, reader = self._sensor_subs[k]
+        for n in range(self.assembler.max_pending):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return n
+            got = reader(taken[0])
+            if got is not None:
+                self.assembler.add(k, *got)
+        return self.assembler.max_pending
 
     # -- the control step ------------------------------------------------------------------
     def _compute(self, done) -> None:

@@ -212,13 +212,15 @@ class CopBalanceController(IntegralLaw):
         """All inputs finite and plausible (a sensor fault otherwise)."""
         p = self.params
         try:
-            values = (dt, P_d, *q, *q_dot, *F)
             if len(q) != 4 or len(q_dot) != 4 or len(F) != 4:
                 return False
-            return (all(math.isfinite(v) for v in values) and dt > 0.0
-                    and all(0.0 <= f <= p.max_corner_force for f in F)
-                    and all(abs(w) <= p.max_joint_speed for w in q_dot)
-                    and all(abs(a) <= p.max_joint_angle for a in q))
+            # A sum is non-finite iff a term is NaN or infinite (or so large that it overflows,
+            # an implausible input too).
+            if not (math.isfinite(dt + P_d + sum(q) + sum(q_dot) + sum(F)) and dt > 0.0):
+                return False
+            return (min(F) >= 0.0 and max(F) <= p.max_corner_force
+                    and max(map(abs, q_dot)) <= p.max_joint_speed
+                    and max(map(abs, q)) <= p.max_joint_angle)
         except TypeError:  # not numbers
             return False
 

@@ -74,6 +74,8 @@ class SampleAssembler:
         group = self._groups[stamp] = [value] + [None] * (self.n_sources - 1)
         for k in range(1, self.n_sources):
             orphans = self._orphans[k]
+            if not orphans:
+                continue
             near = [i for i, (s, _) in enumerate(orphans) if abs(s - stamp) <= self.tolerance_ns]
             if near:
                 i = min(near, key=lambda i: abs(orphans[i][0] - stamp))
@@ -81,8 +83,10 @@ class SampleAssembler:
         self._check_complete(stamp, group)
 
     def _add_corner(self, source: int, stamp: int, value: Any) -> None:
-        tol = self.tolerance_ns
-        near = [j for j in self._groups if abs(stamp - j) <= tol]
+        if stamp in self._groups:           # stamped alike (a sim): the common case
+            near = [stamp]
+        else:
+            near = [j for j in self._groups if abs(stamp - j) <= self.tolerance_ns]
         if not near:
             orphans = self._orphans[source]
             if len(orphans) >= self.max_pending:
@@ -97,7 +101,7 @@ class SampleAssembler:
         self._check_complete(j, group)
 
     def _check_complete(self, stamp: int, group: List[Any]) -> None:
-        if stamp not in self._complete and all(v is not None for v in group):
+        if None not in group and stamp not in self._complete:
             self._complete.append(stamp)
 
     def _discard_complete(self, stamp: int) -> None:
@@ -133,6 +137,8 @@ class SampleAssembler:
                 self.dropped_incomplete += 1
         self._complete = [s for s in self._complete if s > stamp]
         floor = stamp + self.tolerance_ns
-        self._orphans = [[(s, v) for s, v in o if s > floor] for o in self._orphans]
+        for o in self._orphans:
+            if o:
+                o[:] = [(s, v) for s, v in o if s > floor]
         self.last_stamp = stamp
         return stamp, values
