@@ -176,7 +176,7 @@ def main():
     fast, ref = bench_core()
     results['core_step_us_median'] = fast
     results['core_step_pinv_us_median'] = ref
-    print(f'core step: {fast:.2f} us median (target <= 5 us); np.linalg.pinv version '
+    print(f'core step: {fast:.2f} us median (target <= 10 us); np.linalg.pinv version '
           f'{ref:.2f} us; ratio {ref / fast:.1f}x')
     codec = bench_codec()
     results['codec_us'] = codec
