@@ -111,11 +111,20 @@ class ModelStreams:
         self.sensor_topics = (TOPIC_JOINT_STATES,) + self.corner_topics
 
 
+#: The topic set of each model.
+MODEL_STREAMS = {
+    MODEL_DOUBLE_SUPPORT: ModelStreams(
+        JOINT_NAMES, CORNER_NAMES, CORNER_FRAMES,
+        [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED]),
+    MODEL_UPRIGHT: ModelStreams(
+        UPRIGHT_JOINT_NAMES, UPRIGHT_CORNER_NAMES, UPRIGHT_CORNER_FRAMES,
+        [STATE_JOINT_THETA, STATE_JOINT_FORCE_INTEGRAL, STATE_JOINT_DESIRED]),
+}
+
+
 def model_streams(model: str) -> ModelStreams:
-    if model == MODEL_DOUBLE_SUPPORT:
-        return ModelStreams(JOINT_NAMES, CORNER_NAMES, CORNER_FRAMES,
-                            [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED])
-    if model == MODEL_UPRIGHT:
-        return ModelStreams(UPRIGHT_JOINT_NAMES, UPRIGHT_CORNER_NAMES, UPRIGHT_CORNER_FRAMES,
-                            [STATE_JOINT_THETA, STATE_JOINT_FORCE_INTEGRAL, STATE_JOINT_DESIRED])
-    raise ValueError(f'model must be one of {MODELS}, got {model!r}')
+    """The joints, load cells and state names of ``model`` (ValueError for an unknown one)."""
+    try:
+        return MODEL_STREAMS[model]
+    except KeyError:
+        raise ValueError(f'model must be one of {MODELS}, got {model!r}') from None
