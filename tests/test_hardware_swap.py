@@ -81,12 +81,11 @@ def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path):
     # (grouped with their joint states as the controller groups them) against the recorded
     # desired CoP.
     s = load_series(bag)
-    F = s['F']
-    F_all = F.sum(axis=1)
-    s['t_cop'] = s['t_force']
-    s['P_cop'] = ((F[:, 3] - F[:, 0]) * (X_F + L_F) + (F[:, 2] - F[:, 1]) * (X_F - L_F)) / F_all
-    controlled = (s['t_cop'] >= s['t_des'][0]) & (s['t_cop'] <= s['t_des'][-1])
-    s['t_cop'], s['P_cop'] = s['t_cop'][controlled], s['P_cop'][controlled]
+    controlled = (s['t_force'] >= s['t_des'][0]) & (s['t_force'] <= s['t_des'][-1])
+    F = s['F'][controlled]
+    s['t_cop'] = s['t_force'][controlled]
+    s['P_cop'] = ((F[:, 3] - F[:, 0]) * (X_F + L_F) + (F[:, 2] - F[:, 1]) * (X_F - L_F)) \
+        / F.sum(axis=1)
     m = compute_metrics(s)
     assert m['desired_changes'] == 3
     changes = [g for g in m['segments'] if g['is_change']]
