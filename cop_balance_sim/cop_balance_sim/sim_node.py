@@ -249,9 +249,7 @@ class SimNode(Node):
         if self.finished:
             return
         if self.holding:
-            self.obs = self.backend.hold()
-            self.steps += 1
-            self._publish(self.obs)
+            self._advance(None)
             return
         if self._answers is not None:
             self.latencies.append((time.time_ns() - self._answers) * 1e-9)
@@ -297,10 +295,12 @@ class SimNode(Node):
 
     # -- common -----------------------------------------------------------------------------
     def _advance(self, cmd) -> None:
+        """One physics step with the efforts ``cmd`` (None: the posture held), then the
+        sample."""
         t0 = time.perf_counter()
         if self._t_published is not None:
             self.wait_time += t0 - self._t_published
-        self.obs = self.backend.step(cmd)
+        self.obs = self.backend.hold() if cmd is None else self.backend.step(cmd)
         t1 = time.perf_counter()
         self.physics_time += t1 - t0
         self.steps += 1
