@@ -168,3 +168,26 @@ def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
         assert poles[0].real == pytest.approx(re_c, abs=0.005)
         assert abs(poles[0].imag) == pytest.approx(im_c, abs=0.005)
         assert poles[2].real == pytest.approx(real, abs=0.005) and abs(poles[2].imag) < 1e-9
+
+
+@pytest.mark.parametrize('args,config,node', [
+    (['--model', 'upright', '--pole', '4'], 'upright.yaml', 'cop_balance_controller'),
+    (['--gains', '81.89', '14.59', '787.5'], 'cop_balance.yaml', 'cop_balance_controller'),
+])
+def test_gains_command_prints_the_shipped_gains(capsys, args, config, node):
+    # `cop-balance gains` asks the plant model for the design: the upright triple pole at -4
+    # reproduces config/upright.yaml, and the shipped double-support gains are reported with
+    # the poles stated in config/cop_balance.yaml.
+    from pathlib import Path
+    import yaml
+    from cop_balance_tools.cli import main
+    assert main(['gains', *args]) == 0
+    out = capsys.readouterr().out
+    printed = yaml.safe_load('\n'.join(line for line in out.splitlines()
+                                       if not line.startswith('#')))[node]['ros__parameters']
+    root = Path(__file__).resolve().parents[1]
+    shipped = yaml.safe_load((root / 'config' / config).read_text())[node]['ros__parameters']
+    assert {k: printed[k] for k in ('kp', 'kd', 'kf')} == \
+        {k: shipped[k] for k in ('kp', 'kd', 'kf')}
+    if '--gains' in args:
+        assert '-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' in out
