@@ -123,7 +123,10 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
     # kill), then one 1 ms step and the /joint_states delivery: never before ~0.09 s; the upper
     # bound leaves room for a loaded 2-core machine (measured 0.10-0.11 s).
     assert 0.09 <= reaction <= 0.5
-    assert sim_log.read_text().count('watchdog: no command') == 1
+    # One log line per watchdog episode: each one before the kill (a controller starved for
+    # 0.1 s on a loaded machine is one too) ended with 'commands resumed', the last one did not.
+    text = sim_log.read_text()
+    assert text.count('watchdog: no command') == text.count('commands resumed') + 1 >= 1, text
     report('simulator and commands', 'controller SIGKILL, realtime', 1,
            'last command held for command_timeout, then zero effort', True,
            reaction_s=round(reaction, 3))
