@@ -8,7 +8,9 @@ cop_balance_sim:
     rate_hz: 1000.0           # [Hz]
     solver_iterations: 100
     friction: 1.0
-    theta_A0: 0.05            # initial ankle angles [rad] (section 4)
+    # The robot: its URDF (robot_description text, or robot_description_file); empty: the
+    # shipped robot of the model (cop_balance_sim/urdf, written from config/robots/*.yaml).
+    robot_description_file: ''
     external_force_x: 0.0     # [N], + towards the left foot
     external_force_y: 0.0     # [N], + up
     ground_slope: 0.0         # [rad], ground rising to the left
@@ -29,16 +31,15 @@ cop_balance_controller:
     phi_desired: 0.0          # [rad]
     ankle_mode: distribute    # distribute | free
     ankle_margin: 0.8
-    hip_effort_limit: 20.0    # [N m]
-    ankle_effort_limit: 5.0   # [N m]
+    hip_effort_limit: 0.0     # [N m] 0: the robot description's limit
+    ankle_effort_limit: 0.0   # [N m] 0: the robot description's limit
     integral_limit: 0.05      # [m s]
     min_total_force: 5.0      # [N]
     cop_margin: 0.005         # [m]
     allow_unstable_gains: false
-    x_f: 0.0969929            # [m] l_B + L sin(0.05)
-    l_f: 0.03                 # [m]
-    L: 0.34                   # [m]
-    l_B: 0.08                 # [m]
+    # The robot (geometry, masses, joints, limits) comes from its description: the
+    # robot_description parameter, else the robot_description topic the sim publishes.
+    # x_f, l_f, L, l_B and robot_mass are read-only parameters showing what was derived.
     # Fault handling (README, "Faults and safety").
     max_corner_force: 1000.0  # [N] beyond: a sensor fault
     max_joint_speed: 100.0    # [rad/s]

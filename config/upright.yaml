@@ -14,7 +14,6 @@ cop_balance_controller:
     kd: 6.62492               # [N m s/rad]
     kf: 0.134828              # [m/s] on int (F_H - F_T) dt
     theta_desired: 0.0        # [rad]
-    ankle_effort_limit: 20.0  # [N m] (the URDF limit)
     integral_limit: 50.0      # [N s]
     max_joint_angle: 1.5      # [rad]
 cop_balance_trajectory:

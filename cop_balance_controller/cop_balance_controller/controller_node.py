@@ -33,20 +33,22 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (NODE_CONTROLLER, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
-                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS,
-                                 TOPIC_JOINT_STATES, WORLD_FRAME)
+from cop_balance_msgs_py import (NODE_CONTROLLER, relative, TOPIC_COMMANDS,
+                                 TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
+                                 TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION,
+                                 WORLD_FRAME)
 from cop_balance_msgs_py.cdr import (CdrError, decode_wrench_force_z, JointStateDecoder,
                                      Float64ArrayEncoder, JointStateEncoder, PointStampedEncoder)
+from cop_balance_msgs_py.description import load
 from cop_balance_msgs_py.params import ParameterTable
-from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
-from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns
+from cop_balance_msgs_py.qos import COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns, StartupError
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.episodes import Episodes
@@ -64,9 +66,44 @@ class ControllerNode(Node):
         self.plant = PLANTS[v['model']]
         self.model = self.plant.name
         self.streams = self.plant.streams
-        n_joints = len(self.streams.joints)
-        self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
+        self.robot = None
         self._params = self._allow_unstable = None
+        self._description_sub = None
+        if v['robot_description']:
+            self._configure(v['robot_description'])   # raises ValueError on a bad description
+        else:
+            # Read once from the topic (transient local: the sim's latched message).
+            self.get_logger().info('waiting for the robot description on '
+                                   f'{self.resolve_topic_name(relative(TOPIC_ROBOT_DESCRIPTION))}')
+            self._description_sub = self.create_subscription(
+                String, relative(TOPIC_ROBOT_DESCRIPTION), self._on_description, DESCRIPTION_QOS)
+
+    def _on_description(self, msg: String) -> None:
+        if self.robot is not None:
+            return
+        try:
+            self._configure(msg.data)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        self.destroy_subscription(self._description_sub)
+
+    def _configure(self, text: str) -> None:
+        """Everything that depends on the robot: the derived read-only parameters, the law,
+        the streams. Raises ValueError (DescriptionError) naming what is wrong."""
+        robot = load(text, self.model)
+        derived = self.plant.derived(robot)
+        for spec in self.plant.derived_specs:
+            self.declare_parameter(spec.name, float(derived[spec.name]), spec.descriptor())
+            given = self.get_parameter(spec.name).value
+            if abs(given - derived[spec.name]) > 1e-9 * max(1.0, abs(derived[spec.name])):
+                raise ValueError(f'{spec.name} is derived from the robot description '
+                                 f'({derived[spec.name]:.7g}), a parameter file sets {given}: '
+                                 'remove it there (read-only)')
+        self.robot = robot
+        self.get_logger().info(f'robot {robot.summary()}')
+        v = self.table.values
+        n_joints = len(robot.joint_names)
+        self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
         self._apply(v)                  # raises ValueError with the reason on a bad set
         self.controller = self.plant.make_law(self._params)
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
@@ -97,20 +134,25 @@ class ControllerNode(Node):
         self._sample_wall = None          # steady time of the last complete sample [s]
         # steady time of each stream's last message
         self._arrival = [None] * (1 + len(self.streams.corners))
-        self.pub_cmd = self.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
-        self.pub_cop = self.create_publisher(PointStamped, TOPIC_COP_MEASURED, STATUS_QOS)
-        self.pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE, STATUS_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
+        self.pub_cmd = self.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS),
+                                             COMMAND_QOS)
+        self.pub_cop = self.create_publisher(PointStamped, relative(TOPIC_COP_MEASURED),
+                                             STATUS_QOS)
+        self.pub_state = self.create_publisher(JointState, relative(TOPIC_CONTROLLER_STATE),
+                                               STATUS_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(TOPIC_DIAGNOSTICS),
+                                              STATUS_QOS)
         # The sensor streams arrive as CDR bytes and the outputs leave as bytes (cdr module:
         # rclpy's message conversion cost more than the whole control step).
         self._sensor_subs = [(self.create_subscription(
-            JointState, TOPIC_JOINT_STATES, self._on_joints, SENSOR_QOS, raw=True),
+            JointState, relative(TOPIC_JOINT_STATES), self._on_joints, SENSOR_QOS, raw=True),
             self._read_joints)]
         for k, topic in enumerate(self.streams.corner_topics):
             self._sensor_subs.append((self.create_subscription(
-                WrenchStamped, topic, lambda buf, k=k: self._on_wrench(k, buf), SENSOR_QOS,
-                raw=True), lambda buf, k=k: self._read_wrench(k, buf)))
-        self.create_subscription(PointStamped, TOPIC_COP_DESIRED, self._on_desired, STATUS_QOS)
+                WrenchStamped, relative(topic), lambda buf, k=k: self._on_wrench(k, buf),
+                SENSOR_QOS, raw=True), lambda buf, k=k: self._read_wrench(k, buf)))
+        self.create_subscription(PointStamped, relative(TOPIC_COP_DESIRED), self._on_desired,
+                                 STATUS_QOS)
         self._decode_joints = JointStateDecoder()
         self._encode_cmd = Float64ArrayEncoder(n_joints)
         self._encode_cop = PointStampedEncoder(WORLD_FRAME)
@@ -123,13 +165,13 @@ class ControllerNode(Node):
         """A new parameter set (start-up or a change): the law's parameters, gains checked on
         the plant's linearized closed loop at the present operating point. Raises ValueError
         with the reason, which refuses the change."""
-        params = self.plant.law_params(values)
+        params = self.plant.law_params(values, self.robot)
         old = self._params
         gains = (params.kp, params.kd, params.kf)
         if old is None or gains != (old.kp, old.kd, old.kf) or \
                 values['allow_unstable_gains'] != self._allow_unstable:
             at = self._operating_point
-            report = self.plant.stability(values, at)
+            report = self.plant.stability(values, self.robot, at)
             where = f'{self.plant.coordinate}={at:.4f} rad'
             if report.max_real >= 0.0 and not values['allow_unstable_gains']:
                 raise ValueError(
@@ -265,11 +307,11 @@ class ControllerNode(Node):
             try:
                 if len(set(names)) != len(names):
                     raise ValueError('duplicate joint names')
-                index = tuple(names.index(j) for j in self.streams.joints)
+                index = tuple(names.index(j) for j in self.robot.joint_names)
             except ValueError as exc:
                 self.rejected['joint_names'] += 1
                 self._flag('joint_names', True, 2,
-                           f'rejecting joint states: need joints {self.streams.joints}, got '
+                           f'rejecting joint states: need joints {self.robot.joint_names}, got '
                            f'{names} '
                            f'({exc})')
                 return None
@@ -416,6 +458,8 @@ class ControllerNode(Node):
 
 
 def _summary(node: ControllerNode) -> None:
+    if node.robot is None:
+        return
     lat = sorted(node.latencies)
     if lat:
         p50 = lat[len(lat) // 2] * 1e6

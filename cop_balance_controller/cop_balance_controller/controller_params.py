@@ -14,7 +14,11 @@ COMMON = (
     ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
     ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
     ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),
-    ParamSpec('ankle_effort_limit', 5.0, 'ankle effort limit', 'N m', (0.0, 200.0)),
+    ParamSpec('robot_description', '', 'the robot\'s URDF text (as ros2_control passes it); '
+              'empty: read once from the robot_description topic (the sim publishes it)',
+              read_only=True),
+    ParamSpec('ankle_effort_limit', 0.0, 'ankle effort limit (0: the description\'s; at most '
+              'that)', 'N m', (0.0, 1.0e4)),
     ParamSpec('integral_limit', 0.05, 'cap of the integral, in the plant model\'s unit ('
               + ', '.join(f'{p.name}: {p.integral_unit}' for p in PLANTS.values()) + ')', '',
               (0.0, 1000.0)),

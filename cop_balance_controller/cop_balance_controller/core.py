@@ -32,11 +32,16 @@ class ControllerParams:
     """Gains, limits and geometry of the controller (copied from ROS parameters).
 
     joint_sign / joint_offset map the joint positions q of /joint_states (URDF convention, order
-    right_ankle, right_hip, left_hip, left_ankle) to the paper's theta = sign * q + offset.
+    right ankle, right hip, left hip, left ankle) to the paper's theta = sign * q + offset; they
+    and the geometry come from the robot description (cop_balance_msgs_py.description).
     """
 
-    joint_sign: Tuple[float, float, float, float]    # from the contract (JOINT_SIGN)
-    joint_offset: Tuple[float, float, float, float]  # from the contract (JOINT_OFFSET)
+    joint_sign: Tuple[float, float, float, float]    # theta = sign * q + offset
+    joint_offset: Tuple[float, float, float, float]  # [rad]
+    x_f: float                 # ankle distance from the origin [m] (the robot description)
+    l_f: float                 # ankle to the side edge of the foot [m]
+    L: float                   # leg length [m]
+    l_B: float                 # half hip distance [m]
     kp: float = 81.89          # K_p [N m/rad]
     kd: float = 14.59          # K_d [N m s/rad]
     kf: float = 787.5          # K_f [N m/(m s)]
@@ -51,10 +56,6 @@ class ControllerParams:
     max_corner_force: float = 1000.0  # a corner force beyond this is a sensor fault [N]
     max_joint_speed: float = 100.0    # a joint speed beyond this is a sensor fault [rad/s]
     max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
-    x_f: float = 0.0969929            # ankle distance from the origin [m]
-    l_f: float = 0.03                 # ankle to the side edge of the foot [m]
-    L: float = 0.34                   # leg length [m]
-    l_B: float = 0.08                 # half hip distance [m]
 
     def __post_init__(self) -> None:
         problems = check_numbers(

@@ -24,20 +24,29 @@ FloatArray = np.ndarray
 
 @dataclass(frozen=True)
 class BipedModel:
-    """Parameters of section 4 (SI units) plus the inertias the paper leaves open."""
+    """Parameters of section 4 (SI units) plus the inertias the paper leaves open; from a robot
+    description with :meth:`from_description`."""
 
-    M: float = 2.5          # body mass [kg]
-    m: float = 1.0          # each leg's mass [kg]
-    m_f: float = 0.25       # each foot's mass [kg]
-    L: float = 0.34         # leg length, ankle to hip [m]
-    l: float = 0.17         # ankle to the leg's CoG [m]
-    l_B: float = 0.08       # half the distance between the hip joints [m]
-    l_f: float = 0.03       # ankle to the side edge of the foot [m]
-    I_B: float = 2.5 * (0.16 ** 2 + 0.04 ** 2) / 12.0  # body, about its CoG [kg m^2]
-    I_leg: float = 1.0 * 0.34 ** 2 / 12.0             # leg (slender rod), about its CoG [kg m^2]
-    foot_com_height: float = 0.005  # height of each foot's CoG above the sole [m]
-    theta_A0: float = 0.05  # initial ankle angles theta_RA = theta_LA [rad]
+    M: float                # body mass [kg]
+    m: float                # each leg's mass [kg]
+    m_f: float              # each foot's mass [kg]
+    L: float                # leg length, ankle to hip [m]
+    l: float                # ankle to the leg's CoG [m]
+    l_B: float              # half the distance between the hip joints [m]
+    l_f: float              # ankle to the side edge of the foot [m]
+    I_B: float              # body, about its CoG [kg m^2]
+    I_leg: float            # leg, about its CoG [kg m^2]
+    foot_com_height: float  # height of each foot's CoG above the sole [m]
+    theta_A0: float         # initial ankle angles theta_RA = theta_LA [rad]
     g: float = 9.81         # gravitational acceleration [m/s^2]
+
+    @classmethod
+    def from_description(cls, robot) -> 'BipedModel':
+        """The model of a robot description (cop_balance_msgs_py.description.BipedDescription:
+        any object with these attribute names)."""
+        return cls(M=robot.M, m=robot.m, m_f=robot.m_f, L=robot.L, l=robot.l, l_B=robot.l_B,
+                   l_f=robot.l_f, I_B=robot.I_B, I_leg=robot.I_leg,
+                   foot_com_height=robot.foot_com_height, theta_A0=robot.theta_A0)
 
     @property
     def x_f(self) -> float:

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import math
 from typing import Dict, Mapping, Sequence, Tuple
 
-from cop_balance_msgs_py.contract import (JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT,
-                                          MODEL_UPRIGHT, model_streams, ModelStreams)
+from cop_balance_msgs_py.contract import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
+                                          ModelStreams)
 from cop_balance_msgs_py.paramspec import ParamSpec
 
 from cop_balance_controller import upright
@@ -60,62 +60,98 @@ class DoubleSupport:
     cop_axis = 'CoP x [cm] (+ left)'
     title = 'CoP weight shift (Ito et al. 2003, Figs. 2-4)'
     integral_unit = 'm s'                   # int (P_d - P_CoP) dt
-    robot_mass = BipedModel().total_mass    # [kg] 5.0: M + 2 m + 2 m_f of section 4
+    #: Gain design for a robot without given gains: a triple pole at -DESIGN_POLE / sqrt(L / g)
+    #: (8.0 1/s for the paper's robot, the rule of config/cop_balance.yaml's gains).
+    DESIGN_POLE = 1.4894
+    #: The paper's schedule as fractions of the support half width x_f + l_f (0.04 m is 31.5 %
+    #: of the paper robot's 0.127 m): times [s] and positions.
+    SCHEDULE = ((0.0, 0.5, 3.5, 6.5), (0.0, 0.315, -0.315, 0.315))
     specs = (
         ParamSpec('phi_desired', 0.0, 'phi_d of eq. (26)', 'rad', (-0.5, 0.5)),
         ParamSpec('ankle_mode', 'distribute', 'distribute: minimum-norm joint torques with '
                   'ankle limits (eq. 35); free: hips only', choices=ANKLE_MODES),
         ParamSpec('ankle_margin', 0.8, 'fraction of the foot half width the foot CoP may use',
                   '', (0.0, 1.0)),
-        ParamSpec('hip_effort_limit', 20.0, 'hip effort limit', 'N m', (0.0, 200.0)),
-        # The geometry defaults are the law's (ControllerParams): declared once, there.
-        ParamSpec('x_f', ControllerParams.x_f, 'ankle distance from the midpoint of the ankles',
-                  'm', (0.0, 1.0), read_only=True),
-        ParamSpec('l_f', ControllerParams.l_f, 'ankle to the side edge of the foot', 'm',
-                  (0.0, 0.5), read_only=True),
-        ParamSpec('L', ControllerParams.L, 'leg length', 'm', (0.01, 2.0), read_only=True),
-        ParamSpec('l_B', ControllerParams.l_B, 'half the distance between the hip joints', 'm',
-                  (0.01, 1.0), read_only=True),
+        ParamSpec('hip_effort_limit', 0.0, 'hip effort limit (0: the description\'s; at most '
+                  'that)', 'N m', (0.0, 1.0e4)),
+    )
+    #: Read-only parameters showing what the node derived from the robot description.
+    derived_specs = (
+        ParamSpec('x_f', 0.0, 'derived: ankle distance from the midpoint of the ankles', 'm',
+                  read_only=True),
+        ParamSpec('l_f', 0.0, 'derived: ankle to the side-edge load cells', 'm', read_only=True),
+        ParamSpec('L', 0.0, 'derived: leg length', 'm', read_only=True),
+        ParamSpec('l_B', 0.0, 'derived: half the distance between the hip joints', 'm',
+                  read_only=True),
+        ParamSpec('robot_mass', 0.0, 'derived: total mass', 'kg', read_only=True),
     )
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
-              'hip_effort_limit', 'ankle_effort_limit', 'integral_limit', 'min_total_force',
-              'cop_margin', 'x_f', 'l_f', 'L', 'l_B', 'max_corner_force', 'max_joint_speed',
-              'max_joint_angle')
+              'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
+              'max_joint_speed', 'max_joint_angle')
 
-    def law_params(self, values: Mapping) -> ControllerParams:
+    @staticmethod
+    def derived(robot) -> Dict[str, float]:
+        return {'x_f': robot.x_f, 'l_f': robot.l_f, 'L': robot.L, 'l_B': robot.l_B,
+                'robot_mass': robot.total_mass}
+
+    @staticmethod
+    def effort_limits(values: Mapping, robot) -> Tuple[float, float]:
+        """(hip, ankle) limits [N m]: the parameters where set (> 0), at most the
+        description's; ValueError beyond it."""
+        out = []
+        for key, limit in (('hip_effort_limit', robot.effort_limits[1]),
+                           ('ankle_effort_limit', robot.effort_limits[0])):
+            v = values[key]
+            if v > limit:
+                raise ValueError(f'{key} {v} N m exceeds the robot description\'s limit '
+                                 f'{limit} N m')
+            out.append(v if v > 0.0 else limit)
+        return tuple(out)
+
+    def law_params(self, values: Mapping, robot) -> ControllerParams:
         """The law's frozen parameters (raises ValueError with the reason)."""
-        return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET,
+        hip, ankle = self.effort_limits(values, robot)
+        return ControllerParams(joint_sign=robot.joint_sign, joint_offset=robot.joint_offset,
+                                x_f=robot.x_f, l_f=robot.l_f, L=robot.L, l_B=robot.l_B,
+                                hip_effort_limit=hip, ankle_effort_limit=ankle,
                                 **{k: values[k] for k in self.FIELDS})
 
     def make_law(self, params: ControllerParams) -> BalanceLaw:
         return CopBalanceController(params)
 
     @staticmethod
-    def reduced_model(values: Mapping) -> BipedModel:
-        L, l_B = values['L'], values['l_B']
-        return BipedModel(L=L, l_B=l_B, l_f=values['l_f'],
-                          theta_A0=math.asin(min(max((values['x_f'] - l_B) / L, -1.0), 1.0)))
+    def reduced_model(robot) -> BipedModel:
+        """The model of section 3 with the description's masses, lengths and inertias."""
+        return BipedModel.from_description(robot)
 
-    def stability(self, values: Mapping, at: float) -> Stability:
+    def stability(self, values: Mapping, robot, at: float) -> Stability:
         """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway ``at`` [rad],
         and the controllability determinant of eq. (45)."""
-        lin = linearize(self.reduced_model(values), at)
+        lin = linearize(self.reduced_model(robot), at)
         poles = closed_loop_poles(lin, values['kp'], values['kd'], values['kf'])
         det = controllability_determinant(lin)
         return Stability(tuple(complex(z) for z in poles),
                          f'controllability determinant (eq. 45) {det:.4g}')
 
-    def design(self, values: Mapping, pole: float) -> Tuple[float, float, float]:
+    def design(self, robot, pole: float) -> Tuple[float, float, float]:
         """K_p, K_d, K_f of a triple pole at -pole [1/s] on the linear model at phi = 0."""
-        return design_gains(linearize(self.reduced_model(values), 0.0), pole)
+        return design_gains(linearize(self.reduced_model(robot), 0.0), pole)
 
-    def design_lqr(self, values: Mapping, q: Sequence[float], r: float
-                   ) -> Tuple[float, float, float]:
+    def design_lqr(self, robot, q: Sequence[float], r: float) -> Tuple[float, float, float]:
         """K_p, K_d, K_f by LQR on the linear model at phi = 0 (the paper's Riccati design)."""
-        return lqr_gains(linearize(self.reduced_model(values), 0.0), q, r)
+        return lqr_gains(linearize(self.reduced_model(robot), 0.0), q, r)
 
-    def describe(self, values: Mapping) -> str:
-        lin = linearize(self.reduced_model(values), 0.0)
+    def default_pole(self, robot) -> float:
+        """[1/s] DESIGN_POLE / sqrt(L / g)."""
+        return self.DESIGN_POLE / math.sqrt(robot.height / G)
+
+    def schedule(self, robot) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+        """The paper's schedule scaled to the robot's support polygon."""
+        times, frac = self.SCHEDULE
+        return times, tuple(round(f * robot.support_half_width, 6) for f in frac)
+
+    def describe(self, robot) -> str:
+        lin = linearize(self.reduced_model(robot), 0.0)
         return (f'linear model at phi = 0: M = {lin["M"]:.6f} kg m^2, dG/dphi = '
                 f'{lin["dG"]:.4f} N m/rad, dP/dphi = {lin["a"]:.6f} m/rad, dP/dphi_dd = '
                 f'{lin["c"]:.6f} m s^2/rad')
@@ -139,33 +175,38 @@ class Upright:
     cop_axis = 'CoP x [cm] (+ toe)'
     title = 'Upright posture control (Ito et al. 2003, section 2)'
     integral_unit = 'N s'                   # tau_f = int (F_H - F_T - D_d) dt, eq. (8)
-    foot_mass = 0.5                         # m [kg] of the shipped upright_biped.urdf
+    #: A triple pole at -DESIGN_POLE / sqrt(L / g) (4.0 1/s for the shipped upright robot).
+    DESIGN_POLE = 0.6995
+    SCHEDULE = ((0.0,), (0.0,))       # P_d = 0: F_H = F_T, eq. (4)
     specs = (
         ParamSpec('theta_desired', 0.0, 'upright: theta_d of eq. (4)', 'rad', (-0.5, 0.5)),
-        ParamSpec('body_mass', 4.5, 'upright: body mass M (stability check)', 'kg',
-                  (0.01, 1000.0), read_only=True),
-        ParamSpec('body_com_height', 0.30, 'upright: ankle to body CoG L', 'm', (0.01, 10.0),
+    )
+    derived_specs = (
+        ParamSpec('body_mass', 0.0, 'derived: body mass M', 'kg', read_only=True),
+        ParamSpec('body_com_height', 0.0, 'derived: ankle to body CoG L', 'm', read_only=True),
+        ParamSpec('body_inertia', 0.0, 'derived: body inertia I about the ankle', 'kg m^2',
                   read_only=True),
-        ParamSpec('body_inertia', 0.465, 'upright: body inertia I about the ankle', 'kg m^2',
-                  (1e-4, 1000.0), read_only=True),
-        ParamSpec('foot_half_length', 0.06, 'upright: ankle to heel / toe l', 'm',
-                  (0.001, 1.0), read_only=True),
+        ParamSpec('foot_half_length', 0.0, 'derived: ankle to heel / toe l', 'm',
+                  read_only=True),
+        ParamSpec('robot_mass', 0.0, 'derived: total mass', 'kg', read_only=True),
     )
 
-    @property
-    def robot_mass(self) -> float:
-        """[kg] body and foot (5.0 for the shipped model)."""
-        return self.spec('body_mass').default + self.foot_mass
+    @staticmethod
+    def derived(robot) -> Dict[str, float]:
+        return {'body_mass': robot.M, 'body_com_height': robot.L, 'body_inertia': robot.I,
+                'foot_half_length': robot.l, 'robot_mass': robot.total_mass}
 
-    def spec(self, name: str) -> ParamSpec:
-        return next(s for s in self.specs if s.name == name)
-
-    def law_params(self, values: Mapping) -> upright.UprightParams:
+    def law_params(self, values: Mapping, robot) -> upright.UprightParams:
+        limit = robot.effort_limits[0]
+        if values['ankle_effort_limit'] > limit:
+            raise ValueError(f'ankle_effort_limit {values["ankle_effort_limit"]} N m exceeds '
+                             f'the robot description\'s limit {limit} N m')
         return upright.UprightParams(
             kp=values['kp'], kd=values['kd'], kf=values['kf'],
-            theta_desired=values['theta_desired'], effort_limit=values['ankle_effort_limit'],
+            theta_desired=values['theta_desired'],
+            effort_limit=values['ankle_effort_limit'] or limit,
             integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
-            cop_margin=values['cop_margin'], l=values['foot_half_length'],
+            cop_margin=values['cop_margin'], l=robot.l,
             max_force=values['max_corner_force'], max_speed=values['max_joint_speed'],
             max_angle=values['max_joint_angle'])
 
@@ -173,30 +214,32 @@ class Upright:
         return upright.UprightController(params)
 
     @staticmethod
-    def _body(values: Mapping) -> Tuple[float, float, float, float]:
+    def _body(robot) -> Tuple[float, float, float, float]:
         """A = M g (eq. 2 without external force), L, I, l."""
-        return (values['body_mass'] * G, values['body_com_height'], values['body_inertia'],
-                values['foot_half_length'])
+        return robot.M * G, robot.L, robot.I, robot.l
 
-    def stability(self, values: Mapping, at: float) -> Stability:
+    def stability(self, values: Mapping, robot, at: float) -> Stability:
         """Roots of the characteristic polynomial (theorem of section 2, A = M g) and
         conditions (5)-(7); the loop is linear in theta, so ``at`` does not matter."""
-        A, L, I, l_ = self._body(values)
+        A, L, I, l_ = self._body(robot)
         r = upright.theorem_report(A, L, I, l_, values['kp'], values['kd'], values['kf'])
         held = ', '.join(f'({k}) {"holds" if v else "violated"}'
                          for k, v in r['conditions'].items())
         return Stability(tuple(complex(z) for z in r['poles']), f'theorem conditions {held}')
 
-    def design(self, values: Mapping, pole: float) -> Tuple[float, float, float]:
+    def design(self, robot, pole: float) -> Tuple[float, float, float]:
         """K_p, K_d, K_f of a triple pole at -pole on I l s^3 + (l K_d - I K_f) s^2 +
         l (K_p - A L) s + A L K_f."""
-        A, L, I, l_ = self._body(values)
+        A, L, I, l_ = self._body(robot)
         return upright.upright_gains(I, L, l_, A, pole)
 
-    def describe(self, values: Mapping) -> str:
-        A, L, I, l_ = self._body(values)
-        return (f'section 2 model: M = {values["body_mass"]} kg, L = {L} m, I = {I} kg m^2, '
-                f'l = {l_} m, A = M g = {A:.4f} N (eq. 2 without external force)')
+    default_pole = DoubleSupport.default_pole
+    schedule = DoubleSupport.schedule
+
+    def describe(self, robot) -> str:
+        A, L, I, l_ = self._body(robot)
+        return (f'section 2 model: M = {robot.M:g} kg, L = {L:g} m, I = {I:g} kg m^2, '
+                f'l = {l_:g} m, A = M g = {A:.4f} N (eq. 2 without external force)')
 
     @staticmethod
     def min_foot_load(F) -> float:

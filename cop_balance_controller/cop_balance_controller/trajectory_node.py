@@ -12,7 +12,7 @@ the system clock.
 
 import sys
 
-from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COP_DESIRED, WORLD_FRAME
+from cop_balance_msgs_py import NODE_TRAJECTORY, relative, TOPIC_COP_DESIRED, WORLD_FRAME
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import STATUS_QOS
 from cop_balance_msgs_py.runtime import run_node
@@ -42,7 +42,7 @@ class TrajectoryNode(Node):
         self.schedule = None
         self.table = ParameterTable(self, PARAMS, self._apply)
         self._apply(self.table.values)
-        self.pub = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+        self.pub = self.create_publisher(PointStamped, relative(TOPIC_COP_DESIRED), STATUS_QOS)
         self._msg = PointStamped()
         self._msg.header.frame_id = WORLD_FRAME
         self._last_value = None

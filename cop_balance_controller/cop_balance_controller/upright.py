@@ -29,6 +29,7 @@ from cop_balance_controller.model import upright_characteristic_polynomial, upri
 class UprightParams:
     """Gains, limits and geometry of the upright controller (copied from ROS parameters)."""
 
+    l: float                    # ankle to heel / toe [m] (the robot description)
     kp: float = 35.5635         # K_p [N m/rad]   (config/upright.yaml: a triple pole at -4)
     kd: float = 6.62492         # K_d [N m s/rad]
     kf: float = 0.134828        # K_f [m/s] on int (F_H - F_T) dt [N s]
@@ -37,7 +38,6 @@ class UprightParams:
     integral_limit: float = 50.0      # |int (F_H - F_T) dt| [N s]
     min_total_force: float = 5.0      # F_H + F_T below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d kept this far inside [-l, l] [m]
-    l: float = 0.06                   # ankle to heel / toe [m]
     max_force: float = 1000.0         # a load cell beyond this is a sensor fault [N]
     max_speed: float = 100.0          # |theta_dot| beyond this is a sensor fault [rad/s]
     max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]

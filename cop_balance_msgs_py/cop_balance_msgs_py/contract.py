@@ -25,6 +25,7 @@ __all__ = [
     'COMMAND_RATE_HZ', 'MODEL_DOUBLE_SUPPORT', 'MODEL_UPRIGHT', 'MODELS',
     'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
     'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
+    'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
 
 ]
 
@@ -65,6 +66,8 @@ TOPIC_COP_DESIRED = '/cop/desired'
 TOPIC_COP_MEASURED = '/cop/measured'
 TOPIC_CONTROLLER_STATE = '/cop_balance_controller/state'
 TOPIC_CLOCK = '/clock'
+#: std_msgs/String: the URDF of the robot, transient local (as robot_state_publisher offers it).
+TOPIC_ROBOT_DESCRIPTION = '/robot_description'
 #: diagnostic_msgs/DiagnosticArray of the nodes (faults, safe modes, counts), as on any ROS robot.
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
@@ -93,10 +96,30 @@ TOPIC_TYPES = {
     TOPIC_CONTROLLER_STATE: 'sensor_msgs/msg/JointState',
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
     TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    TOPIC_ROBOT_DESCRIPTION: 'std_msgs/msg/String',
 }
 
 #: The five streams of one sensor sample; all carry the same header.stamp.
 SENSOR_TOPICS = (TOPIC_JOINT_STATES,) + tuple(TOPIC_FOOT_FORCES[c] for c in CORNER_NAMES)
+
+
+def relative(topic: str) -> str:
+    """The name a node creates its endpoint with: relative to its namespace (ROS convention),
+    so ``--ros-args -r __ns:=/robot1`` moves the node and its topics. The TOPIC_* constants
+    are the names in the root namespace."""
+    return topic.lstrip('/')
+
+
+def normalize_namespace(namespace: str) -> str:
+    """'/robot1' for 'robot1', '/robot1/' or '/robot1'; '/' for '' or '/'."""
+    ns = '/' + namespace.strip('/')
+    return ns
+
+
+def qualified(topic: str, namespace: str = '/') -> str:
+    """The fully qualified name of a contract topic in ``namespace``."""
+    ns = normalize_namespace(namespace)
+    return (ns.rstrip('/') + '/' + relative(topic)) if ns != '/' else '/' + relative(topic)
 
 
 class ModelStreams:

@@ -41,6 +41,8 @@ class ParameterTable:
         return value
 
     def _on_set(self, params: Sequence[Parameter]) -> SetParametersResult:
+        if not any(prm.name in self.specs for prm in params):
+            return SetParametersResult(successful=True)   # not ours (use_sim_time, derived)
         merged = dict(self.values)
         for prm in params:
             spec = self.specs.get(prm.name)

@@ -33,10 +33,18 @@ CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+#: /robot_description: latched for late joiners, as robot_state_publisher offers it.
+DESCRIPTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 
 def qos_for_topic(topic: str) -> QoSProfile:
     """The contract QoS of a contract topic (STATUS_QOS for any other topic)."""
-    from cop_balance_msgs_py.contract import SENSOR_TOPICS, TOPIC_CLOCK, TOPIC_COMMANDS
+    from cop_balance_msgs_py.contract import (SENSOR_TOPICS, TOPIC_CLOCK, TOPIC_COMMANDS,
+                                              TOPIC_ROBOT_DESCRIPTION)
+    if topic == TOPIC_ROBOT_DESCRIPTION:
+        return DESCRIPTION_QOS
     if topic in SENSOR_TOPICS:
         return SENSOR_QOS
     if topic == TOPIC_COMMANDS:

@@ -8,6 +8,11 @@ import rclpy
 from rclpy.node import Node
 
 
+class StartupError(Exception):
+    """A node cannot start (e.g. an unusable robot description that arrived on a topic): raised
+    from a callback, it ends the node with the message and exit code 2."""
+
+
 def make_executor():
     """rclpy's EventsExecutor (about 1.6x faster than SingleThreadedExecutor on 7.1.6), or the
     SingleThreadedExecutor when COP_BALANCE_EXECUTOR=single (for side-by-side benchmarks)."""
@@ -131,7 +136,12 @@ def run_node(factory: Callable[[], Node], args=None,
             print(f'error: {exc}', file=sys.stderr)
             return 2
         executor.add_node(node)
-        spin(executor, until=lambda: bool(stop))
+        try:
+            spin(executor, until=lambda: bool(stop))
+        except StartupError as exc:
+            print(f'error: {exc}', file=sys.stderr, flush=True)
+            node.get_logger().error(str(exc))
+            return 2
         if drain is not None and rclpy.ok():
             last, still_since, give_up = drain(node), time.monotonic(), time.monotonic() + 10.0
             while time.monotonic() - still_since < 0.3 and time.monotonic() < give_up:

@@ -15,32 +15,41 @@ import abc
 from dataclasses import dataclass
 import math
 import os
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
-URDF_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf', 'cop_biped.urdf')
+from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.description import BipedDescription, load_file
 
-# URDF joint names, in the contract's order (kept equal to cop_balance_msgs_py.JOINT_NAMES,
-# which a test asserts; the backend itself does not depend on ROS).
-JOINTS = ('right_ankle', 'right_hip', 'left_hip', 'left_ankle')
-FOOT_LINKS = ('right_foot', 'left_foot')
+from cop_balance_sim.robots import DEFAULT_ROBOTS
+
+URDF_PATH = DEFAULT_ROBOTS[MODEL_DOUBLE_SUPPORT]
+
+
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Physical and numerical settings of the pybullet model (SI units)."""
+    """Numerical settings of the pybullet model (SI units); the robot is its description."""
 
     time_step: float = 0.001          # physics step [s]
     solver_iterations: int = 100
     friction: float = 1.0             # lateral friction coefficient of feet and ground
     g: float = 9.81                   # [m/s^2]
-    theta_A0: float = 0.05            # initial ankle angles theta_RA = theta_LA [rad]
-    L: float = 0.34                   # leg length (must match the URDF) [m]
-    l_B: float = 0.08                 # half hip distance (must match the URDF) [m]
-    l_f: float = 0.03                 # ankle to foot edge (must match the URDF) [m]
-    effort_limit_hip: float = 20.0    # the sim clamps commands to the URDF limits [N m]
-    effort_limit_ankle: float = 5.0
     settle_steps: int = 300           # steps holding the initial posture before t = 0
     gui: bool = False
+
+
+def load_urdf(p, text: str, base_z: float, client: int) -> int:
+    """pybullet body of the URDF ``text`` (pybullet reads files: a temporary one), base at
+    height ``base_z`` [m], inertias from the file."""
+    import tempfile
+    with tempfile.NamedTemporaryFile('w', suffix='.urdf', delete=False) as f:
+        f.write(text)
+    try:
+        return p.loadURDF(f.name, [0.0, 0.0, base_z], [0, 0, 0, 1],
+                          flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+    finally:
+        os.unlink(f.name)
 
 
 @dataclass(frozen=True)
@@ -180,46 +189,43 @@ class SimBackend(abc.ABC):
 
 
 class PybulletBackend(SimBackend):
-    """Torque-controlled pybullet model of the biped (DIRECT mode unless ``gui``)."""
+    """Torque-controlled pybullet model of the biped its description gives (DIRECT mode unless
+    ``gui``); ``robot`` None: the shipped cop_biped.urdf."""
 
-    joint_names = JOINTS
-
-    def __init__(self, config: SimConfig = SimConfig()) -> None:
+    def __init__(self, config: SimConfig = SimConfig(),
+                 robot: Optional[BipedDescription] = None) -> None:
+        self.robot = robot if robot is not None else load_file(URDF_PATH)
+        self.joint_names = self.robot.joint_names
         self._robot = None
         self._plane = None
         self._connect(config)
 
     @classmethod
-    def from_parameters(cls, values, time_step: float, gui: bool) -> 'PybulletBackend':
-        """The backend the sim node's parameter values describe."""
+    def from_parameters(cls, values, time_step: float, gui: bool,
+                        robot: BipedDescription) -> 'PybulletBackend':
+        """The backend the sim node's parameter values and robot description describe."""
         return cls(SimConfig(time_step=time_step, solver_iterations=values['solver_iterations'],
-                             friction=values['friction'], theta_A0=values['theta_A0'],
-                             gui=gui))
+                             friction=values['friction'], gui=gui), robot)
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
         self._new_world()
-        p, c, cfg = self._p, self._client, self.config
-        a = cfg.theta_A0
-        base_z = cfg.L * math.cos(a)
-        self._robot = p.loadURDF(URDF_PATH, [0.0, 0.0, base_z], [0, 0, 0, 1],
-                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        p, c, cfg, robot = self._p, self._client, self.config, self.robot
+        # Feet flat on the ground, ankles at sole height: the pelvis at the hips' height.
+        self._robot = load_urdf(p, robot.text, robot.hip_height, c)
         self._joint_index = {}
         self._link_index = {}
         for j in range(p.getNumJoints(self._robot, physicsClientId=c)):
             info = p.getJointInfo(self._robot, j, physicsClientId=c)
             self._joint_index[info[1].decode()] = j
             self._link_index[info[12].decode()] = j
-        missing = [n for n in JOINTS if n not in self._joint_index]
-        if missing:
-            raise RuntimeError(f'URDF {URDF_PATH} lacks joints {missing}')
-        self._joints = [self._joint_index[n] for n in JOINTS]
-        self._feet = [self._link_index[n] for n in FOOT_LINKS]
-        # Initial posture of section 4: theta_RA = theta_LA = a, pelvis level. In URDF angles
-        # (tree pelvis -> leg -> foot): q_RA = -a, q_RH = a, q_LH = -a, q_LA = a.
-        self._q_hold = (-a, a, -a, a)
-        for name, q0 in zip(JOINTS, self._q_hold):
-            p.resetJointState(self._robot, self._joint_index[name], q0, 0.0, physicsClientId=c)
+        self._joints = [self._joint_index[n] for n in self.joint_names]
+        self._feet = [self._link_index[n] for n in robot.foot_links]
+        # The initial posture of the description (section 4: theta_RA = theta_LA = theta_A0,
+        # pelvis level).
+        self._q_hold = tuple(robot.initial_q)
+        for j, q0 in zip(self._joints, self._q_hold):
+            p.resetJointState(self._robot, j, q0, 0.0, physicsClientId=c)
         for link in [-1] + list(range(p.getNumJoints(self._robot, physicsClientId=c))):
             p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
@@ -229,19 +235,15 @@ class PybulletBackend(SimBackend):
         return self.observe()
 
     def effort_limits(self) -> Tuple[float, float, float, float]:
-        """|effort| limits [N m] in JOINTS order; step() clamps to them."""
-        cfg = self.config
-        return (cfg.effort_limit_ankle, cfg.effort_limit_hip, cfg.effort_limit_hip,
-                cfg.effort_limit_ankle)
+        """|effort| limits [N m] in joint_names order (the description's); step() clamps."""
+        return self.robot.effort_limits
 
     def step(self, tau: Sequence[float]) -> Observation:
-        """Apply joint efforts tau [N m] (JOINTS order) for one physics step and observe."""
+        """Apply joint efforts tau [N m] (joint_names order) for one physics step and observe."""
         tau = [float(v) for v in tau]
         if len(tau) != 4 or not all(math.isfinite(v) for v in tau):
             raise ValueError(f'step needs 4 finite efforts, got {tau!r}')
-        cfg = self.config
-        lim = (cfg.effort_limit_ankle, cfg.effort_limit_hip, cfg.effort_limit_hip,
-               cfg.effort_limit_ankle)
+        lim = self.robot.effort_limits
         return self._torque_step([min(max(v, -m), m) for v, m in zip(tau, lim)])
 
     def _push(self) -> None:
@@ -285,7 +287,7 @@ class PybulletBackend(SimBackend):
         self._p.setGravity(-g * math.sin(s), 0.0, -g * math.cos(s), physicsClientId=self._client)
 
     def _edge_forces(self, foot_pos) -> Tuple[float, float, float, float]:
-        p, c, l_f = self._p, self._client, self.config.l_f
+        p, c = self._p, self._client
         sums = [[0.0, 0.0], [0.0, 0.0]]  # per foot: total normal force, moment about the ankle
         for cp in p.getContactPoints(self._robot, self._plane, physicsClientId=c):
             link, pos_on_a, normal_force = cp[3], cp[5], cp[9]
@@ -297,14 +299,17 @@ class PybulletBackend(SimBackend):
                 continue
             sums[k][0] += normal_force
             sums[k][1] += normal_force * (pos_on_a[0] - foot_pos[k][0])
-        out = []
-        for (F, mom), outer_sign in zip(sums, (-1.0, 1.0)):
-            if F <= 0.0:
-                out.append((0.0, 0.0))
-                continue
-            # Lever rule: F_outer (outer_sign l_f) + F_inner (-outer_sign l_f) = moment.
-            F_outer = 0.5 * F + outer_sign * mom / (2.0 * l_f)
-            F_inner = F - F_outer
-            out.append((F_outer, F_inner))
-        (F_RO, F_RI), (F_LO, F_LI) = out
+        x_RO, x_RI, x_LI, x_LO = self.robot.cell_x
+        (F_RO, F_RI), (F_LO, F_LI) = (lever(F, mom, x_o, x_i) for (F, mom), (x_o, x_i) in
+                                      zip(sums, ((x_RO, x_RI), (x_LO, x_LI))))
         return (F_RO, F_RI, F_LI, F_LO)
+
+
+def lever(F: float, moment: float, x_a: float, x_b: float) -> Tuple[float, float]:
+    """A normal force F [N] with moment ``moment`` [N m] about the ankle split onto two load
+    cells at x_a and x_b [m] from it (statically determinate): F_a + F_b = F,
+    F_a x_a + F_b x_b = moment."""
+    if F <= 0.0:
+        return 0.0, 0.0
+    F_a = (moment - F * x_b) / (x_a - x_b)
+    return F_a, F - F_a

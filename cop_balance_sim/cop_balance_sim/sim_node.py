@@ -39,12 +39,14 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
-                                 NODE_SIM, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS,
-                                 TOPIC_JOINT_STATES)
+                                 NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
+                                 TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION)
 from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
                                      JointStateEncoder, WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
-from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_msgs_py.description import load, load_file
+from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS,
+                                     STATUS_QOS)
 from cop_balance_msgs_py.runtime import decode_raw, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -52,20 +54,30 @@ import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from cop_balance_sim.backend import PybulletBackend
+from cop_balance_sim.robots import DEFAULT_ROBOTS
 from cop_balance_sim.upright_backend import UprightBackend
 
 #: The backend simulating each model (the contract's model names).
 BACKENDS = {MODEL_DOUBLE_SUPPORT: PybulletBackend, MODEL_UPRIGHT: UprightBackend}
 
+
+def robot_of(values):
+    """The robot description the parameter values name (text, else file, else the model's
+    shipped URDF); DescriptionError (a ValueError) when the controller could not use it."""
+    text, path = values['robot_description'], values['robot_description_file']
+    if not text:
+        text = load_file(path or DEFAULT_ROBOTS[values['model']]).text
+    return load(text, values['model'])
+
 PARAMS = (
     ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
               'upright: the sagittal body on one foot of section 2', choices=MODELS,
               read_only=True),
-    ParamSpec('theta0', 0.0, 'upright model: initial ankle angle', 'rad', (-0.5, 0.5),
-              read_only=True),
+    ParamSpec('theta0', 0.0, 'upright model: initial lean added to the description\'s posture',
+              'rad', (-0.5, 0.5), read_only=True),
     ParamSpec('mode', 'lockstep', 'lockstep: one step per command; realtime: fixed rate',
               choices=('lockstep', 'realtime'), read_only=True),
     ParamSpec('rate_hz', 1000.0, 'physics and sample rate', 'Hz', (10.0, 10000.0),
@@ -74,8 +86,10 @@ PARAMS = (
               read_only=True),
     ParamSpec('friction', 1.0, 'lateral friction of feet and ground', '', (0.0, 10.0),
               read_only=True),
-    ParamSpec('theta_A0', 0.05, 'initial ankle angles theta_RA = theta_LA', 'rad', (-0.5, 0.5),
-              read_only=True),
+    ParamSpec('robot_description', '', 'the robot\'s URDF text (as ros2_control and '
+              'robot_state_publisher take it); empty: robot_description_file', read_only=True),
+    ParamSpec('robot_description_file', '', 'the robot\'s URDF file; empty: the shipped robot '
+              'of the model', read_only=True),
     ParamSpec('gui', False, 'show the pybullet window', read_only=True),
     ParamSpec('external_force_x', 0.0, 'horizontal external force on the body CoG (+ left; '
               'upright model: + forward)', 'N',
@@ -111,21 +125,31 @@ class SimNode(Node):
         v = self.table.values
         self.dt = 1.0 / v['rate_hz']
         self.streams = model_streams(v['model'])
-        self.backend = BACKENDS[v['model']].from_parameters(v, self.dt, v['gui'] or gui)
+        self.robot = robot_of(v)
+        self.get_logger().info(f'robot {self.robot.summary()}')
+        self.backend = BACKENDS[v['model']].from_parameters(v, self.dt, v['gui'] or gui,
+                                                            self.robot)
         self.joints = self.backend.joint_names
         self._apply(v)
-        self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS)
-        self.pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
-        self.pub_corner = [self.create_publisher(WrenchStamped, t, SENSOR_QOS)
+        # The description, latched and recorded with every run (as robot_state_publisher).
+        self.pub_description = self.create_publisher(
+            String, relative(TOPIC_ROBOT_DESCRIPTION), DESCRIPTION_QOS)
+        self.pub_description.publish(String(data=self.robot.text))
+        self.pub_clock = self.create_publisher(ClockMsg, relative(TOPIC_CLOCK), CLOCK_QOS)
+        self.pub_joints = self.create_publisher(JointState, relative(TOPIC_JOINT_STATES),
+                                                SENSOR_QOS)
+        self.pub_corner = [self.create_publisher(WrenchStamped, relative(t), SENSOR_QOS)
                            for t in self.streams.corner_topics]
         # Commands arrive as CDR bytes and the sample leaves as bytes (cop_balance_msgs_py.cdr:
         # rclpy's message conversion cost more per step than the physics).
-        self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,
+        self.create_subscription(Float64MultiArray, relative(TOPIC_COMMANDS), self._on_command,
                                  COMMAND_QOS, raw=True)
-        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, relative(TOPIC_DIAGNOSTICS),
+                                              STATUS_QOS)
         self._encode_clock = ClockEncoder()
-        self._encode_joints = JointStateEncoder(self.streams.joints)
+        self._encode_joints = JointStateEncoder(self.joints)
         self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
+        self._commands_topic = self.resolve_topic_name(relative(TOPIC_COMMANDS))
         self.obs = self.backend.observe()
         self.awaiting_command = False
         self.finished = False
@@ -170,7 +194,7 @@ class SimNode(Node):
     def _try_start(self) -> None:
         v = self.table.values
         need = v['min_subscribers']
-        ready = self.count_publishers(TOPIC_COMMANDS) >= 1 and all(
+        ready = self.count_publishers(self._commands_topic) >= 1 and all(
             p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner) \
             and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
         if v['mode'] == 'realtime':
@@ -288,7 +312,7 @@ class SimNode(Node):
                 f'lockstep: waiting {waited:.1f} s for a command at t = {self.obs.t:.3f} s '
                 f'(is the controller running?); sim time stands still')
         if waited >= self._resent + v['resend_period'] and \
-                self.count_publishers(TOPIC_COMMANDS) >= 1:
+                self.count_publishers(self._commands_topic) >= 1:
             self._resent = waited
             self.resent += 1
             self._publish(self.obs)

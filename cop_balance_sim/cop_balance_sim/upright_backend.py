@@ -11,79 +11,76 @@ a positive ankle torque accelerates theta positive and, by reaction, loads the h
 
 from dataclasses import dataclass
 import math
-import os
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
-from cop_balance_sim.backend import Observation, SimBackend
+from cop_balance_msgs_py.description import load_file, UprightDescription
 
-UPRIGHT_URDF_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf',
-                                 'upright_biped.urdf')
-UPRIGHT_JOINTS = ('ankle',)
+from cop_balance_sim.backend import lever, load_urdf, Observation, SimBackend
+from cop_balance_sim.robots import DEFAULT_ROBOTS
+
+UPRIGHT_URDF_PATH = DEFAULT_ROBOTS['upright']
+
 
 
 @dataclass(frozen=True)
 class UprightConfig:
-    """Physical and numerical settings (SI units); M, m, L, I, l must match the URDF."""
+    """Numerical settings (SI units); the robot is its description."""
 
     time_step: float = 0.001
     solver_iterations: int = 100
     friction: float = 1.0
     g: float = 9.81
-    theta0: float = 0.0            # initial ankle angle [rad]
-    M: float = 4.5                 # body mass [kg]
-    m: float = 0.5                 # foot mass [kg]
-    L: float = 0.30                # ankle to body CoG [m]
-    I: float = 0.465               # body inertia about the ankle [kg m^2]
-    l: float = 0.06                # ankle to heel / toe [m]
-    effort_limit: float = 20.0     # [N m]
+    theta0: float = 0.0            # initial lean added to the description's posture [rad]
     settle_steps: int = 300
     gui: bool = False
 
 
 class UprightBackend(SimBackend):
-    """Torque-controlled pybullet model of the body-on-foot system (DIRECT unless ``gui``)."""
+    """Torque-controlled pybullet model of the body-on-foot system (DIRECT unless ``gui``);
+    ``robot`` None: the shipped upright_biped.urdf."""
 
-    joint_names = UPRIGHT_JOINTS
-
-    def __init__(self, config: UprightConfig = UprightConfig()) -> None:
+    def __init__(self, config: UprightConfig = UprightConfig(),
+                 robot: Optional[UprightDescription] = None) -> None:
+        self.robot = robot if robot is not None else load_file(UPRIGHT_URDF_PATH)
+        self.joint_names = self.robot.joint_names
         self._connect(config)   # external_force: (F_x forward, F_y up) on the body CoG [N]
 
     @classmethod
-    def from_parameters(cls, values, time_step: float, gui: bool) -> 'UprightBackend':
+    def from_parameters(cls, values, time_step: float, gui: bool,
+                        robot: UprightDescription) -> 'UprightBackend':
         """The backend the sim node's parameter values describe (level ground only)."""
         if values['ground_slope'] != 0.0:
             raise ValueError('ground_slope: the upright model stands on level ground')
         return cls(UprightConfig(time_step=time_step,
                                  solver_iterations=values['solver_iterations'],
-                                 friction=values['friction'], theta0=values['theta0'], gui=gui))
+                                 friction=values['friction'], theta0=values['theta0'], gui=gui),
+                   robot)
 
     def reset(self) -> Observation:
         self._new_world()
         p, c, cfg = self._p, self._client, self.config
-        self._robot = p.loadURDF(UPRIGHT_URDF_PATH, [0.0, 0.0, 0.0], [0, 0, 0, 1],
-                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self._robot = load_urdf(p, self.robot.text, 0.0, c)
         self._joints = [0]
-        self._q_hold = (cfg.theta0,)
-        if p.getJointInfo(self._robot, 0, physicsClientId=c)[1].decode() != 'ankle':
-            raise RuntimeError(f'URDF {UPRIGHT_URDF_PATH} lacks the ankle joint')
+        theta0 = self.robot.initial_q[0] + cfg.theta0
+        self._q_hold = (theta0,)
         for link in (-1, 0):
             p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
         p.setGravity(0.0, 0.0, -cfg.g, physicsClientId=c)
-        p.resetJointState(self._robot, 0, cfg.theta0, 0.0, physicsClientId=c)
+        p.resetJointState(self._robot, 0, theta0, 0.0, physicsClientId=c)
         self._settle()
         return self.observe()
 
     def effort_limits(self) -> Tuple[float]:
-        return (self.config.effort_limit,)
+        return self.robot.effort_limits
 
     def step(self, tau: Sequence[float]) -> Observation:
         """Apply the ankle torque [N m] for one physics step and observe."""
         tau = [float(v) for v in tau]
         if len(tau) != 1 or not math.isfinite(tau[0]):
             raise ValueError(f'step needs 1 finite effort, got {tau!r}')
-        lim = self.config.effort_limit
+        lim = self.robot.effort_limits[0]
         return self._torque_step([min(max(tau[0], -lim), lim)])
 
     def _push(self) -> None:
@@ -114,14 +111,11 @@ class UprightBackend(SimBackend):
         return sum(p.getDynamicsInfo(self._robot, k, physicsClientId=c)[0] for k in (-1, 0))
 
     def _heel_toe(self, foot_pos) -> Tuple[float, float]:
-        p, c, l = self._p, self._client, self.config.l
+        p, c = self._p, self._client
         F = mom = 0.0
         for cp in p.getContactPoints(self._robot, self._plane, physicsClientId=c):
             if cp[3] != -1:   # only the foot (base link) touches the ground
                 continue
             F += cp[9]
             mom += cp[9] * (cp[5][0] - foot_pos[0])
-        if F <= 0.0:
-            return (0.0, 0.0)
-        F_T = 0.5 * F + mom / (2.0 * l)   # F_T l - F_H l = moment about the ankle
-        return (F - F_T, F_T)
+        return lever(F, mom, *self.robot.cell_x)   # F_H, F_T

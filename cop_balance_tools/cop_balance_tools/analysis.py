@@ -16,11 +16,12 @@ from typing import Dict
 
 import numpy as np
 
-from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_SIM, TOPIC_CONTROLLER_STATE,
+from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_SIM, qualified, TOPIC_CONTROLLER_STATE,
                                  TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS,
-                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION)
+from cop_balance_msgs_py.description import load, load_file
 
-from cop_balance_tools.bag import read_decoded
+from cop_balance_tools.bag import BagError, bag_info, read_decoded
 from cop_balance_controller.plants import plant_of_state
 
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
@@ -61,12 +62,45 @@ def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERA
     return idx, [pk[idx] for pk in picks]
 
 
-def load_series(bag) -> Dict[str, np.ndarray]:
-    """Time series of the contract topics, on header stamps [s]."""
+def bag_namespace(bag) -> str:
+    """The namespace the bag's robot ran in ('/' or e.g. '/robot1'): where its measured CoP,
+    else its joint states, were recorded."""
+    topics = [t['topic'] for t in bag_info(bag)['topics']]
+    for contract_topic in (TOPIC_COP_MEASURED, TOPIC_JOINT_STATES):
+        for t in topics:
+            if t == contract_topic:
+                return '/'
+            if t.endswith(contract_topic):
+                return t[:-len(contract_topic)]
+    return '/'
+
+
+def read_contract(bag, topics, namespace: str = None):
+    """read_decoded of contract topics in the bag's namespace, keyed by the contract names."""
+    ns = bag_namespace(bag) if namespace is None else namespace
+    data = read_decoded(bag, [qualified(t, ns) for t in topics])
+    return {t: data.get(qualified(t, ns), []) for t in topics}
+
+
+def bag_robot(bag, robot_file=None):
+    """The robot description of a bag: ``robot_file`` if given, else the bag's
+    /robot_description (BagError when it has none)."""
+    if robot_file:
+        return load_file(robot_file)
+    msgs = read_contract(bag, [TOPIC_ROBOT_DESCRIPTION])[TOPIC_ROBOT_DESCRIPTION]
+    if not msgs:
+        raise BagError(f'{bag}: no {TOPIC_ROBOT_DESCRIPTION} recorded; give the robot with '
+                       '--robot FILE')
+    return load(msgs[-1][1].data)
+
+
+def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
+    """Time series of the contract topics, on header stamps [s], and the bag's robot."""
     topics = [TOPIC_COP_MEASURED, TOPIC_COP_DESIRED, TOPIC_CONTROLLER_STATE, TOPIC_JOINT_STATES,
               TOPIC_DIAGNOSTICS, *TOPIC_FOOT_FORCES.values()]
-    data = read_decoded(bag, topics)
+    data = read_contract(bag, topics)
     out: Dict[str, np.ndarray] = {}
+    out['robot'] = bag_robot(bag, robot_file)
     first = [_stamp_ns(series[0][1])
              for t in (TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values(), TOPIC_COP_MEASURED)
              if (series := data.get(t))]
@@ -163,7 +197,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     rest = t_force < (changes[0] if changes else float(t_force[-1]) + 1)
     rest &= t_force >= min(0.2, changes[0] / 2 if changes else 0.2)
     plant = s['plant']
-    weight = plant.robot_mass * 9.81   # [N]
+    weight = s['robot'].weight   # [N], from the robot description
     min_foot = plant.min_foot_load(F) if len(F) else math.nan
     # The smallest edge (corner) force: a foot rolling onto one edge shows here long before the
     # foot's total load drops.
@@ -204,6 +238,8 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         'min_edge': names[edge[1]] if edge is not None else None,
         'min_edge_time_s': float(t_force[edge[0]]) if edge is not None else None,
         'edge_lifted': bool(edge is None or min_edge <= EDGE_LIFT_N),
+        'robot': s['robot'].name,
+        'robot_weight_N': weight,
         'fell': bool(len(F) == 0 or min_foot < 1.0 or np.min(F_all) < 0.5 * weight),
         **extra,
     }

@@ -18,8 +18,9 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, SENSOR_TOPICS, TOPIC_COMMANDS,
-                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, TOPIC_TYPES)
+from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, normalize_namespace, qualified,
+                                 relative, SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
+                                 TOPIC_JOINT_STATES, TOPIC_TYPES)
 
 Check = Tuple[str, bool, str]
 
@@ -43,7 +44,7 @@ REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
                  g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = 0.3,
                  effort_tolerance: float = 0.05, zero_effort: bool = False,
-                 wrong_length: bool = False) -> List[Check]:
+                 wrong_length: bool = False, namespace: str = '/') -> List[Check]:
     """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load
     cells of a sample are stamped around its joint states (the controller's parameter);
     ``effort_tolerance`` [N m]: how far a reported effort may be from the commanded one (plus
@@ -58,18 +59,22 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
 
     checks: List[Check] = []
     rclpy.init(args=['cop_balance_check_driver'])
-    node = Node('cop_balance_check_driver')
+    ns = normalize_namespace(namespace)
+    node = Node('cop_balance_check_driver', namespace=ns)
+
+    def q(topic):        # the graph's name of a contract topic in the driver's namespace
+        return qualified(topic, ns)
     try:
         # 1. Graph: publishers of every sensor topic with the contract type and compatible QoS,
         #    a subscriber of the command topic.
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline and not all(
-                node.count_publishers(t) for t in SENSOR_TOPICS):
+                node.count_publishers(q(t)) for t in SENSOR_TOPICS):
             time.sleep(0.05)
         for topic in SENSOR_TOPICS:
-            infos = node.get_publishers_info_by_topic(topic)
+            infos = node.get_publishers_info_by_topic(q(topic))
             if not infos:
-                checks.append((f'topic {topic}', False, 'no publisher'))
+                checks.append((f'topic {q(topic)}', False, 'no publisher'))
                 continue
             types = {i.topic_type for i in infos}
             bad_qos = [p for p in (_qos_problem(i.qos_profile, SENSOR_QOS) for i in infos) if p]
@@ -77,10 +82,10 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
             detail = f'{", ".join(sorted(types))}' + (f'; {bad_qos[0]}' if bad_qos else '')
             if types != {TOPIC_TYPES[topic]}:
                 detail += f' (expected {TOPIC_TYPES[topic]})'
-            checks.append((f'topic {topic}', ok, detail))
-        subs = node.get_subscriptions_info_by_topic(TOPIC_COMMANDS)
+            checks.append((f'topic {q(topic)}', ok, detail))
+        subs = node.get_subscriptions_info_by_topic(q(TOPIC_COMMANDS))
         sub_types = {i.topic_type for i in subs}
-        checks.append((f'topic {TOPIC_COMMANDS}', sub_types == {TOPIC_TYPES[TOPIC_COMMANDS]},
+        checks.append((f'topic {q(TOPIC_COMMANDS)}', sub_types == {TOPIC_TYPES[TOPIC_COMMANDS]},
                        ', '.join(sorted(sub_types)) or 'no subscriber'))
 
         # 2. Listen.
@@ -89,12 +94,12 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
 
         def stamp(m):
             return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        node.create_subscription(JointState, TOPIC_JOINT_STATES,
+        node.create_subscription(JointState, relative(TOPIC_JOINT_STATES),
                                  lambda m: js.append((stamp(m), m)), SENSOR_QOS)
         for c in CORNER_NAMES:
-            node.create_subscription(WrenchStamped, TOPIC_FOOT_FORCES[c],
+            node.create_subscription(WrenchStamped, relative(TOPIC_FOOT_FORCES[c]),
                                      lambda m, c=c: wr[c].append((stamp(m), m)), SENSOR_QOS)
-        cmd_pub = node.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
+        cmd_pub = node.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS), COMMAND_QOS)
 
         def spin_for(seconds):
             end = time.monotonic() + seconds

@@ -101,12 +101,22 @@ class Process:
             return ''
 
 
-def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str]) -> List[str]:
+def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str],
+              namespace: str = '/') -> List[str]:
+    """--ros-args for a node: parameter files, then overrides (``__params:=FILE`` entries are
+    parameter files too); in a namespace other than '/', the node and its topics move there,
+    /clock with them (rclpy's time source subscribes the absolute /clock)."""
     args = ['--ros-args']
+    if namespace not in ('', '/'):
+        ns = '/' + namespace.strip('/')
+        args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
     for f in params_files:
         args += ['--params-file', str(f)]
     for o in overrides:
-        args += ['-p', o]
+        if o.startswith('__params:='):
+            args += ['--params-file', o.split(':=', 1)[1]]
+        else:
+            args += ['-p', o]
     return args
 
 

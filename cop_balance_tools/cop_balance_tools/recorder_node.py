@@ -28,7 +28,7 @@ import sys
 import threading
 import time
 
-from cop_balance_msgs_py import NODE_RECORDER, TOPIC_CLOCK, TOPIC_TYPES
+from cop_balance_msgs_py import NODE_RECORDER, relative, TOPIC_CLOCK, TOPIC_TYPES
 from cop_balance_msgs_py.cdr import CdrError, decode_clock
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import qos_for_topic
@@ -80,7 +80,12 @@ class RecorderNode(Node):
         self.table = ParameterTable(self, PARAMS, self._check)
         v = self.table.values
         self._check(v)
-        self.only = {t for t in v['topics'] if t}
+        self.only = {self.resolve_topic_name(t) for t in v['topics'] if t}
+        # In a namespace the recorder records that namespace's topics (one robot of several);
+        # in the root namespace every topic of the graph.
+        ns = self.get_namespace()
+        self._prefix = '' if ns == '/' else ns.rstrip('/') + '/'
+        self._clock_topic = self.resolve_topic_name(relative(TOPIC_CLOCK))
         self.bag = BagWriter(v['bag_path'])
         self.queue = queue.SimpleQueue()
         self.received = {}
@@ -93,7 +98,7 @@ class RecorderNode(Node):
         self._clock_ns = 0
         self._clock_backup = None
         self._clock_from_stream = bool(self.get_parameter('use_sim_time').value) and \
-            (not self.only or TOPIC_CLOCK in self.only)
+            (not self.only or self._clock_topic in self.only)
         if self._clock_from_stream:
             detach_time_source(self)
         self.add_on_set_parameters_callback(self._fixed_time_base)
@@ -101,8 +106,9 @@ class RecorderNode(Node):
         self.write_error = None
         self._thread.start()
         for topic, msgtype in TOPIC_TYPES.items():
-            if not self.only or topic in self.only:
-                self._subscribe(topic, msgtype, qos_for_topic(topic), contract=True)
+            name = self.resolve_topic_name(relative(topic))
+            if not self.only or name in self.only:
+                self._subscribe(name, msgtype, qos_for_topic(topic), contract=True)
         self.create_timer(v['discovery_period'], self._discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording to {v["bag_path"]}')
@@ -153,7 +159,7 @@ class RecorderNode(Node):
                     announce(topic)
                 put(('msg', topic, clock.now().nanoseconds, data))
                 received[topic] += 1
-        elif topic == TOPIC_CLOCK:
+        elif topic == self._clock_topic:
             def callback(data, topic=topic):
                 if not received[topic]:
                     announce(topic)
@@ -178,13 +184,14 @@ class RecorderNode(Node):
             self.get_logger().error(
                 f'{topic}: a publisher offers QoS incompatible with the recording ({policy}); '
                 'its messages are not recorded')
-            if topic == TOPIC_CLOCK and self._clock_from_stream and self._clock_backup is None:
+            if topic == self._clock_topic and self._clock_from_stream and \
+                    self._clock_backup is None:
                 # A best-effort /clock (another simulator, rosbag2's player): the log times
                 # still follow it, through a best-effort reader like rclpy's time source.
                 self.get_logger().warning('log times follow that /clock through a '
                                           'best-effort reader')
                 self._clock_backup = self.create_subscription(
-                    ClockMsg, TOPIC_CLOCK, self._on_clock,
+                    ClockMsg, self._clock_topic, self._on_clock,
                     QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         events = SubscriptionEventCallbacks(message_lost=on_lost,
                                             incompatible_qos=on_incompatible)
@@ -199,7 +206,8 @@ class RecorderNode(Node):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or (self.only and topic not in self.only):
+            if topic in self._subs or (self.only and topic not in self.only) or \
+                    not topic.startswith(self._prefix):
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:

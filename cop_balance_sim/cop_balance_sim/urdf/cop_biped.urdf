@@ -1,17 +1,15 @@
 <?xml version="1.0"?>
-<!-- Five-link frontal-plane biped of Ito et al. (IFAC 2003), section 4.
-     Frame: x lateral (left positive), z up, y the sagittal axis; every joint turns about +y.
-     Masses: body M = 2.5 kg, legs m = 1.0 kg, feet m_f = 0.25 kg (total 5.0 kg).
-     Legs L = 0.34 m with their CoG at l = 0.17 m from the ankle; hips 2 l_B = 0.16 m apart;
-     feet 2 l_f = 0.06 m wide, 0.12 m long, 0.01 m thick, ankle axis at sole height (the paper's
-     "ankle at zero height"). Only the feet collide. Inertias: body a 0.16 x 0.06 x 0.04 m box,
-     legs slender rods (m L^2 / 12), feet boxes. -->
+<!-- cop_biped: frontal-plane biped of Ito et al. (IFAC 2003), section 4, written by
+     `cop-balance robot urdf` from its dimension file (edit that, not this).
+     Frame: x lateral (left positive), z up, every joint about the sagittal +y axis.
+     M = 2.5 kg, m = 1 kg, m_f = 0.25 kg, L = 0.34 m, l = 0.17 m, l_B = 0.08 m,
+     l_f = 0.03 m, theta_A0 = 0.05 rad; feet 0.06 x 0.12 x 0.01 m with the ankle axis at sole height. Only the feet collide. -->
 <robot name="cop_biped">
   <link name="pelvis">
     <inertial>
       <origin xyz="0 0 0"/>
       <mass value="2.5"/>
-      <inertia ixx="0.0010833" ixy="0" ixz="0" iyy="0.0056667" iyz="0" izz="0.0060833"/>
+      <inertia ixx="0.001083333333" ixy="0" ixz="0" iyy="0.005666666667" iyz="0" izz="0.006083333333"/>
     </inertial>
     <visual><geometry><box size="0.16 0.06 0.04"/></geometry></visual>
   </link>
@@ -19,8 +17,8 @@
   <link name="right_leg">
     <inertial>
       <origin xyz="0 0 -0.17"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.0096333" ixy="0" ixz="0" iyy="0.0096333" iyz="0" izz="0.00005"/>
+      <mass value="1"/>
+      <inertia ixx="0.009633333333" ixy="0" ixz="0" iyy="0.009633333333" iyz="0" izz="5e-05"/>
     </inertial>
     <visual><origin xyz="0 0 -0.17"/><geometry><cylinder radius="0.01" length="0.34"/></geometry></visual>
   </link>
@@ -33,7 +31,7 @@
     <inertial>
       <origin xyz="0 0 0.005"/>
       <mass value="0.25"/>
-      <inertia ixx="0.0003021" ixy="0" ixz="0" iyy="0.0000771" iyz="0" izz="0.000375"/>
+      <inertia ixx="0.0003020833333" ixy="0" ixz="0" iyy="7.708333333e-05" iyz="0" izz="0.000375"/>
     </inertial>
     <visual><origin xyz="0 0 0.005"/><geometry><box size="0.06 0.12 0.01"/></geometry></visual>
     <collision><origin xyz="0 0 0.005"/><geometry><box size="0.06 0.12 0.01"/></geometry></collision>
@@ -47,8 +45,8 @@
   <link name="left_leg">
     <inertial>
       <origin xyz="0 0 -0.17"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.0096333" ixy="0" ixz="0" iyy="0.0096333" iyz="0" izz="0.00005"/>
+      <mass value="1"/>
+      <inertia ixx="0.009633333333" ixy="0" ixz="0" iyy="0.009633333333" iyz="0" izz="5e-05"/>
     </inertial>
     <visual><origin xyz="0 0 -0.17"/><geometry><cylinder radius="0.01" length="0.34"/></geometry></visual>
   </link>
@@ -61,7 +59,7 @@
     <inertial>
       <origin xyz="0 0 0.005"/>
       <mass value="0.25"/>
-      <inertia ixx="0.0003021" ixy="0" ixz="0" iyy="0.0000771" iyz="0" izz="0.000375"/>
+      <inertia ixx="0.0003020833333" ixy="0" ixz="0" iyy="7.708333333e-05" iyz="0" izz="0.000375"/>
     </inertial>
     <visual><origin xyz="0 0 0.005"/><geometry><box size="0.06 0.12 0.01"/></geometry></visual>
     <collision><origin xyz="0 0 0.005"/><geometry><box size="0.06 0.12 0.01"/></geometry></collision>
@@ -71,4 +69,52 @@
     <origin xyz="0 0 -0.34"/><axis xyz="0 1 0"/>
     <limit lower="-1.5" upper="1.5" effort="5" velocity="20"/>
   </joint>
+
+  <ros2_control name="cop_biped" type="system">
+    <hardware><plugin>cop_balance_sim/PybulletSystem</plugin></hardware>
+    <joint name="right_ankle">
+      <command_interface name="effort"><param name="min">-5</param><param name="max">5</param></command_interface>
+      <state_interface name="position"><param name="initial_value">-0.05</param></state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+    <joint name="right_hip">
+      <command_interface name="effort"><param name="min">-20</param><param name="max">20</param></command_interface>
+      <state_interface name="position"><param name="initial_value">0.05</param></state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+    <joint name="left_hip">
+      <command_interface name="effort"><param name="min">-20</param><param name="max">20</param></command_interface>
+      <state_interface name="position"><param name="initial_value">-0.05</param></state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+    <joint name="left_ankle">
+      <command_interface name="effort"><param name="min">-5</param><param name="max">5</param></command_interface>
+      <state_interface name="position"><param name="initial_value">0.05</param></state_interface>
+      <state_interface name="velocity"/>
+      <state_interface name="effort"/>
+    </joint>
+    <sensor name="right_outer">
+      <state_interface name="force.z"/>
+      <param name="frame_id">right_foot</param>
+      <param name="x">-0.03</param>
+    </sensor>
+    <sensor name="right_inner">
+      <state_interface name="force.z"/>
+      <param name="frame_id">right_foot</param>
+      <param name="x">0.03</param>
+    </sensor>
+    <sensor name="left_inner">
+      <state_interface name="force.z"/>
+      <param name="frame_id">left_foot</param>
+      <param name="x">-0.03</param>
+    </sensor>
+    <sensor name="left_outer">
+      <state_interface name="force.z"/>
+      <param name="frame_id">left_foot</param>
+      <param name="x">0.03</param>
+    </sensor>
+  </ros2_control>
 </robot>

@@ -1,12 +1,15 @@
 """``cop-balance check-driver``: a live driver against the topic contract."""
 
-from cop_balance_controller.plants import PLANTS
-from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT
 
 
 def cmd_check_driver(args) -> int:
+    from cop_balance_msgs_py.description import load_file
+    from cop_balance_sim.robots import default_robot
     from cop_balance_tools.driver_check import check_driver, print_table
-    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=args.mass,
+    robot = load_file(args.robot) if args.robot else default_robot()
+    mass = args.mass if args.mass is not None else robot.total_mass
+    checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=mass,
+                          namespace=args.namespace,
                           stamp_tolerance=args.stamp_tolerance,
                           effort_tolerance=args.effort_tolerance,
                           zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length)
@@ -18,8 +21,12 @@ def add_parser(sub) -> None:
     cd = sub.add_parser('check-driver', help='check a live driver against the topic contract')
     cd.add_argument('--duration', type=float, default=3.0, help='listening time [s]')
     cd.add_argument('--rate', type=float, default=1000.0, help='expected sample rate [Hz]')
-    cd.add_argument('--mass', type=float, default=PLANTS[MODEL_DOUBLE_SUPPORT].robot_mass,
-                    help='robot mass [kg] (default: the double-support model\'s)')
+    cd.add_argument('--robot', default=None, metavar='URDF',
+                    help='the robot\'s description (its mass; default: the shipped biped)')
+    cd.add_argument('--mass', type=float, default=None,
+                    help='robot mass [kg] (default: the description\'s)')
+    cd.add_argument('--namespace', default='/',
+                    help='the driver\'s namespace (its topics are NAMESPACE/joint_states, ...)')
     cd.add_argument('--stamp-tolerance', type=float, default=0.3,
                     help='load cells stamped within this fraction of a period of the joint '
                          'states belong to its sample (the controller\'s stamp_tolerance)')

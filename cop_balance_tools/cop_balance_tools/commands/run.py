@@ -36,7 +36,8 @@ def _print_metrics(m) -> None:
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
     elif m['total_force_at_rest_N'] is not None:
         print(f"total vertical force at rest {m['total_force_at_rest_N']:.3f} N "
-              f"({m['total_force_error_at_rest_pct']:.3f} % from 49.05 N); min foot load "
+              f"({m['total_force_error_at_rest_pct']:.3f} % from the weight "
+              f"{m['robot_weight_N']:.2f} N); min foot load "
               f"{m['min_foot_load_N']:.2f} N; fell: {m['fell']}")
     rt = m.get('realtime')
     if rt:
@@ -51,6 +52,47 @@ def _print_metrics(m) -> None:
     if m.get('min_edge') is not None:
         print(f"min edge force {m['min_edge_force_N']:.2f} N ({m['min_edge']}, "
               f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")
+
+
+def param_of(files, node: str, key: str, default=None):
+    """The value of parameter ``key`` a node gets from these parameter files (last wins;
+    ``/**`` sections count for every node), or ``default``."""
+    import yaml
+    value = default
+    for f in files:
+        doc = yaml.safe_load(Path(f).read_text()) or {}
+        for section in ('/**', node, '/' + node):
+            params = (doc.get(section) or {}).get('ros__parameters') or {}
+            if key in params:
+                value = params[key]
+    return value
+
+
+def robot_setup(robot_file, user_files, log=print):
+    """For ``run --robot``: the robot's description, its model, and the overrides that the
+    user's parameter files do not set - gains designed for it (the plant's pole rule) and the
+    paper's schedule scaled to its support polygon - logged."""
+    from cop_balance_controller.plants import format_pole, PLANTS
+    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_TRAJECTORY
+    from cop_balance_msgs_py.description import load_file
+    robot = load_file(robot_file)
+    plant = PLANTS[robot.model]
+    controller, trajectory = [], []
+    if not any(param_of(user_files, NODE_CONTROLLER, k) is not None for k in ('kp', 'kd', 'kf')):
+        pole = plant.default_pole(robot)
+        kp, kd, kf = (float(f'{k:.6g}') for k in plant.design(robot, pole))
+        poles = plant.stability({'kp': kp, 'kd': kd, 'kf': kf}, robot, 0.0).poles
+        log(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple pole at '
+            f'-{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
+            f'{", ".join(format_pole(z) for z in poles)})')
+        controller += [f'kp:={kp!r}', f'kd:={kd!r}', f'kf:={kf!r}']
+    if param_of(user_files, NODE_TRAJECTORY, 'schedule_positions') is None:
+        times, positions = plant.schedule(robot)
+        log(f'schedule for {robot.name}: P_d = {list(positions)} m at t = {list(times)} s '
+            '(the paper\'s, scaled to its support polygon)')
+        trajectory += [f'schedule_times:={list(times)!r}',
+                       f'schedule_positions:={list(positions)!r}']
+    return robot, controller, trajectory
 
 
 def model_of(files, node: str = '') -> str:
@@ -75,9 +117,15 @@ BACKGROUND_NICE = 10
 
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
                  timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
-                 background_nice: int = BACKGROUND_NICE, sim: bool = True):
-    """Start recorder, controller, trajectory, then the sim; run to ``duration`` s of sim
-    time; stop them all; returns the bag path and per-topic message counts of the bag.
+                 background_nice: int = BACKGROUND_NICE, sim: bool = True,
+                 robot_file=None, namespace: str = '/'):
+    """Start recorder, controller, trajectory and the sim (which waits for their
+    subscriptions; the controller waits for the robot description the sim publishes); run to
+    ``duration`` s of sim time; stop them all; returns the bag path and timing figures.
+
+    ``robot_file``: the robot's URDF (default the model's shipped one), with gains and schedule
+    for it where the parameter files set none (:func:`robot_setup`). ``namespace``: all four
+    nodes and their topics (and /clock) in it.
 
     Without ``sim`` (a hardware driver is running already): recorder and controller first;
     once both have matched the driver's sensor streams and the controller commands (its first
@@ -92,8 +140,9 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     from sensor_msgs.msg import JointState
 
     from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
+                                     model_streams, normalize_namespace, qualified,
                                      TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
-                                     TOPIC_COP_DESIRED, model_streams)
+                                     TOPIC_COP_DESIRED)
     from cop_balance_msgs_py.qos import STATUS_QOS
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
@@ -105,15 +154,40 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     for f in files:
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
-    model = model_of(files)
-    if sim and model_of(files, NODE_SIM) != model:
+    over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: []}
+    if robot_file:
+        robot_path = Path(robot_file).resolve()
+        robot, over[NODE_CONTROLLER], over[NODE_TRAJECTORY] = robot_setup(
+            robot_path, [Path(f) for f in params_files], log=(lambda *_: None) if quiet else print)
+        over[NODE_SIM] += [f'model:={robot.model}', f'robot_description_file:={robot_path}']
+        over[NODE_CONTROLLER].append(f'model:={robot.model}')
+    model = robot.model if robot_file else model_of(files)
+    if sim and not robot_file:
+        from cop_balance_sim.robots import default_robot
+        robot = default_robot(model) if not param_of(files, NODE_SIM, 'robot_description_file') \
+            else None
+        if robot is None:
+            from cop_balance_msgs_py.description import load_file
+            robot = load_file(param_of(files, NODE_SIM, 'robot_description_file'))
+    # The controller gets the description as a parameter (as launch files hand it to
+    # ros2_control), so it is subscribed before the sim starts; without --robot and without a
+    # sim it reads the driver's robot_description topic.
+    if sim or robot_file:
+        over[NODE_CONTROLLER] += _description_file(log_dir_of(out), robot)
+    if sim and not robot_file and model_of(files, NODE_SIM) != model:
         raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
                          f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
                          'does)')
     streams = model_streams(model)
-    log_dir = out / 'logs'
-    log_dir.mkdir(exist_ok=True)
+    ns = normalize_namespace(namespace)
+    log_dir = log_dir_of(out)
     env = ros_environment()
+
+    def args_of(name, extra=()):
+        return node_args(name, files, over[name] + list(extra), namespace=ns)
+
+    def q(topic):
+        return qualified(topic, ns)
     procs = []
     rclpy.init(args=['cop_balance_run', '--ros-args', '-r',
                      '__node:=cop_balance_run_monitor'])
@@ -122,7 +196,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     # depth-1 reader (no executor) instead of waking up for each of the 1000 a second; on 2
     # cores those wake-ups cost the lockstep loop about 4 % of its rate.
     state_sub = node.create_subscription(
-        JointState, TOPIC_CONTROLLER_STATE, lambda _: None,
+        JointState, q(TOPIC_CONTROLLER_STATE), lambda _: None,
         QoSProfile(depth=1, reliability=STATUS_QOS.reliability), raw=True)
     final = {'state': -1, 'first': None, 'last': None}
 
@@ -147,21 +221,19 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     t_wall = time.monotonic()
     try:
         if record:
-            procs.append(Process(NODE_RECORDER, node_args(NODE_RECORDER, files,
-                                                          [f'bag_path:={bag}']), log_dir, env,
-                                 nice=background_nice))
+            procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
+                                 log_dir, env, nice=background_nice))
         readers = 2 if record else 1
         # /clock readers: the time sources of controller and trajectory, and the recorder's
         # subscription (its log times come from the /clock it records).
         clock_readers = 2 + record
-        procs.append(Process(NODE_CONTROLLER, node_args(NODE_CONTROLLER, files, []),
-                             log_dir, env))
+        procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
         if not sim:
-            stats = _run_against_driver(node, procs, streams, readers, duration, files,
-                                        log_dir, env, background_nice, spin, final, quiet)
+            stats = _run_against_driver(node, procs, streams, readers, duration, args_of,
+                                        log_dir, env, background_nice, spin, final, quiet, q)
         else:
-            procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []),
-                                 log_dir, env, nice=background_nice))
+            procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
+                                 nice=background_nice))
 
             def graph_ready():
                 names = set(node.get_node_names())
@@ -170,18 +242,18 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                     nodes.add(NODE_RECORDER)
                 if not nodes <= names:
                     return False
-                sensor_topics = streams.sensor_topics
-                return (all(node.count_subscribers(t) >= readers for t in sensor_topics)
-                        and node.count_publishers(TOPIC_COMMANDS) >= 1
-                        and node.count_publishers(TOPIC_COP_DESIRED) >= 1
-                        and node.count_subscribers(TOPIC_COP_DESIRED) >= readers
-                        and node.count_subscribers(TOPIC_CLOCK) >= clock_readers)
+                return (all(node.count_subscribers(q(t)) >= readers
+                            for t in streams.sensor_topics)
+                        and node.count_publishers(q(TOPIC_COMMANDS)) >= 1
+                        and node.count_publishers(q(TOPIC_COP_DESIRED)) >= 1
+                        and node.count_subscribers(q(TOPIC_COP_DESIRED)) >= readers
+                        and node.count_subscribers(q(TOPIC_CLOCK)) >= clock_readers)
             wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
             sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
                         f'min_clock_subscribers:={clock_readers}']
             if gui:
                 sim_over.append('gui:=true')
-            procs.append(Process(NODE_SIM, node_args(NODE_SIM, files, sim_over), log_dir, env))
+            procs.append(Process(NODE_SIM, args_of(NODE_SIM, sim_over), log_dir, env))
             end_ns = int(round(duration * 1e9))
             wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
                        f'the scenario to reach {duration} s of sim time', spin)
@@ -226,21 +298,38 @@ def _check_stopped(procs, bad, record, bag) -> None:
         raise RuntimeError(f'recorder did not close {bag} (no metadata.yaml)')
 
 
-def _run_against_driver(node, procs, streams, readers, duration, files, log_dir, env,
-                        background_nice, spin, final, quiet):
+def log_dir_of(out: Path) -> Path:
+    d = Path(out) / 'logs'
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _description_file(log_dir: Path, robot):
+    """A parameter file giving the controller the description text (run --no-sim --robot:
+    no sim publishes it), as launch files pass robot_description."""
+    import yaml
+    from cop_balance_msgs_py import NODE_CONTROLLER
+    path = log_dir / 'robot_description.yaml'
+    path.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
+        'robot_description': robot.text}}}))
+    return [f'__params:={path}']
+
+
+def _run_against_driver(node, procs, streams, readers, duration, args_of, log_dir, env,
+                        background_nice, spin, final, quiet, q):
     """run --no-sim, after recorder and controller are started: see run_scenario."""
     from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COMMANDS
-    wait_until(lambda: all(node.count_publishers(t) >= 1
-                           and node.count_subscribers(t) >= readers
+    wait_until(lambda: all(node.count_publishers(q(t)) >= 1
+                           and node.count_subscribers(q(t)) >= readers
                            for t in streams.sensor_topics)
-               and node.count_subscribers(TOPIC_COMMANDS) >= 1, 60.0, procs,
+               and node.count_subscribers(q(TOPIC_COMMANDS)) >= 1, 60.0, procs,
                'the driver\'s sensor streams and command subscriber (is the driver running?)',
                spin)
     # The controller's first state: it has matched the streams and commands.
     wait_until(lambda: final['first'] is not None, 30.0, procs,
                'the controller\'s first command (are the five streams complete?)', spin)
-    procs.append(Process(NODE_TRAJECTORY, node_args(NODE_TRAJECTORY, files, []), log_dir,
-                         env, nice=background_nice))
+    procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
+                         nice=background_nice))
     t_start = time.monotonic()
     wait_until(lambda: time.monotonic() - t_start >= duration, duration + 60.0, procs,
                f'{duration} s of wall time', spin)
@@ -256,7 +345,8 @@ def cmd_run(args) -> int:
     bag = Path(args.bag) if args.bag else out / 'bag'
     _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
                             record=not args.no_record, background_nice=args.background_nice,
-                            sim=not args.no_sim)
+                            sim=not args.no_sim, robot_file=args.robot,
+                            namespace=args.namespace)
     if args.no_record:
         print(json.dumps(stats))
         return 0
@@ -284,6 +374,12 @@ def add_parser(sub) -> None:
     run.add_argument('--duration', type=float, default=10.0, help='sim time to run [s]')
     run.add_argument('--params-file', action='append', default=[],
                      help='ROS parameter YAML layered over config/cop_balance.yaml (repeatable)')
+    run.add_argument('--robot', default=None, metavar='URDF',
+                     help='run this robot (its model from its structure); gains and schedule '
+                          'designed for it unless a params file sets them')
+    run.add_argument('--namespace', default='/',
+                     help='run the four nodes and their topics in this namespace (several '
+                          'robots on one network)')
     run.add_argument('--gui', action='store_true', help='show the pybullet window')
     run.add_argument('--background-nice', type=int, default=BACKGROUND_NICE,
                      help='nice value of recorder and trajectory, off the lockstep loop '
