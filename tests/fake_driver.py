@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, TOPIC_COMMANDS,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS
+from robots import publish_description
 
 
 class FakeDriver(Node):
@@ -30,6 +31,7 @@ class FakeDriver(Node):
         if fault == 'best_effort':
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, qos)
+        self.pub_description = publish_description(self)   # as robot_state_publisher
         corners = CORNER_NAMES[:-1] if fault == 'missing_corner' else CORNER_NAMES
         self.pub_w = [(self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], qos), f)
                       for c, f in zip(corners, CORNER_FRAMES)]

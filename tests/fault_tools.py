@@ -18,15 +18,14 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cop_balance_controller.model import BipedModel
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET,
                                  JOINT_SIGN, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
                                  TOPIC_COP_DESIRED, TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES,
                                  TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from ros_tools import spin_for, spin_until  # noqa: F401 (re-exported for the fault tests)
+from robots import MODEL, publish_description
 
-MODEL = BipedModel()
 PHI0 = 0.01  # [rad] sway of the driver's posture
 _theta = list(MODEL.initial_theta())
 _theta[0] += PHI0
@@ -93,6 +92,7 @@ class FaultDriver(Node):
     def __init__(self, rate=200.0):
         super().__init__('fault_driver')
         self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
+        self.pub_description = publish_description(self)   # as robot_state_publisher
         self.pub_w = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
                       for c in CORNER_NAMES]
         self.pub_des = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)

@@ -4,10 +4,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.core import CopBalanceController
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_OFFSET, JOINT_SIGN, TOPIC_COP_MEASURED,
                                  TOPIC_FOOT_FORCES)
 from cop_balance_sim.backend import PybulletBackend, SimConfig
+
+from robots import controller_params, ROBOT
 
 
 def theta_of(q):
@@ -17,11 +19,10 @@ def theta_of(q):
 
 def closed_loop(schedule, duration, F_ext=(0.0, 0.0), slope=0.0, **gains):
     """Run core + pybullet for ``duration`` s; returns arrays and the backend (still open)."""
-    backend = PybulletBackend(SimConfig())
+    backend = PybulletBackend(SimConfig())  # the shipped robot
     backend.set_external_force(*F_ext)
     backend.set_ground_slope(slope)
-    ctrl = CopBalanceController(ControllerParams(joint_sign=JOINT_SIGN,
-                                                 joint_offset=JOINT_OFFSET, **gains))
+    ctrl = CopBalanceController(controller_params(**gains))
     obs = backend.observe()
     log = {k: [] for k in ('t', 'P', 'P_d', 'phi', 'F_all', 'base', 'feet', 'orn', 'theta')}
     for _ in range(int(round(duration / backend.config.time_step))):
@@ -62,7 +63,7 @@ def read_independently(bag_dir):
     return per_topic, compressions
 
 
-def cop_from_recorded_wrenches(msgs, x_f=0.0969929, l_f=0.03):
+def cop_from_recorded_wrenches(msgs, x_f=ROBOT.x_f, l_f=ROBOT.l_f):
     """Largest |eq. (18) from the recorded wrenches - recorded /cop/measured| [m]."""
     def stamp(msg):
         return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec

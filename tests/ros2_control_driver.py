@@ -41,6 +41,7 @@ from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, TOPIC
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.runtime import make_executor, spin
 from cop_balance_sim.backend import PybulletBackend, SimConfig
+from robots import publish_description
 
 #: rclcpp::SystemDefaultsQoS as the broadcasters and the effort controller use it: reliable,
 #: volatile, keep last 10 (the rmw's default depth).
@@ -57,6 +58,7 @@ class Ros2ControlDriver(Node):
         self.skip = skip
         self.random = random.Random(seed)
         self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, SYSTEM_DEFAULTS)
+        self.pub_description = publish_description(self)   # as robot_state_publisher
         self.pub_ft = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c],
                                              SYSTEM_DEFAULTS) for c in CORNER_NAMES]
         self.create_subscription(Float64MultiArray, TOPIC_COMMANDS, self._on_command,

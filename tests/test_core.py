@@ -8,14 +8,15 @@ import pytest
 from cop_balance_controller import core
 from cop_balance_controller.core import (ControllerParams, CopBalanceController, INVALID_INPUT,
                                          LOW_LOAD, OK)
-from cop_balance_controller.model import BipedModel, configuration
+from cop_balance_controller.model import configuration
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
-MODEL = BipedModel()
+from robots import GEOMETRY, MODEL, ROBOT
 
 
 def params(**kw) -> ControllerParams:
-    return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET, **kw)
+    return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET,
+                            **{**GEOMETRY, **kw})
 
 
 def q_from_theta(theta):
@@ -230,13 +231,13 @@ def test_desired_cop_clamped_to_reachable_cop():
     # free ankles: +/-x_f less the margin.
     q = q_from_theta(MODEL.initial_theta())
     r = CopBalanceController(params()).step(0.001, q, [0.0] * 4, [10.0] * 4, 0.5)
-    assert r.P_d == pytest.approx(0.0969929 + 0.8 * 0.03 - 0.005)
+    assert r.P_d == pytest.approx(ROBOT.x_f + 0.8 * ROBOT.l_f - 0.005)
     wide = CopBalanceController(params(ankle_margin=1.0))
     assert wide.step(0.001, q, [0.0] * 4, [10.0] * 4, 0.5).P_d == \
-        pytest.approx(0.0969929 + 0.03 - 0.005)
+        pytest.approx(ROBOT.x_f + ROBOT.l_f - 0.005)
     free = CopBalanceController(params(ankle_mode='free'))
     r = free.step(0.001, q, [0.0] * 4, [10.0] * 4, -0.5)
-    assert r.P_d == pytest.approx(-(0.0969929 - 0.005))
+    assert r.P_d == pytest.approx(-(ROBOT.x_f - 0.005))
 
 
 def test_params_validation():

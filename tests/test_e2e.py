@@ -3,7 +3,7 @@ checked with an independent reader (mcap + mcap_ros2), the metrics against the t
 
 Targets (the paper scenario): after every change of P_d, |P_CoP - P_d| <= 2 mm within 1.0 s
 and stays there; mean error over the last 0.5 s of each segment <= 0.5 mm; phi plateaus mirror
-within 5 %; no fall; total vertical force 49.05 N +/- 1 % at rest.
+within 5 %; no fall; total vertical force = the description's weight +/- 1 % at rest.
 """
 
 import json
@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from helpers import assert_targets, cop_from_recorded_wrenches, read_independently
+from robots import WEIGHT
 
 from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_COP_MEASURED,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
@@ -61,7 +62,7 @@ def test_paper_scenario_meets_targets(paper):
     assert m['desired_changes'] == 3           # left, right, left-and-hold
     assert m['phi_asymmetry'] <= 0.05
     assert m['phi_left_plateau'] > 0 > m['phi_right_plateau']
-    assert abs(m['total_force_at_rest_N'] - 49.05) <= 0.01 * 49.05
+    assert abs(m['total_force_at_rest_N'] - WEIGHT) <= 0.01 * WEIGHT
     assert (out / 'cop.png').stat().st_size > 10000
     assert 'max settling time' in stdout
 

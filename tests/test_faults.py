@@ -14,11 +14,12 @@ from rclpy.executors import SingleThreadedExecutor
 
 from cop_balance_controller.core import jacobian
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+from robots import ROBOT
 from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, node_process, Q_POSE,
                          report, spin_for, spin_until, stop, write_report)
 
 # The CoP the distribution reaches (ankle_margin 0.8 of l_f beyond the ankle) less cop_margin.
-COP_LIMIT = 0.0969929 + 0.8 * 0.03 - 0.005
+COP_LIMIT = ROBOT.x_f + 0.8 * ROBOT.l_f - 0.005
 SENSOR_TIMEOUT = 0.1
 
 
@@ -72,7 +73,7 @@ def diag_after(executor, driver, wall):
 
 def measured_tau_phi():
     theta = [sg * q + o for sg, q, o in zip(JOINT_SIGN, Q_POSE, JOINT_OFFSET)]
-    J = jacobian(theta, 0.34, 0.08)
+    J = jacobian(theta, ROBOT.L, ROBOT.l_B)
     return sum(j * sg * e for j, sg, e in zip(J, JOINT_SIGN, E_MEASURED))
 
 

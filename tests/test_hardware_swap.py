@@ -15,10 +15,11 @@ import pytest
 
 from cop_balance_tools.analysis import compute_metrics, load_series
 from cop_balance_tools.bag import bag_info
+from robots import ROBOT
 
 ROOT = Path(__file__).resolve().parents[1]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
-X_F, L_F = 0.0969929, 0.03     # the shipped robot: x_f = l_B + L sin(0.05), l_f
+X_F, L_F = ROBOT.x_f, ROBOT.l_f     # the shipped robot's description
 
 
 class Driver:

@@ -5,18 +5,20 @@ import math
 import numpy as np
 import pytest
 
-from cop_balance_controller.model import (BipedModel, bodies, closed_loop_poles, configuration,
+from cop_balance_controller.model import (bodies, closed_loop_poles, configuration,
                                           cop, design_gains, equilibrium_phi,
                                           generalized_gravity, linearize, mass_matrix)
 
-MODEL = BipedModel()
+from robots import MODEL, ROBOT, WEIGHT
 G = 9.81
 
 
 def test_section4_parameters():
-    # x_f = l_B + L sin(0.05) = 0.08 + 0.34 * 0.049979 = 0.096993 m; 2.5 + 2 + 0.5 = 5 kg.
-    assert MODEL.x_f == pytest.approx(0.0969929, abs=1e-7)
-    assert MODEL.total_mass == pytest.approx(5.0)
+    # x_f = l_B + L sin(theta_A0) (section 4); the total mass M + 2 m + 2 m_f; both as the
+    # description gives them (its ankles' forward kinematics, its links' masses).
+    assert MODEL.x_f == pytest.approx(MODEL.l_B + MODEL.L * math.sin(MODEL.theta_A0), abs=1e-12)
+    assert MODEL.x_f == pytest.approx(ROBOT.x_f, abs=1e-12)
+    assert MODEL.total_mass == pytest.approx(ROBOT.total_mass)
     np.testing.assert_allclose(configuration(MODEL, 0.0), MODEL.initial_theta(), atol=1e-12)
 
 
@@ -27,15 +29,15 @@ def test_static_cop_is_cog_projection():
         x_cog = float(np.dot(mass, pos[:, 0]) / mass.sum())
         P, F_z = cop(MODEL, phi, 0.0, 0.0)
         assert P == pytest.approx(x_cog, abs=1e-12)
-        assert F_z == pytest.approx(5.0 * G)
+        assert F_z == pytest.approx(WEIGHT)
 
 
 def test_static_cop_with_external_force():
     # Moment balance about the origin: P m g = sum m_i g x_i + z_B F_x (a force to the left at
     # the body's height z_B tips the robot left).
-    F_x = 0.1 * 2.5 * G
+    F_x = 0.1 * MODEL.M * G
     pos, _, mass, _ = bodies(MODEL, 0.1)
-    expected = (G * float(np.dot(mass, pos[:, 0])) + pos[0, 1] * F_x) / (5.0 * G)
+    expected = (G * float(np.dot(mass, pos[:, 0])) + pos[0, 1] * F_x) / WEIGHT
     assert cop(MODEL, 0.1, 0.0, 0.0, (F_x, 0.0))[0] == pytest.approx(expected, abs=1e-12)
 
 
@@ -158,7 +160,7 @@ def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
     root = Path(__file__).resolve().parents[1]
     text = (root / 'config' / 'cop_balance.yaml').read_text()
     g = yaml.safe_load(text)['cop_balance_controller']['ros__parameters']
-    poles = sorted(closed_loop_poles(linearize(BipedModel(), 0.0), g['kp'], g['kd'], g['kf']),
+    poles = sorted(closed_loop_poles(linearize(MODEL, 0.0), g['kp'], g['kd'], g['kf']),
                    key=lambda z: (z.real, z.imag))
     stated = r'(-\d+\.\d+) \+/- (\d+\.\d+)j and (-\d+\.\d+) 1/s'
     for source in (text, (root / 'README.md').read_text()):

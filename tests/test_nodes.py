@@ -14,9 +14,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.controller_node import ControllerNode
-from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.core import CopBalanceController
 from cop_balance_tools.bag import read_messages
-from cop_balance_controller.model import BipedModel
 from cop_balance_tools.recorder_node import RecorderNode
 from cop_balance_controller.trajectory_node import TrajectoryNode
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
@@ -26,8 +25,8 @@ from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_sim.sim_node import SimNode
 from ros_tools import spin_until
+from robots import controller_params, MODEL, publish_description, WEIGHT
 
-MODEL = BipedModel()
 Q0 = [(t - o) / s for t, s, o in zip(MODEL.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
 
 
@@ -37,6 +36,7 @@ class Harness(Node):
     def __init__(self):
         super().__init__('test_harness')
         self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)
+        self.pub_description = publish_description(self)   # as robot_state_publisher
         self.pub_w = [self.create_publisher(WrenchStamped, TOPIC_FOOT_FORCES[c], SENSOR_QOS)
                       for c in CORNER_NAMES]
         self.pub_des = self.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
@@ -81,7 +81,7 @@ def controller(ros):
 
 
 def expected_command(P_d, F=(10.0,) * 4):
-    core = CopBalanceController(ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET))
+    core = CopBalanceController(controller_params())
     return list(core.step(0.001, Q0, [0.0] * 4, F, P_d).tau)
 
 
@@ -190,7 +190,7 @@ def test_sim_lockstep_and_command_refusal(sim, ros):
                       and all(len(w) == 1 for w in wrenches.values()))
     assert list(samples[0].name) == list(JOINT_NAMES)
     assert samples[0].header.stamp.sec == 0 and samples[0].header.stamp.nanosec == 0
-    assert sum(w[0].wrench.force.z for w in wrenches.values()) == pytest.approx(49.05, rel=0.01)
+    assert sum(w[0].wrench.force.z for w in wrenches.values()) == pytest.approx(WEIGHT, rel=0.01)
     assert {w[0].header.frame_id for w in wrenches.values()} == \
         {c + '_load_cell' for c in CORNER_NAMES}
     pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))           # wrong length

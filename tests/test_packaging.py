@@ -136,13 +136,19 @@ class Blocker(importlib.abc.MetaPathFinder):
             raise ImportError(f'{name} is not installed on the robot')
 sys.meta_path.insert(0, Blocker())
 from cop_balance_controller.controller_node import main
-sys.exit(main(['controller_node', '--ros-args', '-p', 'use_sim_time:=false']))
+sys.exit(main(['controller_node', '--ros-args', '-p', 'use_sim_time:=false',
+               '--params-file', sys.argv[1]]))
 """
 
 
-def test_controller_node_runs_without_the_simulator_and_the_tools():
+def test_controller_node_runs_without_the_simulator_and_the_tools(tmp_path):
+    # On the robot the description comes as a parameter (or from robot_state_publisher).
     import signal
-    proc = subprocess.Popen([sys.executable, '-c', BLOCKED], stdout=subprocess.PIPE,
+    from robots import URDF
+    params = tmp_path / 'robot.yaml'
+    params.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'robot_description': Path(URDF).read_text()}}}))
+    proc = subprocess.Popen([sys.executable, '-c', BLOCKED, str(params)], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:
@@ -203,7 +209,7 @@ def test_law_defaults_are_the_shipped_parameters():
             if key in values and f.default is not dataclasses.MISSING:
                 assert f.default == values[key], (cls.__name__, f.name)
                 checked += 1
-    assert checked >= 20
+    assert checked >= 18   # the geometry and the effort limits come from the description
 
 
 def test_readme_lists_every_declared_parameter():

@@ -7,14 +7,12 @@ import numpy as np
 import pytest
 
 from cop_balance_controller import core
-from cop_balance_controller.model import BipedModel, equilibrium_phi, linearize
+from cop_balance_controller.model import equilibrium_phi, linearize
 from cop_balance_msgs_py import JOINT_NAMES, JOINT_SIGN
-from cop_balance_sim.backend import JOINTS, PybulletBackend, SimConfig, URDF_PATH
+from cop_balance_sim.backend import PybulletBackend, SimConfig, URDF_PATH
 
 from helpers import closed_loop, theta_of
-
-MODEL = BipedModel()
-WEIGHT = 5.0 * 9.81  # 49.05 N
+from robots import controller_params, MODEL, ROBOT, WEIGHT
 
 
 @pytest.fixture
@@ -32,12 +30,13 @@ def test_urdf_matches_model_and_contract():
                     'right_foot': MODEL.m_f, 'left_foot': MODEL.m_f}
     leg_iyy = float(root.find("link[@name='right_leg']/inertial/inertia").get('iyy'))
     assert leg_iyy == pytest.approx(MODEL.I_leg, rel=1e-4)
-    assert tuple(JOINTS) == tuple(JOINT_NAMES)
+    assert tuple(ROBOT.joint_names) == tuple(JOINT_NAMES)
+    assert ROBOT.joint_sign == JOINT_SIGN
 
 
 def test_static_weight_and_corner_forces(backend):
     # Standing still with zero effort in the symmetric posture (an equilibrium, G(0) = 0):
-    # the four normal forces carry the weight, 49.05 N, half on each foot by symmetry.
+    # the four normal forces carry the weight, half on each foot by symmetry.
     for _ in range(1000):
         obs = backend.step([0.0] * 4)
     F = np.array(obs.F)
@@ -46,7 +45,7 @@ def test_static_weight_and_corner_forces(backend):
     assert F[2] + F[3] == pytest.approx(WEIGHT / 2, rel=0.01)
     P, _ = core.cop_from_corners(*F, MODEL.x_f, MODEL.l_f)
     assert abs(P) < 5e-4
-    assert backend.total_mass == pytest.approx(5.0)
+    assert backend.total_mass == pytest.approx(ROBOT.total_mass)
 
 
 def test_slope_reduces_normal_force_by_cos():
@@ -150,9 +149,7 @@ def test_higher_kf_shortens_rise_time_as_linear_model_predicts():
     # higher.
     # The linear model (eqs. 42-43, law 26) predicts each rise time; the sim must match within
     # 30 % and the higher K_f must be faster.
-    from cop_balance_controller.core import ControllerParams
     from cop_balance_controller.model import closed_loop_matrix
-    from cop_balance_msgs_py import JOINT_OFFSET
 
     lin = linearize(MODEL, 0.0)
     kp, kd, kf = 81.89, 14.59, 787.5
@@ -167,14 +164,14 @@ def test_higher_kf_shortens_rise_time_as_linear_model_predicts():
                 return t
 
     b = PybulletBackend(SimConfig())
-    params = dict(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET, kp=kp, kd=kd)
-    ctrl = core.CopBalanceController(ControllerParams(kf=kf, **params))
+    params = dict(kp=kp, kd=kd)
+    ctrl = core.CopBalanceController(controller_params(kf=kf, **params))
     obs = b.observe()
     t_log, P_log = [], []
     for k in range(6500):
         t = obs.t
         if k == 3500:
-            ctrl.set_params(ControllerParams(kf=1.5 * kf, **params))
+            ctrl.set_params(controller_params(kf=1.5 * kf, **params))
         r = ctrl.step(0.001, obs.q, obs.q_dot, obs.F, 0.04 if 0.5 <= k * 0.001 < 3.5 else 0.0)
         t_log.append(t)
         P_log.append(r.P_cop)
@@ -191,11 +188,8 @@ def test_higher_kf_shortens_rise_time_as_linear_model_predicts():
 def test_equilibrium_torque_matches_model():
     # At a static CoP of +0.04 m the generalized force the controller settles on equals the
     # model's G(phi) (eq. 36 at rest) within 2 %.
-    from cop_balance_controller.core import ControllerParams
-    from cop_balance_msgs_py import JOINT_OFFSET
     b = PybulletBackend(SimConfig())
-    ctrl = core.CopBalanceController(ControllerParams(joint_sign=JOINT_SIGN,
-                                                      joint_offset=JOINT_OFFSET))
+    ctrl = core.CopBalanceController(controller_params())
     obs = b.observe()
     tau, phi = [], []
     for k in range(2500):

@@ -10,11 +10,14 @@ import pytest
 from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
 from cop_balance_controller.upright import (cop_heel_toe, load_amplitude, theta_f, upright_gains,
-                                            UprightController, UprightParams)
+                                            UprightController)
 from cop_balance_tools import upright_study
 from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
 
-M, m, g, L, I, l = 4.5, 0.5, 9.81, 0.30, 0.465, 0.06
+from robots import UPRIGHT, upright_params  # noqa: E402
+
+# The shipped upright robot, from its description.
+M, m, g, L, I, l = UPRIGHT.M, UPRIGHT.m, 9.81, UPRIGHT.L, UPRIGHT.I, UPRIGHT.l
 KP, KD, KF = 35.5635, 6.62492, 0.134828   # config/upright.yaml
 
 
@@ -22,7 +25,7 @@ def test_backend_weight_and_heel_toe_moment_eqs_10_11():
     b = UprightBackend(UprightConfig())
     try:
         o = b.observe()
-        # At rest F_H + F_T = (M + m) g = 5.0 * 9.81 = 49.05 N, split evenly (theta = 0).
+        # At rest F_H + F_T = (M + m) g, split evenly (theta = 0).
         assert b.total_mass == pytest.approx(M + m)
         assert sum(o.F) == pytest.approx((M + m) * g, rel=0.005)
         assert o.F[0] == pytest.approx(o.F[1], rel=0.01)
@@ -40,7 +43,7 @@ def test_backend_weight_and_heel_toe_moment_eqs_10_11():
 
 
 def test_law_4_and_17_hand_example():
-    c = UprightController(UprightParams(kp=KP, kd=KD, kf=KF))
+    c = UprightController(upright_params(kp=KP, kd=KD, kf=KF))
     # theta = 0.01, theta_dot = 0.1, F_H = 30, F_T = 20, P_d = 0, dt = 1 ms, tau_f = 0:
     # tau_f = (30 - 20) * 0.001 = 0.01 N s;
     # tau = -6.62492 * 0.1 + 35.5635 * (0 - 0.01) + 0.134828 * 0.01 = -1.01677872 N m (eq. 4);
@@ -59,7 +62,7 @@ def test_law_4_and_17_hand_example():
 
 
 def test_upright_core_safety():
-    c = UprightController(UprightParams(kp=KP, kd=KD, kf=KF, effort_limit=1.0))
+    c = UprightController(upright_params(kp=KP, kd=KD, kf=KF, effort_limit=1.0))
     c.reset(0.5)
     for q, q_dot, F in (([math.nan], [0.0], [20.0, 20.0]), ([0.0], [math.inf], [20.0, 20.0]),
                         ([0.0], [0.0], [-1.0, 20.0]), ([0.0], [0.0], [1e9, 20.0]),
@@ -73,7 +76,7 @@ def test_upright_core_safety():
     r = c.step(0.001, [-0.2], [0.0], [30.0, 20.0], 0.0)
     assert r.tau == (1.0,) and r.clipped and c.integral == 0.5
     # Bumpless restart: the next step reproduces the measured torque (+ one step of K_f e dt).
-    c2 = UprightController(UprightParams(kp=KP, kd=KD, kf=KF))
+    c2 = UprightController(upright_params(kp=KP, kd=KD, kf=KF))
     c2.restart_from([0.02], [0.05], [0.7])
     r = c2.step(1e-12, [0.02], [0.05], [25.0, 25.0], 0.0)
     assert r.tau[0] == pytest.approx(0.7, abs=1e-9)
@@ -138,7 +141,7 @@ def test_converges_to_theta_f_with_equal_heel_and_toe(fx, fy):
     b = UprightBackend(UprightConfig())
     try:
         b.set_external_force(F_x, F_y)
-        c = UprightController(UprightParams(kp=KP, kd=KD, kf=KF, integral_limit=50.0))
+        c = UprightController(upright_params(kp=KP, kd=KD, kf=KF, integral_limit=50.0))
         o = b.observe()
         c.restart_from(o.q, o.q_dot, o.effort)
         for _ in range(8000):

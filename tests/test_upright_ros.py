@@ -12,7 +12,9 @@ from cop_balance_controller.upright import theta_f
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
-M, g = 4.5, 9.81
+from robots import UPRIGHT  # noqa: E402
+
+M, g = UPRIGHT.M, 9.81
 
 
 def cli(*args, timeout=600):
@@ -37,8 +39,8 @@ def test_run_converges_to_theta_f_through_ros(upright_run):
     assert m['model'] == 'upright' and not m['fell']
     assert m['theta_final'] == pytest.approx(theta_f(M, g, 0.1 * M * g, 0.2 * M * g), abs=1e-3)
     assert abs(m['heel_toe_imbalance_final']) <= 0.005
-    # The ground carries (M + m) g - F_y = 49.05 - 8.829 = 40.221 N.
-    assert m['total_force_final_N'] == pytest.approx(40.221, rel=0.01)
+    # The ground carries (M + m) g - F_y (F_y = 0.2 M g, the preset's).
+    assert m['total_force_final_N'] == pytest.approx(UPRIGHT.weight - 0.2 * M * g, rel=0.01)
     assert 'upright model: theta' in text
 
 

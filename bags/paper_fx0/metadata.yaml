@@ -7,36 +7,127 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 91039
+    message_count: 91034
     path: paper_fx0.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 91039
+  message_count: 91034
   relative_file_paths:
   - paper_fx0.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
+  - message_count: 20
+    topic_metadata:
+      name: /diagnostics
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: diagnostic_msgs/msg/DiagnosticArray
+      type_description_hash: 
+        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
+  - message_count: 9
+    topic_metadata:
+      name: /rosout
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: rcl_interfaces/msg/Log
+      type_description_hash: 
+        RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
   - message_count: 10001
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
@@ -48,18 +139,18 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped
@@ -71,18 +162,18 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped
@@ -94,18 +185,18 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped
@@ -117,18 +208,18 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped
@@ -136,68 +227,68 @@ rosbag2_bagfile_information:
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
   - message_count: 10001
     topic_metadata:
+      name: /clock
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: rosgraph_msgs/msg/Clock
+      type_description_hash: 
+        RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
+  - message_count: 10001
+    topic_metadata:
       name: /effort_controller/commands
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 1000
-    topic_metadata:
-      name: /cop/desired
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
-        liveliness_lease_duration:
-          nsec: 0
-          sec: 0
-        reliability: reliable
-      serialization_format: cdr
-      type: geometry_msgs/msg/PointStamped
-      type_description_hash: 
-        RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
   - message_count: 10001
     topic_metadata:
       name: /cop/measured
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: geometry_msgs/msg/PointStamped
@@ -209,113 +300,121 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 10001
+  - message_count: 1
     topic_metadata:
-      name: /clock
+      name: /robot_description
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
-        durability: volatile
-        history: keep_last
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: rosgraph_msgs/msg/Clock
+      type: std_msgs/msg/String
       type_description_hash: 
-        RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 26
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 995
     topic_metadata:
-      name: /diagnostics
+      name: /cop/desired
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: diagnostic_msgs/msg/DiagnosticArray
+      type: geometry_msgs/msg/PointStamped
       type_description_hash: 
-        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
+        RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
+  - message_count: 0
+    topic_metadata:
+      name: /foot_forces/heel
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 0
+    topic_metadata:
+      name: /foot_forces/toe
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
   - message_count: 0
     topic_metadata:
       name: /parameter_events
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
         durability: volatile
-        history: keep_last
+        history: unknown
         lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
         liveliness_lease_duration:
-          nsec: 0
-          sec: 0
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
         reliability: reliable
       serialization_format: cdr
       type: rcl_interfaces/msg/ParameterEvent
       type_description_hash: 
         RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
-  - message_count: 4
-    topic_metadata:
-      name: /rosout
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 0
-          sec: 0
-        depth: 1000
-        durability: transient_local
-        history: keep_last
-        lifespan:
-          nsec: 0
-          sec: 0
-        liveliness: system_default
-        liveliness_lease_duration:
-          nsec: 0
-          sec: 0
-        reliability: reliable
-      serialization_format: cdr
-      type: rcl_interfaces/msg/Log
-      type_description_hash: 
-        RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
   version: 9

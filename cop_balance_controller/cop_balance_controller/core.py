@@ -42,14 +42,14 @@ class ControllerParams:
     l_f: float                 # ankle to the side edge of the foot [m]
     L: float                   # leg length [m]
     l_B: float                 # half hip distance [m]
+    hip_effort_limit: float    # |tau| of a hip [N m] (at most the description's limit)
+    ankle_effort_limit: float  # |tau| of an ankle [N m]
     kp: float = 81.89          # K_p [N m/rad]
     kd: float = 14.59          # K_d [N m s/rad]
     kf: float = 787.5          # K_f [N m/(m s)]
     phi_desired: float = 0.0   # phi_d [rad]
     ankle_mode: str = 'distribute'
     ankle_margin: float = 0.8  # fraction of the foot half-width the foot CoP may use
-    hip_effort_limit: float = 20.0    # |tau| of a hip [N m]
-    ankle_effort_limit: float = 5.0   # |tau| of an ankle [N m]
     integral_limit: float = 0.05      # |int (P_d - P_CoP) dt| [m s]
     min_total_force: float = 5.0      # F_all below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d is clamped this far inside the support polygon [m]

@@ -30,11 +30,11 @@ class UprightParams:
     """Gains, limits and geometry of the upright controller (copied from ROS parameters)."""
 
     l: float                    # ankle to heel / toe [m] (the robot description)
+    effort_limit: float         # |tau| [N m] (at most the description's limit)
     kp: float = 35.5635         # K_p [N m/rad]   (config/upright.yaml: a triple pole at -4)
     kd: float = 6.62492         # K_d [N m s/rad]
     kf: float = 0.134828        # K_f [m/s] on int (F_H - F_T) dt [N s]
     theta_desired: float = 0.0  # theta_d [rad]
-    effort_limit: float = 20.0  # |tau| [N m]
     integral_limit: float = 50.0      # |int (F_H - F_T) dt| [N s]
     min_total_force: float = 5.0      # F_H + F_T below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d kept this far inside [-l, l] [m]

@@ -255,8 +255,8 @@ def _initial(control, joint: str) -> float:
 
 
 def _revolute_children(joints, link: str) -> List[_Joint]:
-    return [j for j in joints.values() if j.parent == link and j.type in ('revolute',
-                                                                            'continuous')]
+    return [j for j in joints.values()
+            if j.parent == link and j.type in ('revolute', 'continuous')]
 
 
 def _root(links, joints) -> str:

@@ -25,8 +25,6 @@ from cop_balance_sim.robots import DEFAULT_ROBOTS
 URDF_PATH = DEFAULT_ROBOTS[MODEL_DOUBLE_SUPPORT]
 
 
-
-
 @dataclass(frozen=True)
 class SimConfig:
     """Numerical settings of the pybullet model (SI units); the robot is its description."""

@@ -72,6 +72,7 @@ def robot_of(values):
         text = load_file(path or DEFAULT_ROBOTS[values['model']]).text
     return load(text, values['model'])
 
+
 PARAMS = (
     ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
               'upright: the sagittal body on one foot of section 2', choices=MODELS,

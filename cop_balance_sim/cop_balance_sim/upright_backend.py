@@ -21,7 +21,6 @@ from cop_balance_sim.robots import DEFAULT_ROBOTS
 UPRIGHT_URDF_PATH = DEFAULT_ROBOTS['upright']
 
 
-
 @dataclass(frozen=True)
 class UprightConfig:
     """Numerical settings (SI units); the robot is its description."""

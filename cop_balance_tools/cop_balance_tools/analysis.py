@@ -283,11 +283,11 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     plt.close(fig)
 
 
-def write_report(bag, out_dir, title: str = '', extra=None) -> Dict:
+def write_report(bag, out_dir, title: str = '', extra=None, robot_file=None) -> Dict:
     """metrics.json and cop.png for a bag, into out_dir; returns the metrics."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    s = load_series(bag)
+    s = load_series(bag, robot_file)
     metrics = compute_metrics(s)
     metrics['bag'] = str(bag)
     metrics.update(extra or {})

@@ -1,9 +1,11 @@
 """``cop-balance``: bring-up, reports, bag tools, tuning and gain design for cop_balance.
 
   cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
-                  [--no-sim] [--no-record]
-  cop-balance report BAG [-o DIR]
-  cop-balance gains [--model M] [--pole P | --bandwidth HZ | --q Q Q Q --r R | --gains KP KD KF]
+                  [--robot URDF] [--namespace NS] [--no-sim] [--no-record]
+  cop-balance report BAG [-o DIR] [--robot URDF]
+  cop-balance gains [--robot URDF] [--model M] [--pole P | --bandwidth HZ | --q Q Q Q --r R |
+                    --gains KP KD KF]
+  cop-balance robot urdf DIMS.yaml -o ROBOT.urdf; cop-balance robot check ROBOT.urdf
   cop-balance param list|get|set|dump|load NODE ...
   cop-balance info|plot|play|replay-check BAG ...; cop-balance bag recover BAG
   cop-balance check-driver [...]
@@ -17,7 +19,7 @@ from rclpy.executors import ExternalShutdownException
 
 from cop_balance_tools import param_client
 from cop_balance_tools.bag import BagError
-from cop_balance_tools.commands import bags, driver, gains, run
+from cop_balance_tools.commands import bags, driver, gains, robots, run
 from cop_balance_tools.launcher import ros_environment
 from cop_balance_tools.param_client import ParamError
 
@@ -26,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    for group in (run, gains, param_client, bags, driver):
+    for group in (run, gains, param_client, bags, driver, robots):
         group.add_parser(sub)
     return parser
 

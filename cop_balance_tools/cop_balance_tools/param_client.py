@@ -170,8 +170,11 @@ def run(args) -> int:
                     data = yaml.safe_load(f) or {}
             except (OSError, yaml.YAMLError) as exc:
                 raise ParamError(f'cannot read {args.file}: {exc}')
+            # The node's section by its full name (/robot1/cop_balance_controller), without
+            # the leading slash, or by the bare node name (a file written for any namespace).
             key = client.target.lstrip('/')
-            section = data.get(key) or data.get('/' + key) or data.get('/**') or {}
+            section = (data.get(key) or data.get('/' + key) or data.get(key.rsplit('/', 1)[-1])
+                       or data.get('/**') or {})
             wanted = section.get('ros__parameters', {}) if isinstance(section, dict) else {}
             if not wanted:
                 raise ParamError(f'{args.file} has no "{key}: ros__parameters:" section')

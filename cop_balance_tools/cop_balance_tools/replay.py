@@ -11,6 +11,7 @@ commands with the recorded ones.
 
 import importlib
 import math
+from pathlib import Path
 import struct
 import subprocess
 import sys
@@ -105,8 +106,10 @@ def wait_for_graph_subscribers(node, pubs, timeout: float = 2.0, settle: float =
 
 def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
          start: float = 0.0, clock: bool = False, wait_subscribers: int = 0,
-         quiet: bool = False) -> Dict:
-    """Publish the bag; returns counts and the timing error statistics [s]."""
+         quiet: bool = False, namespace: Optional[str] = None) -> Dict:
+    """Publish the bag; returns counts and the timing error statistics [s]. ``namespace``:
+    publish the robot's topics in this namespace instead of the one they were recorded in
+    (topics outside the bag's namespace keep their names); ``topics`` are bag names."""
     import rclpy
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
@@ -118,6 +121,16 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
     if not messages:
         raise BagError(f'{bag}: no messages' + (f' on {list(topics)}' if topics else ''))
     qos = offered_qos(bag)
+    if namespace is not None:
+        from cop_balance_msgs_py import normalize_namespace
+        from cop_balance_tools.analysis import bag_namespace
+        old = bag_namespace(bag).rstrip('/') + '/'
+        new = normalize_namespace(namespace).rstrip('/') + '/'
+
+        def moved(topic):
+            return new + topic[len(old):] if topic.startswith(old) else topic
+        messages = [(moved(t), *rest) for t, *rest in messages]
+        qos = {moved(t): q for t, q in qos.items()}
     types = {}
     for topic, msgtype, _, _ in messages:
         types.setdefault(topic, msgtype)
@@ -183,8 +196,10 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
 
 
 def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
-                 timeout: float = 10.0) -> Dict:
-    """Feed the bag's sensor samples to a fresh controller node in lockstep; compare commands."""
+                 timeout: float = 10.0, robot_file=None) -> Dict:
+    """Feed the bag's sensor samples to a fresh controller node in lockstep; compare commands.
+    The controller gets the bag's robot description (or ``robot_file``); a bag recorded in a
+    namespace is fed to it in the root namespace."""
     import rclpy
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.node import Node
@@ -197,12 +212,17 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                                      TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
                                      TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
-    from cop_balance_tools.analysis import group_by_stamp
+    from cop_balance_msgs_py import NODE_CONTROLLER, qualified
+    from cop_balance_tools.analysis import bag_namespace, bag_robot, group_by_stamp
     from cop_balance_tools.launcher import config_dir, ros_environment
+    import tempfile
+    import yaml
 
+    robot = bag_robot(bag, robot_file)
+    ns = bag_namespace(bag)
     # The model the bag was recorded with, by the names of the controller's state.
     plant = None
-    for topic, _, _, data in read_messages(bag, [TOPIC_CONTROLLER_STATE]):
+    for topic, _, _, data in read_messages(bag, [qualified(TOPIC_CONTROLLER_STATE, ns)]):
         plant = plant_of_state(deserialize_message(data, JointState).name)
         break
     if plant is None:
@@ -217,7 +237,9 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     # The controller publishes the command, then its state with the sample's stamp: in the
     # bag's (reception) order, a state pairs with the command just before it. Pairing by the
     # state's stamp, a lost message costs its own sample, not every comparison after it.
-    for topic, _, _, data in read_messages(bag, wanted):
+    in_bag = {qualified(t, ns): t for t in wanted}
+    for topic, _, _, data in read_messages(bag, list(in_bag)):
+        topic = in_bag[topic]
         if topic in raw:
             raw[topic].append((header_stamp_ns(data), data))
         elif topic == TOPIC_COMMANDS:
@@ -241,7 +263,10 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
         raise BagError(f'{bag}: no complete sensor samples or no commands to compare')
     n = len(stamps)
 
-    files = [config_dir() / 'cop_balance.yaml'] + list(params_files)
+    description = Path(tempfile.mkdtemp(prefix='cop_balance_replay_')) / 'robot.yaml'
+    description.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
+        'robot_description': robot.text}}}))
+    files = [config_dir() / 'cop_balance.yaml'] + list(params_files) + [description]
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
     args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \

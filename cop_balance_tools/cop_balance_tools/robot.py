@@ -160,8 +160,9 @@ def biped_urdf(dims: Mapping) -> str:
             f'    <limit lower="-1.5" upper="1.5" effort="{_n(d["ankle_effort_limit"])}" '
             f'velocity="{_n(vel)}"/>\n  </joint>\n')
     # Initial posture of section 4 in URDF angles: q_RA = -a, q_RH = a, q_LH = -a, q_LA = a.
-    joints = [('right_ankle', d['ankle_effort_limit'], -a), ('right_hip', d['hip_effort_limit'], a),
-              ('left_hip', d['hip_effort_limit'], -a), ('left_ankle', d['ankle_effort_limit'], a)]
+    hip, ankle = d['hip_effort_limit'], d['ankle_effort_limit']
+    joints = [('right_ankle', ankle, -a), ('right_hip', hip, a),
+              ('left_hip', hip, -a), ('left_ankle', ankle, a)]
     cells = dict(zip(CORNER_NAMES, (('right_foot', -l_f), ('right_foot', l_f),
                                     ('left_foot', -l_f), ('left_foot', l_f))))
     parts.append('\n' + _control(name, joints, [(c, *cells[c]) for c in CORNER_NAMES]))
@@ -229,4 +230,3 @@ def urdf_from_file(path) -> str:
     if not isinstance(dims, dict):
         raise ValueError(f'{path}: not a mapping of dimensions')
     return urdf_from_dims(dims)
-

@@ -14,16 +14,15 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from cop_balance_msgs_py import MODEL_UPRIGHT
+from cop_balance_sim.robots import default_robot
 
-from cop_balance_controller.plants import PLANTS
 from cop_balance_controller.upright import (theorem_report, theta_f, upright_gains,
                                             UprightController, UprightParams)
 
-# The shipped model (upright_biped.urdf), as the upright plant model declares it.
-_PLANT = PLANTS[MODEL_UPRIGHT]
-M, m, G = _PLANT.spec('body_mass').default, _PLANT.foot_mass, 9.81
-L, I, l = (_PLANT.spec(n).default for n in ('body_com_height', 'body_inertia', 'foot_half_length'))
+# The shipped model, from its description (upright_biped.urdf).
+ROBOT = default_robot('upright')
+M, m, G = ROBOT.M, ROBOT.m, 9.81
+L, I, l = ROBOT.L, ROBOT.I, ROBOT.l
 A0 = M * G
 
 
@@ -77,7 +76,8 @@ def simulate(g: GainSet, duration: float = 8.0, delta: float = 0.01, F_x: float 
     b = UprightBackend(UprightConfig(time_step=dt, theta0=th_f + delta))
     try:
         b.set_external_force(F_x, F_y)
-        c = UprightController(UprightParams(kp=g.kp, kd=g.kd, kf=g.kf, integral_limit=1e3))
+        c = UprightController(UprightParams(kp=g.kp, kd=g.kd, kf=g.kf, integral_limit=1e3,
+                                            l=l, effort_limit=ROBOT.effort_limits[0]))
         o = b.observe()
         c.restart_from(o.q, o.q_dot, o.effort)
         t, th, FH, FT = [], [], [], []

@@ -21,7 +21,7 @@ def cmd_plot(args) -> int:
     from cop_balance_tools.bag import check_bag_path
     bag = check_bag_path(args.bag)
     out = Path(args.output or bag.parent / (bag.name + '.png'))
-    plot(load_series(bag), out, title=args.title or str(bag))
+    plot(load_series(bag, args.robot), out, title=args.title or str(bag))
     print(f'figure: {out}')
     return 0
 
@@ -29,7 +29,8 @@ def cmd_plot(args) -> int:
 def cmd_play(args) -> int:
     from cop_balance_tools.replay import play
     stats = play(args.bag, rate=args.rate, topics=args.topics, loop=args.loop, start=args.start,
-                 clock=args.clock, wait_subscribers=args.wait_subscribers)
+                 clock=args.clock, wait_subscribers=args.wait_subscribers,
+                 namespace=args.namespace)
     print(f"published {stats['messages']} messages; timing error p50 "
           f"{stats['lateness_p50_s'] * 1e3:.3f} ms, p99 {stats['lateness_p99_s'] * 1e3:.3f} ms")
     return 0
@@ -37,7 +38,8 @@ def cmd_play(args) -> int:
 
 def cmd_replay_check(args) -> int:
     from cop_balance_tools.replay import replay_check
-    r = replay_check(args.bag, args.params_file, tolerance=args.tolerance)
+    r = replay_check(args.bag, args.params_file, tolerance=args.tolerance,
+                     robot_file=args.robot)
     print(f"replayed {r['samples']} samples into a fresh controller ({r['compared']} with a "
           f"recorded command): largest command "
           f"difference {r['max_abs_difference']:.3g} N m (sample {r['worst_sample']}, "
@@ -67,6 +69,8 @@ def add_parser(sub) -> None:
     plot.add_argument('bag')
     plot.add_argument('-o', '--output', default=None, help='PNG file (default BAG.png)')
     plot.add_argument('--title', default='')
+    plot.add_argument('--robot', default=None, metavar='URDF',
+                      help='the robot (default: the bag\'s /robot_description)')
     plot.set_defaults(func=cmd_plot)
     play = sub.add_parser('play', help='publish a bag with its recorded timing and QoS')
     play.add_argument('bag')
@@ -77,6 +81,9 @@ def add_parser(sub) -> None:
     play.add_argument('--clock', action='store_true', help='publish /clock from the bag time')
     play.add_argument('--wait-subscribers', type=int, default=0,
                       help='wait until every topic has N subscribers before starting')
+    play.add_argument('--namespace', default=None,
+                      help='publish the robot\'s topics in this namespace (default: the one '
+                           'they were recorded in)')
     play.set_defaults(func=cmd_play)
     rc = sub.add_parser('replay-check',
                         help='feed a bag into a fresh controller; compare the commands')
@@ -84,6 +91,8 @@ def add_parser(sub) -> None:
     rc.add_argument('--params-file', action='append', default=[],
                     help='parameters of the recorded run, layered over the defaults')
     rc.add_argument('--tolerance', type=float, default=1e-9, help='[N m]')
+    rc.add_argument('--robot', default=None, metavar='URDF',
+                    help='the robot (default: the bag\'s /robot_description)')
     rc.set_defaults(func=cmd_replay_check)
     bag = sub.add_parser('bag', help='bag maintenance')
     bag_sub = bag.add_subparsers(dest='bag_command', required=True)

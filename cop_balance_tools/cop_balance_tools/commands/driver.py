@@ -1,7 +1,6 @@
 """``cop-balance check-driver``: a live driver against the topic contract."""
 
 
-
 def cmd_check_driver(args) -> int:
     from cop_balance_msgs_py.description import load_file
     from cop_balance_sim.robots import default_robot

@@ -25,9 +25,18 @@ def controller_values(files=()) -> dict:
 
 
 def cmd_gains(args) -> int:
+    from cop_balance_msgs_py.description import load_file
+    from cop_balance_sim.robots import default_robot
     values = controller_values(args.params_file)
-    if args.model:
-        values['model'] = args.model
+    if args.robot:
+        robot = load_file(args.robot)
+        if args.model and args.model != robot.model:
+            raise ValueError(f'--model {args.model}, but {args.robot} is a {robot.model} robot')
+        values['model'] = robot.model
+    else:
+        if args.model:
+            values['model'] = args.model
+        robot = default_robot(values['model'])
     plant = PLANTS[values['model']]
     if args.gains is not None:
         gains = args.gains
@@ -38,18 +47,20 @@ def cmd_gains(args) -> int:
                              '--pole or --bandwidth')
         if args.q is None or args.r is None or len(args.q) != 3 or args.r <= 0:
             raise ValueError('LQR needs --q Q_coordinate Q_rate Q_integral and --r R > 0')
-        gains = plant.design_lqr(values, args.q, args.r)
+        gains = plant.design_lqr(robot, args.q, args.r)
         how = f'LQR, Q = diag({args.q}), R = {args.r}'
     else:
-        pole = 2 * math.pi * args.bandwidth if args.bandwidth else args.pole
+        pole = 2 * math.pi * args.bandwidth if args.bandwidth else \
+            args.pole if args.pole is not None else plant.default_pole(robot)
         if pole <= 0:
             raise ValueError('the pole / bandwidth must be > 0')
-        gains = plant.design(values, pole)
+        gains = plant.design(robot, pole)
         how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
     kp, kd, kf = (float(f'{k:.6g}') for k in gains)
     values.update(kp=kp, kd=kd, kf=kf)
-    report = plant.stability(values, 0.0)
-    print(f'# {plant.name}: {plant.describe(values)}')
+    report = plant.stability(values, robot, 0.0)
+    print(f'# robot {robot.summary()}')
+    print(f'# {plant.name}: {plant.describe(robot)}')
     print(f'# design: {how}')
     print(f'# closed-loop poles of the values below: '
           f'{", ".join(format_pole(z) for z in report.poles)}')
@@ -68,10 +79,13 @@ def add_parser(sub) -> None:
     gains.add_argument('--model', choices=tuple(PLANTS), default=None,
                        help='plant model (default: the params files\' or double_support)')
     gains.add_argument('--params-file', action='append', default=[],
-                       help='controller parameters (geometry, model) layered over the defaults')
-    gains.add_argument('--pole', type=float, default=8.0,
-                       help='triple closed-loop pole at s = -POLE [1/s] (default 8: the design '
-                            'the shipped gains are rounded from)')
+                       help='controller parameters (model, gains) layered over the defaults')
+    gains.add_argument('--robot', default=None, metavar='URDF',
+                       help='the robot (default: the shipped robot of the model)')
+    gains.add_argument('--pole', type=float, default=None,
+                       help='triple closed-loop pole at s = -POLE [1/s] (default: the rule '
+                            '-DESIGN_POLE / sqrt(L / g), 8.0 for the shipped biped, the design '
+                            'its gains are rounded from; 4.0 for the shipped upright robot)')
     gains.add_argument('--gains', type=float, nargs=3, default=None, metavar=('KP', 'KD', 'KF'),
                        help='no design: the poles of these gains')
     gains.add_argument('--bandwidth', type=float, default=None,

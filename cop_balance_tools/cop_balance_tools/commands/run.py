@@ -362,7 +362,8 @@ def cmd_report(args) -> int:
     bag = Path(args.bag)
     if not (bag / 'metadata.yaml').exists():
         raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
-    metrics = write_report(bag, Path(args.output or bag.parent / (bag.name + '_report')))
+    metrics = write_report(bag, Path(args.output or bag.parent / (bag.name + '_report')),
+                           robot_file=args.robot)
     _print_metrics(metrics)
     return 0
 
@@ -394,4 +395,6 @@ def add_parser(sub) -> None:
     rep = sub.add_parser('report', help='metrics and figure of a recorded bag')
     rep.add_argument('bag')
     rep.add_argument('-o', '--output', default=None, help='output directory')
+    rep.add_argument('--robot', default=None, metavar='URDF',
+                     help='the robot (default: the bag\'s /robot_description)')
     rep.set_defaults(func=cmd_report)

@@ -1,0 +1,39 @@
+"""The shipped robots as the tests use them: every dimension from the robot descriptions
+(cop_balance_sim/urdf, written from config/robots/*.yaml), none written here."""
+
+from cop_balance_controller.core import ControllerParams
+from cop_balance_controller.model import BipedModel
+from cop_balance_controller.upright import UprightParams
+from cop_balance_sim.robots import DEFAULT_ROBOTS, default_robot
+
+ROBOT = default_robot('double_support')
+UPRIGHT = default_robot('upright')
+MODEL = BipedModel.from_description(ROBOT)
+URDF = DEFAULT_ROBOTS['double_support']
+UPRIGHT_URDF = DEFAULT_ROBOTS['upright']
+WEIGHT = ROBOT.weight                       # [N]
+UPRIGHT_WEIGHT = UPRIGHT.weight
+#: The geometry ControllerParams takes from the description.
+GEOMETRY = dict(x_f=ROBOT.x_f, l_f=ROBOT.l_f, L=ROBOT.L, l_B=ROBOT.l_B,
+                ankle_effort_limit=ROBOT.effort_limits[0], hip_effort_limit=ROBOT.effort_limits[1])
+
+
+def controller_params(**kw) -> ControllerParams:
+    """ControllerParams of the shipped biped (keyword arguments override)."""
+    return ControllerParams(joint_sign=ROBOT.joint_sign, joint_offset=ROBOT.joint_offset,
+                            **{**GEOMETRY, **kw})
+
+
+def upright_params(**kw) -> UprightParams:
+    return UprightParams(**{'l': UPRIGHT.l, 'effort_limit': UPRIGHT.effort_limits[0], **kw})
+
+
+def publish_description(node, text: str = None):
+    """Latch the robot description on the node's robot_description topic, as
+    robot_state_publisher does next to a ros2_control driver (keep the returned publisher)."""
+    from std_msgs.msg import String
+    from cop_balance_msgs_py import relative, TOPIC_ROBOT_DESCRIPTION
+    from cop_balance_msgs_py.qos import DESCRIPTION_QOS
+    pub = node.create_publisher(String, relative(TOPIC_ROBOT_DESCRIPTION), DESCRIPTION_QOS)
+    pub.publish(String(data=ROBOT.text if text is None else text))
+    return pub

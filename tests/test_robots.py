@@ -1,0 +1,268 @@
+"""Robot descriptions as the single source: generation from dimension files, what is derived,
+the errors for unusable descriptions, the grep for old constants, other robots end to end and
+two robots in namespaces on one network."""
+
+import json
+import math
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cop_balance_controller.model import BipedModel, configuration
+from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+from cop_balance_msgs_py.description import DescriptionError, load, load_file
+from cop_balance_sim.backend import PybulletBackend, SimConfig
+from cop_balance_tools.robot import urdf_from_file
+
+from robots import ROBOT, UPRIGHT, UPRIGHT_URDF, URDF
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = ROOT / 'config' / 'robots'
+COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
+#: dimension file -> the URDF written from it (shipped defaults and config/robots).
+GENERATED = {ROBOTS / 'cop_biped.yaml': Path(URDF),
+             ROBOTS / 'cop_upright.yaml': Path(UPRIGHT_URDF),
+             ROBOTS / 'heavy_biped.yaml': ROBOTS / 'heavy_biped.urdf',
+             ROBOTS / 'servo_biped.yaml': ROBOTS / 'servo_biped.urdf'}
+
+
+@pytest.mark.parametrize('dims', list(GENERATED), ids=lambda p: p.stem)
+def test_shipped_urdfs_are_written_from_their_dimension_files(dims):
+    assert urdf_from_file(dims) == GENERATED[dims].read_text()
+
+
+def test_robot_urdf_command_reproduces_the_shipped_simulation(tmp_path):
+    # The README's command on the paper's dimension file; then 1 s of the closed loop (the core
+    # on pybullet, a step of P_d at 0.2 s) on the written and on the shipped URDF.
+    out = tmp_path / 'robot.urdf'
+    subprocess.run([COP_BALANCE, 'robot', 'urdf', str(ROBOTS / 'cop_biped.yaml'), '-o',
+                    str(out)], check=True, capture_output=True, cwd=ROOT)
+    from robots import controller_params
+    from cop_balance_controller.core import CopBalanceController
+
+    def run(robot):
+        b = PybulletBackend(SimConfig(), robot)
+        c = CopBalanceController(controller_params())
+        o, log = b.observe(), []
+        for k in range(1000):
+            r = c.step(0.001, o.q, o.q_dot, o.F, 0.03 if k >= 200 else 0.0)
+            o = b.step(r.tau)
+            log.append(o.q + o.F)
+        b.close()
+        return np.array(log)
+    np.testing.assert_array_equal(run(load_file(out)), run(ROBOT))
+
+
+def test_derived_geometry_of_the_shipped_robot():
+    # Section 4: x_f = l_B + L sin(theta_A0); the signs and offsets of the contract's mapping
+    # theta = sign * q + offset; the posture the description starts in is theta_A0 at both
+    # ankles (the model's configuration at phi = 0).
+    r = ROBOT
+    assert r.x_f == pytest.approx(r.l_B + r.L * math.sin(r.theta_A0), abs=1e-12)
+    assert r.joint_sign == JOINT_SIGN
+    np.testing.assert_allclose(r.joint_offset, JOINT_OFFSET, atol=1e-12)
+    theta0 = np.asarray(JOINT_SIGN) * np.asarray(r.initial_q) + np.asarray(JOINT_OFFSET)
+    np.testing.assert_allclose(theta0, configuration(BipedModel.from_description(r), 0.0),
+                               atol=1e-9)
+    assert r.hip_height == pytest.approx(r.L * math.cos(r.theta_A0), abs=1e-12)
+    assert UPRIGHT.I == pytest.approx(UPRIGHT.M * UPRIGHT.L ** 2 + 0.06 * UPRIGHT.M / 4.5)
+
+
+def test_flipped_axis_changes_the_sign_not_the_posture():
+    # The right hip turning about -y: the same physical posture has the opposite q, and the
+    # derived sign maps it to the same paper angle.
+    text = Path(URDF).read_text()
+    a = ROBOT.theta_A0
+    flipped = re.sub(r'(<joint name="right_hip".*?<axis xyz=")0 1 0', r'\g<1>0 -1 0', text,
+                     flags=re.S)
+    flipped = flipped.replace(
+        f'<joint name="right_hip">\n      <command_interface name="effort"><param name="min">'
+        f'-20</param><param name="max">20</param></command_interface>\n      <state_interface '
+        f'name="position"><param name="initial_value">{a:g}',
+        f'<joint name="right_hip">\n      <command_interface name="effort"><param name="min">'
+        f'-20</param><param name="max">20</param></command_interface>\n      <state_interface '
+        f'name="position"><param name="initial_value">{-a:g}')
+    r = load(flipped)
+    assert r.joint_sign[1] == -JOINT_SIGN[1]
+    assert r.initial_q[1] == pytest.approx(-ROBOT.initial_q[1])
+    assert r.joint_sign[1] * r.initial_q[1] + r.joint_offset[1] == \
+        pytest.approx(ROBOT.joint_sign[1] * ROBOT.initial_q[1] + ROBOT.joint_offset[1])
+    assert r.x_f == pytest.approx(ROBOT.x_f)
+
+
+def _broken(old, new, count=1):
+    text = Path(URDF).read_text()
+    assert text.count(old) >= count, old
+    return text.replace(old, new, count)
+
+
+BAD = {
+    'missing joint': (lambda: re.sub(r'<joint name="left_ankle" type.*?</joint>', '',
+                                     Path(URDF).read_text(), flags=re.S),
+                      'left leg link left_leg: 0 revolute child joints'),
+    'missing foot link': (lambda: re.sub(r'<link name="left_foot">.*?</link>', '',
+                                         Path(URDF).read_text(), flags=re.S),
+                          'foot link left_foot missing'),
+    'axis': (lambda: _broken('<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>'),
+             'axis 1 0 0 is not the sagittal axis'),
+    'mass': (lambda: _broken('<mass value="2.5"/>', '<mass value="0"/>'),
+             'link pelvis: mass 0 kg must be > 0'),
+    'inertia': (lambda: _broken('iyy="0.009633333333"', 'iyy="-0.001"'),
+                'inertia iyy -0.001 kg m^2 must be > 0'),
+    'hips not level': (lambda: _broken('<origin xyz="0.08 0 0"/>', '<origin xyz="0.08 0 0.01"/>'),
+                       'hips not level'),
+    'feet not flat': (lambda: _broken('<param name="initial_value">0.05</param>',
+                                      '<param name="initial_value">0.08</param>'),
+                      'feet not flat'),
+    'load cells': (lambda: _broken('<param name="x">-0.03</param>',
+                                   '<param name="x">0.03</param>'),
+                   'right foot load cells: spacing 0 m must be > 0'),
+}
+
+
+@pytest.mark.parametrize('case', list(BAD))
+def test_unusable_description_is_named(case):
+    make, message = BAD[case]
+    with pytest.raises(DescriptionError, match=re.escape(message)):
+        load(make(), 'double_support')
+
+
+def test_controller_does_not_start_on_a_bad_description(tmp_path):
+    # The node gets the description as ros2_control's controllers do (a parameter); it exits
+    # with code 2 and one line naming the problem.
+    import yaml
+    params = tmp_path / 'p.yaml'
+    params.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'robot_description': BAD['hips not level'][0]()}}}))
+    p = subprocess.run([sys.executable, '-m', 'cop_balance_controller.controller_node',
+                        '--ros-args', '--params-file', str(params)], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 2
+    assert 'error: hips not level' in p.stderr
+
+
+def test_no_robot_dimension_outside_the_descriptions():
+    # The shipped robots' numbers (x_f, L, l_B, the weights, the upright I and M) may appear
+    # only in the URDFs and the dimension files.
+    pattern = re.compile(r'0\.0969929|0\.096993|49\.05\b|(?<![\d.])0\.34(?![\d])|0\.465\b|'
+                         r'(?<![\d.])4\.5 kg|l_B = 0\.08|x_f = 0\.09')
+    files = [p for d in ('cop_balance_controller', 'cop_balance_sim', 'cop_balance_msgs_py',
+                         'cop_balance_tools', 'tests', 'bench') for p in (ROOT / d).rglob('*.py')
+             if 'build' not in p.parts and p.name != 'test_robots.py']
+    files += [p for p in (ROOT / 'config').glob('*.yaml')]
+    hits = [f'{p.relative_to(ROOT)}:{n}: {line.strip()}' for p in files
+            for n, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not hits, '\n'.join(hits)
+
+
+def _run(*args, timeout=600):
+    return subprocess.run([COP_BALANCE, *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize('name', ['heavy_biped', 'servo_biped'])
+def test_other_robots_meet_their_scaled_targets(name, tmp_path):
+    # Through the four nodes from the description alone: gains designed and schedule scaled
+    # by `run --robot`. Targets: the paper's, settling scaled by sqrt(L / L_paper).
+    robot = load_file(ROBOTS / f'{name}.urdf')
+    p = _run('run', '--robot', str(ROBOTS / f'{name}.urdf'), '--out', str(tmp_path / name))
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert f'gains designed for {name}' in p.stdout and f'schedule for {name}' in p.stdout
+    m = json.loads((tmp_path / name / 'metrics.json').read_text())
+    assert m['robot'] == name and m['desired_changes'] == 3 and not m['fell']
+    assert m['max_settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L)
+    assert m['max_tail_mean_abs_error_mm'] <= 0.5
+    assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)
+
+
+def test_two_robots_in_namespaces_on_one_network(tmp_path):
+    # Two complete runs at once in one ROS domain, different robots and schedules; each bag
+    # holds only its namespace's topics, with its own robot's joint states and weight.
+    import yaml
+    from cop_balance_tools.bag import bag_info
+    sched = tmp_path / 'sched.yaml'
+    sched.write_text(yaml.safe_dump({'cop_balance_trajectory': {'ros__parameters': {
+        'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, -0.03]}}}))
+    runs = {
+        '/robot1': ['--robot', str(URDF), '--out', str(tmp_path / 'r1'), '--duration', '4'],
+        '/robot2': ['--robot', str(ROBOTS / 'heavy_biped.urdf'), '--params-file', str(sched),
+                    '--out', str(tmp_path / 'r2'), '--duration', '4'],
+    }
+    procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--namespace', ns, *a], cwd=ROOT,
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for ns, a in runs.items()}
+    outs = {ns: p.communicate(timeout=600)[0] for ns, p in procs.items()}
+    for ns, p in procs.items():
+        assert p.returncode == 0, outs[ns]
+    for ns, out, robot in (('/robot1', 'r1', ROBOT),
+                           ('/robot2', 'r2', load_file(ROBOTS / 'heavy_biped.urdf'))):
+        info = bag_info(tmp_path / out / 'bag')
+        topics = {t['topic']: t['count'] for t in info['topics']}
+        assert all(t.startswith(ns + '/') for t in topics), topics
+        assert topics[f'{ns}/joint_states'] == 4001
+        assert topics[f'{ns}/robot_description'] == 1
+        m = json.loads((tmp_path / out / 'metrics.json').read_text())
+        assert m['robot'] == robot.name and not m['fell']
+        assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)
+        assert m['max_settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L)
+        assert m['max_tail_mean_abs_error_mm'] <= 0.5
+    # robot2 ran its own schedule: one change, to -0.03 m.
+    m2 = json.loads((tmp_path / 'r2' / 'metrics.json').read_text())
+    assert m2['desired_changes'] == 1 and m2['segments'][-1]['P_d'] == pytest.approx(-0.03)
+    # replay-check reads the namespaced bag and its description.
+    p = _run('replay-check', str(tmp_path / 'r2' / 'bag'))
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+COUNTER = """
+import json, signal, sys, time
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import PointStamped
+rclpy.init()
+node = Node('counter', namespace='/r4')
+n = [0]
+node.create_subscription(PointStamped, 'cop/measured', lambda m: n.__setitem__(0, n[0] + 1),
+                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+print('ready', flush=True)
+end = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < end and n[0] < int(sys.argv[2]):
+    rclpy.spin_once(node, timeout_sec=0.05)
+print(json.dumps(n[0]), flush=True)
+"""
+
+
+def test_namespaced_names_for_check_driver_param_and_play(tmp_path):
+    # A sim in /r3 (real time, streaming at once, as hardware): check-driver and param find it
+    # by its namespaced names. play republishes the sample bag's robot topics into /r4.
+    from cop_balance_tools.launcher import ros_environment
+    env = ros_environment()
+    sim = subprocess.Popen([sys.executable, '-m', 'cop_balance_sim.sim_node', '--ros-args',
+                            '-r', '__ns:=/r3', '-p', 'mode:=realtime', '-p',
+                            'min_subscribers:=0'], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.STDOUT)
+    try:
+        p = _run('check-driver', '--namespace', '/r3', '--duration', '1', timeout=120)
+        assert 'topic /r3/joint_states' in p.stdout, p.stdout + p.stderr
+        assert p.returncode == 0, p.stdout + p.stderr
+        p = _run('param', 'get', '/r3/cop_balance_sim', 'rate_hz', timeout=60)
+        assert p.returncode == 0 and p.stdout.strip() == '1000.0', p.stdout + p.stderr
+        assert sim.poll() is None
+    finally:
+        sim.terminate()
+        sim.wait(timeout=30)
+    counter = subprocess.Popen([sys.executable, '-c', COUNTER, '90', '10001'], env=env,
+                               stdout=subprocess.PIPE, text=True)
+    try:
+        assert counter.stdout.readline().strip() == 'ready'
+        p = _run('play', str(ROOT / 'bags' / 'paper_fx0'), '--rate', '5', '--namespace', '/r4',
+                 '--topics', '/cop/measured', '--wait-subscribers', '1', timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+    finally:
+        out = counter.communicate(timeout=120)[0].strip().splitlines()
+    assert int(out[-1]) == 10001
