@@ -1,6 +1,6 @@
 # The upright posture control of section 2 on the sagittal body-on-foot model
-# (cop_balance_sim/urdf/upright_biped.urdf: M = 4.5 kg, m = 0.5 kg, L = 0.30 m,
-# I = 0.465 kg m^2, l = 0.06 m). Layer over cop_balance.yaml:
+# (cop_balance_sim/urdf/upright_biped.urdf, written from config/robots/cop_upright.yaml).
+# Layer over cop_balance.yaml:
 #   cop-balance run --params-file config/upright.yaml
 # Gains: `cop-balance gains --model upright --pole 4` (triple pole at -4 1/s, A = M g); they
 # satisfy the theorem's conditions (5)-(7).

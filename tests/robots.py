@@ -37,3 +37,16 @@ def publish_description(node, text: str = None):
     pub = node.create_publisher(String, relative(TOPIC_ROBOT_DESCRIPTION), DESCRIPTION_QOS)
     pub.publish(String(data=ROBOT.text if text is None else text))
     return pub
+
+
+def description_params(model: str = 'double_support') -> str:
+    """A parameter file giving the controller the shipped robot's description, as launch files
+    hand ``robot_description`` to it (for controller processes started without a sim)."""
+    import tempfile
+    from pathlib import Path
+    import yaml
+    path = Path(tempfile.gettempdir()) / f'cop_balance_test_description_{model}.yaml'
+    text = (ROBOT if model == 'double_support' else UPRIGHT).text
+    path.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'robot_description': text}}}))
+    return str(path)

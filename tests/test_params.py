@@ -9,6 +9,8 @@ import sys
 import pytest
 import yaml
 
+from robots import description_params
+
 ROOT = Path(__file__).resolve().parents[1]
 NODE = '/cop_balance_controller'
 
@@ -18,7 +20,8 @@ def controller():
     """A fresh controller process per test: no test sees another's parameter changes."""
     proc = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
-         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml')],
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'),
+         '--params-file', description_params()],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc
     proc.terminate()

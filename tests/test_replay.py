@@ -14,6 +14,7 @@ import pytest
 
 from cop_balance_tools.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_TYPES
+from robots import description_params
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags'
@@ -148,8 +149,9 @@ def test_controller_runs_unchanged_against_play_as_driver():
     from cop_balance_msgs_py.runtime import make_executor
     ctrl = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
-         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'), '-p',
-         'use_sim_time:=false'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'), '--params-file',
+         description_params(), '-p', 'use_sim_time:=false'], stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     node = Node('test_command_counter')
     executor = make_executor()

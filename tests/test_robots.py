@@ -103,7 +103,7 @@ def _broken(old, new, count=1):
 BAD = {
     'missing joint': (lambda: re.sub(r'<joint name="left_ankle" type.*?</joint>', '',
                                      Path(URDF).read_text(), flags=re.S),
-                      'left leg link left_leg: 0 revolute child joints'),
+                      "links ['left_foot'] are attached by no joint"),
     'missing foot link': (lambda: re.sub(r'<link name="left_foot">.*?</link>', '',
                                          Path(URDF).read_text(), flags=re.S),
                           'foot link left_foot missing'),
@@ -184,13 +184,16 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
     # holds only its namespace's topics, with its own robot's joint states and weight.
     import yaml
     from cop_balance_tools.bag import bag_info
-    sched = tmp_path / 'sched.yaml'
-    sched.write_text(yaml.safe_dump({'cop_balance_trajectory': {'ros__parameters': {
-        'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, -0.03]}}}))
+    scheds = {}
+    for name, P in (('r1', 0.03), ('r2', -0.03)):
+        scheds[name] = tmp_path / f'{name}.yaml'
+        scheds[name].write_text(yaml.safe_dump({'cop_balance_trajectory': {'ros__parameters': {
+            'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, P]}}}))
     runs = {
-        '/robot1': ['--robot', str(URDF), '--out', str(tmp_path / 'r1'), '--duration', '4'],
-        '/robot2': ['--robot', str(ROBOTS / 'heavy_biped.urdf'), '--params-file', str(sched),
-                    '--out', str(tmp_path / 'r2'), '--duration', '4'],
+        '/robot1': ['--robot', str(URDF), '--params-file', str(scheds['r1']), '--out',
+                    str(tmp_path / 'r1'), '--duration', '4'],
+        '/robot2': ['--robot', str(ROBOTS / 'heavy_biped.urdf'), '--params-file',
+                    str(scheds['r2']), '--out', str(tmp_path / 'r2'), '--duration', '4'],
     }
     procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--namespace', ns, *a], cwd=ROOT,
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -210,11 +213,14 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
         assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)
         assert m['max_settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L)
         assert m['max_tail_mean_abs_error_mm'] <= 0.5
-    # robot2 ran its own schedule: one change, to -0.03 m.
-    m2 = json.loads((tmp_path / 'r2' / 'metrics.json').read_text())
-    assert m2['desired_changes'] == 1 and m2['segments'][-1]['P_d'] == pytest.approx(-0.03)
-    # replay-check reads the namespaced bag and its description.
-    p = _run('replay-check', str(tmp_path / 'r2' / 'bag'))
+    # Each ran its own schedule: one change, to +0.03 m resp. -0.03 m.
+    for out, P in (('r1', 0.03), ('r2', -0.03)):
+        m = json.loads((tmp_path / out / 'metrics.json').read_text())
+        assert m['desired_changes'] == 1 and m['segments'][-1]['P_d'] == pytest.approx(P)
+    # replay-check reads the namespaced bag and its description; the gains designed for the
+    # robot are in the run's robot_params.yaml.
+    p = _run('replay-check', str(tmp_path / 'r2' / 'bag'), '--params-file',
+             str(tmp_path / 'r2' / 'robot_params.yaml'))
     assert p.returncode == 0, p.stdout + p.stderr
 
 

@@ -14,7 +14,7 @@ from cop_balance_controller.upright import (cop_heel_toe, load_amplitude, theta_
 from cop_balance_tools import upright_study
 from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
 
-from robots import UPRIGHT, upright_params  # noqa: E402
+from robots import UPRIGHT, upright_params
 
 # The shipped upright robot, from its description.
 M, m, g, L, I, l = UPRIGHT.M, UPRIGHT.m, 9.81, UPRIGHT.L, UPRIGHT.I, UPRIGHT.l

@@ -9,10 +9,10 @@ import sys
 import pytest
 
 from cop_balance_controller.upright import theta_f
+from robots import description_params, UPRIGHT
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
-from robots import UPRIGHT  # noqa: E402
 
 M, g = UPRIGHT.M, 9.81
 
@@ -69,7 +69,8 @@ def test_upright_parameters_over_the_services(tmp_path):
     log = open(tmp_path / 'ctrl.log', 'w')
     proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
                              '--ros-args', '--params-file', str(CONFIG / 'cop_balance.yaml'),
-                             '--params-file', str(CONFIG / 'upright.yaml')],
+                             '--params-file', str(CONFIG / 'upright.yaml'),
+                             '--params-file', description_params('upright')],
                             stdout=log, stderr=subprocess.STDOUT)
     try:
         r = cli('param', 'get', '/cop_balance_controller', 'model', timeout=60)

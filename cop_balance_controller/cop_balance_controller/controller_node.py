@@ -164,7 +164,10 @@ class ControllerNode(Node):
     def _apply(self, values) -> None:
         """A new parameter set (start-up or a change): the law's parameters, gains checked on
         the plant's linearized closed loop at the present operating point. Raises ValueError
-        with the reason, which refuses the change."""
+        with the reason, which refuses the change. Before the robot description has come
+        (read from the topic) there is nothing to check yet: the values apply at the start."""
+        if self.robot is None:
+            return
         params = self.plant.law_params(values, self.robot)
         old = self._params
         gains = (params.kp, params.kd, params.kf)

@@ -261,7 +261,11 @@ def _revolute_children(joints, link: str) -> List[_Joint]:
 
 def _root(links, joints) -> str:
     children = {j.child for j in joints.values()}
+    parents = {j.parent for j in joints.values()}
     roots = [n for n in links if n not in children]
+    loose = [n for n in roots if n not in parents]
+    if loose and len(roots) > 1:
+        raise DescriptionError(f'links {loose} are attached by no joint (a joint missing?)')
     if len(roots) != 1:
         raise DescriptionError(f'robot description: {len(roots)} root links {roots}, need one')
     return roots[0]

@@ -101,20 +101,36 @@ class Process:
             return ''
 
 
+def in_namespace(params_file, ns: str) -> Path:
+    """``params_file`` with its node sections moved into namespace ``ns`` (rcl matches a section
+    ``cop_balance_controller`` only to the node of that name in the root namespace; ``/**`` and
+    sections that name a namespace already stay). The file itself in the root namespace."""
+    if ns == '/':
+        return Path(params_file)
+    import tempfile
+    import yaml
+    doc = yaml.safe_load(Path(params_file).read_text()) or {}
+    moved = {k if k.startswith('/**') or '/' in k.strip('/') else f'{ns}/{k.lstrip("/")}': v
+             for k, v in doc.items()}
+    out = Path(tempfile.mkdtemp(prefix='cop_balance_ns_')) / Path(params_file).name
+    out.write_text(yaml.safe_dump(moved))
+    return out
+
+
 def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str],
               namespace: str = '/') -> List[str]:
     """--ros-args for a node: parameter files, then overrides (``__params:=FILE`` entries are
     parameter files too); in a namespace other than '/', the node and its topics move there,
     /clock with them (rclpy's time source subscribes the absolute /clock)."""
     args = ['--ros-args']
-    if namespace not in ('', '/'):
-        ns = '/' + namespace.strip('/')
+    ns = '/' + namespace.strip('/')
+    if ns != '/':
         args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
     for f in params_files:
-        args += ['--params-file', str(f)]
+        args += ['--params-file', str(in_namespace(f, ns))]
     for o in overrides:
         if o.startswith('__params:='):
-            args += ['--params-file', o.split(':=', 1)[1]]
+            args += ['--params-file', str(in_namespace(o.split(':=', 1)[1], ns))]
         else:
             args += ['-p', o]
     return args

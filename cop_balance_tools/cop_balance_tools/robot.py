@@ -1,18 +1,11 @@
 """A URDF from a small YAML of dimensions (``cop-balance robot urdf``), for either model.
 
-Double support (the frontal five-link biped of section 4)::
-
-    model: double_support
-    body_mass: 2.5          # M [kg]
-    leg_mass: 1.0           # m, each [kg]
-    foot_mass: 0.25         # m_f, each [kg]
-    leg_length: 0.34        # L, ankle to hip [m]
-    leg_com: 0.17           # l, ankle to the leg's CoG [m]
-    hip_half_width: 0.08    # l_B [m]
-    foot_half_width: 0.03   # l_f, ankle to a side edge (the load cells) [m]
-    initial_ankle_angle: 0.05   # theta_A0 [rad]
-    hip_effort_limit: 20.0  # [N m]
-    ankle_effort_limit: 5.0 # [N m]
+Double support (the frontal five-link biped of section 4), every key required (SI units; the
+paper's robot: config/robots/cop_biped.yaml): ``model: double_support``, ``body_mass`` (M),
+``leg_mass`` (m, each), ``foot_mass`` (m_f, each), ``leg_length`` (L, ankle to hip),
+``leg_com`` (l, ankle to the leg's CoG), ``hip_half_width`` (l_B), ``foot_half_width`` (l_f,
+ankle to a side edge: the load cells), ``initial_ankle_angle`` (theta_A0), ``hip_effort_limit``,
+``ankle_effort_limit``.
 
 Upright (the sagittal body on one foot of section 2): ``body_mass``, ``body_com_height`` (L),
 ``body_inertia`` (I about the ankle), ``foot_mass``, ``foot_half_length`` (l),

@@ -69,15 +69,17 @@ def param_of(files, node: str, key: str, default=None):
 
 
 def robot_setup(robot_file, user_files, log=print):
-    """For ``run --robot``: the robot's description, its model, and the overrides that the
-    user's parameter files do not set - gains designed for it (the plant's pole rule) and the
-    paper's schedule scaled to its support polygon - logged."""
+    """For ``run --robot``: the robot's description and the parameters of a run on it (a
+    standard parameter file's content): the model and the URDF for sim and controller, and
+    what the user's parameter files do not set - gains designed for it (the plant's pole
+    rule) and the paper's schedule scaled to its support polygon - logged."""
     from cop_balance_controller.plants import format_pole, PLANTS
-    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_TRAJECTORY
+    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
     from cop_balance_msgs_py.description import load_file
     robot = load_file(robot_file)
     plant = PLANTS[robot.model]
-    controller, trajectory = [], []
+    controller = {'model': robot.model}
+    trajectory = {}
     if not any(param_of(user_files, NODE_CONTROLLER, k) is not None for k in ('kp', 'kd', 'kf')):
         pole = plant.default_pole(robot)
         kp, kd, kf = (float(f'{k:.6g}') for k in plant.design(robot, pole))
@@ -85,14 +87,18 @@ def robot_setup(robot_file, user_files, log=print):
         log(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple pole at '
             f'-{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
             f'{", ".join(format_pole(z) for z in poles)})')
-        controller += [f'kp:={kp!r}', f'kd:={kd!r}', f'kf:={kf!r}']
+        controller.update(kp=kp, kd=kd, kf=kf)
     if param_of(user_files, NODE_TRAJECTORY, 'schedule_positions') is None:
         times, positions = plant.schedule(robot)
         log(f'schedule for {robot.name}: P_d = {list(positions)} m at t = {list(times)} s '
             '(the paper\'s, scaled to its support polygon)')
-        trajectory += [f'schedule_times:={list(times)!r}',
-                       f'schedule_positions:={list(positions)!r}']
-    return robot, controller, trajectory
+        trajectory.update(schedule_times=list(times), schedule_positions=list(positions))
+    params = {NODE_SIM: {'model': robot.model,
+                         'robot_description_file': str(Path(robot_file).resolve())},
+              NODE_CONTROLLER: controller}
+    if trajectory:
+        params[NODE_TRAJECTORY] = trajectory
+    return robot, {k: {'ros__parameters': v} for k, v in params.items()}
 
 
 def model_of(files, node: str = '') -> str:
@@ -156,11 +162,16 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             raise FileNotFoundError(f'parameter file {f} not found')
     over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: []}
     if robot_file:
-        robot_path = Path(robot_file).resolve()
-        robot, over[NODE_CONTROLLER], over[NODE_TRAJECTORY] = robot_setup(
-            robot_path, [Path(f) for f in params_files], log=(lambda *_: None) if quiet else print)
-        over[NODE_SIM] += [f'model:={robot.model}', f'robot_description_file:={robot_path}']
-        over[NODE_CONTROLLER].append(f'model:={robot.model}')
+        import yaml
+        robot, params = robot_setup(robot_file, [Path(f) for f in params_files],
+                                    log=(lambda *_: None) if quiet else print)
+        # The run's own parameters go to OUT/robot_params.yaml, after the defaults and before
+        # the user's files (replay-check of the bag takes it as --params-file).
+        robot_params = out / 'robot_params.yaml'
+        robot_params.write_text(yaml.safe_dump(params))
+        files.insert(1, robot_params)
+        if not quiet:
+            print(f'parameters of this robot: {robot_params}')
     model = robot.model if robot_file else model_of(files)
     if sim and not robot_file:
         from cop_balance_sim.robots import default_robot
