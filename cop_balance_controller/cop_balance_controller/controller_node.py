@@ -57,6 +57,11 @@ from cop_balance_controller.plants import format_pole, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
 
 
+#: The parameters the stability check depends on.
+LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'sensor_delay',
+               'command_delay', 'actuator_time_constant')
+
+
 class ControllerNode(Node):
 
     def __init__(self) -> None:
@@ -67,7 +72,7 @@ class ControllerNode(Node):
         self.model = self.plant.name
         self.streams = self.plant.streams
         self.robot = None
-        self._params = self._allow_unstable = None
+        self._params = self._allow_unstable = self._loop = None
         self._description_sub = None
         if v['robot_description']:
             self._configure(v['robot_description'])   # raises ValueError on a bad description
@@ -170,8 +175,9 @@ class ControllerNode(Node):
             return
         params = self.plant.law_params(values, self.robot)
         old = self._params
-        gains = (params.kp, params.kd, params.kf)
-        if old is None or gains != (old.kp, old.kd, old.kf) or \
+        # What the loop's stability depends on: gains, filters, the hardware's delays and lag.
+        loop = tuple(values[k] for k in LOOP_PARAMS)
+        if old is None or loop != self._loop or \
                 values['allow_unstable_gains'] != self._allow_unstable:
             at = self._operating_point
             report = self.plant.stability(values, self.robot, at)
@@ -185,6 +191,7 @@ class ControllerNode(Node):
                 f'gains kp={params.kp} kd={params.kd} kf={params.kf}: closed-loop poles '
                 f'{report.text()} at {where}; {report.note}')
         self._allow_unstable = values['allow_unstable_gains']
+        self._loop = loop
         self._params = params
         if old is not None:
             self.controller.set_params(params)

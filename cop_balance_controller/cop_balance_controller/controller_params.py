@@ -26,6 +26,16 @@ COMMON = (
               'N', (0.0, 1000.0)),
     ParamSpec('cop_margin', 0.005, 'desired CoP kept this far inside the support polygon', 'm',
               (0.0, 0.1)),
+    ParamSpec('cop_filter_hz', 0.0, 'first-order low-pass of the load-cell forces before the '
+              'CoP (0: none; restarts with the law, bumpless)', 'Hz', (0.0, 10000.0)),
+    ParamSpec('velocity_filter_hz', 0.0, 'first-order low-pass of the coordinate\'s rate '
+              '(phi_dot, theta_dot) for the damping term (0: none)', 'Hz', (0.0, 10000.0)),
+    ParamSpec('sensor_delay', 0.0, 'the hardware\'s sensor transport delay, for the stability '
+              'check and margins (double support)', 's', (0.0, 1.0)),
+    ParamSpec('command_delay', 0.0, 'the hardware\'s delay before a command acts, for the '
+              'stability check', 's', (0.0, 1.0)),
+    ParamSpec('actuator_time_constant', 0.0, 'the actuators\' first-order lag, for the '
+              'stability check', 's', (0.0, 10.0)),
     ParamSpec('allow_unstable_gains', False,
               'accept gains whose linearized closed loop is unstable (experiments only)'),
     ParamSpec('nominal_rate_hz', 1000.0, 'expected sample rate (dt of the first sample)', 'Hz',

@@ -56,12 +56,15 @@ class ControllerParams:
     max_corner_force: float = 1000.0  # a corner force beyond this is a sensor fault [N]
     max_joint_speed: float = 100.0    # a joint speed beyond this is a sensor fault [rad/s]
     max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
+    cop_filter_hz: float = 0.0        # low-pass of the corner forces [Hz], 0: none
+    velocity_filter_hz: float = 0.0   # low-pass of phi_dot [Hz], 0: none
 
     def __post_init__(self) -> None:
         problems = check_numbers(
             self, ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
                    'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
-                   'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle'),
+                   'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle',
+                   'cop_filter_hz', 'velocity_filter_hz'),
             signed=('phi_desired',))
         if self.ankle_mode not in ANKLE_MODES:
             problems.append(f'ankle_mode must be one of {ANKLE_MODES}, got {self.ankle_mode!r}')
@@ -240,14 +243,18 @@ class CopBalanceController(IntegralLaw):
         s = p.joint_sign
         theta = self.theta(q)
         phi, phi_dot = sway(theta, [s[i] * q_dot[i] for i in range(4)])          # eq. (25)
+        if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
+            F = self.force_filter(F, dt)
+            phi_dot = self.rate_filter((phi_dot,), dt)[0]
         P_d = clamp(P_d, self._cop_limit)
         J = jacobian(theta, p.L, p.l_B)
-        P_cop, F_all = cop_from_corners(*F, p.x_f, p.l_f)                        # eq. (18)
-        if F_all < p.min_total_force:
+        F_all = F[0] + F[1] + F[2] + F[3]                                        # eq. (19)
+        if F_all < p.min_total_force or F_all <= 0.0:
             # CoP undefined (robot lifted): damping only, the integral frozen.
             tau, _ = distribute(-p.kd * phi_dot, J, 'free', 0.0, 0.0)
             tau, _ = self._clip(tau)
             return self._result(tau, math.nan, P_d, F_all, phi, phi_dot, LOW_LOAD, False, J)
+        P_cop, F_all = cop_from_corners(*F, p.x_f, p.l_f)                        # eq. (18)
         error = P_d - P_cop
         candidate = clamp(self.integral + error * dt, p.integral_limit)
         tau_phi = -p.kd * phi_dot + p.kp * (p.phi_desired - phi) + p.kf * candidate  # eq. (26)

@@ -71,15 +71,41 @@ def check_numbers(params, names: Sequence[str], signed: Sequence[str] = ()) -> l
     return problems
 
 
+class LowPass:
+    """First-order low-pass per element, y += (1 - exp(-2 pi f dt)) (x - y) with the step's dt;
+    cutoff 0: none. It starts at its first input and restarts there after :meth:`reset`, so a
+    (re)start of the law does not make the filtered signal jump."""
+
+    def __init__(self, hz: float = 0.0) -> None:
+        self.hz = float(hz)
+        self.y = None
+
+    def reset(self) -> None:
+        self.y = None
+
+    def __call__(self, x: Sequence[float], dt: float) -> Tuple[float, ...]:
+        if self.hz <= 0.0:
+            return tuple(x)
+        if self.y is None:
+            self.y = tuple(x)
+        else:
+            a = 1.0 - math.exp(-2.0 * math.pi * self.hz * dt)
+            self.y = tuple(y + a * (v - y) for v, y in zip(x, self.y))
+        return self.y
+
+
 class IntegralLaw:
     """What both laws share: the integral state, its cap, bumpless gain changes.
 
-    A subclass's params have ``kf`` and ``integral_limit``; it sets what it derives from them in
-    ``_configure``."""
+    A subclass's params have ``kf``, ``integral_limit`` and the cutoffs ``cop_filter_hz`` (of
+    the load-cell forces) and ``velocity_filter_hz`` (of the coordinate's rate); it sets what it
+    derives from them in ``_configure``."""
 
     def __init__(self, params) -> None:
         self.integral = 0.0
         self.params = None
+        self.force_filter = LowPass()
+        self.rate_filter = LowPass()
         self.set_params(params)
 
     def reset(self, integral: float = 0.0) -> None:
@@ -93,13 +119,19 @@ class IntegralLaw:
         if old is not None and params.kf != old.kf and params.kf > 0.0:
             self.integral = clamp(self.integral * old.kf / params.kf, params.integral_limit)
         self.params = params
+        # A new cutoff keeps the filter's state: the filtered signal goes on from where it is.
+        self.force_filter.hz = params.cop_filter_hz
+        self.rate_filter.hz = params.velocity_filter_hz
         self._configure(params)
 
     def _configure(self, params) -> None:
         """Derived constants of the new parameters."""
 
     def _start_integral(self, value: float) -> float:
-        """Set the integral for a (re)start to ``value`` (0 when not finite), capped."""
+        """Set the integral for a (re)start to ``value`` (0 when not finite), capped; the
+        filters restart from the next sample."""
+        self.force_filter.reset()
+        self.rate_filter.reset()
         self.integral = clamp(value if math.isfinite(value) else 0.0,
                               self.params.integral_limit)
         return self.integral

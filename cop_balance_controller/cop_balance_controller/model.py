@@ -313,3 +313,135 @@ def upright_characteristic_polynomial(A: float, L: float, I: float, l: float, kp
     """Coefficients (highest first) of I l s^3 + (l K_d - I K_f) s^2 + l (K_p - A L) s + A L K_f,
     the linearization of (9) and (12) about the equilibrium (13)."""
     return np.array([I * l, l * kd - I * kf, l * (kp - A * L), A * L * kf])
+
+
+# -- the loop with real sensors and actuators ----------------------------------------------------
+
+@dataclass(frozen=True)
+class LoopDynamics:
+    """What lies between the law and the plant on a real robot (SI units, 0: none): the sensor
+    and command transport delays, the actuator's first-order lag, the law's own low-pass
+    filters, and the sample period (a zero-order hold: about dt/2 of delay)."""
+
+    sensor_delay: float = 0.0            # [s]
+    command_delay: float = 0.0           # [s]
+    actuator_time_constant: float = 0.0  # [s]
+    cop_filter_hz: float = 0.0           # [Hz]
+    velocity_filter_hz: float = 0.0      # [Hz]
+    dt: float = 0.0                      # [s]
+
+    @property
+    def delay(self) -> float:
+        """Total transport delay of the loop [s], the hold's dt/2 included."""
+        return self.sensor_delay + self.command_delay + 0.5 * self.dt
+
+
+def _lowpass(hz: float):
+    """(numerator, denominator) of 1 / (s / (2 pi hz) + 1), or 1."""
+    if hz <= 0.0:
+        return np.array([1.0]), np.array([1.0])
+    w = 2.0 * math.pi * hz
+    return np.array([w]), np.array([1.0, w])
+
+
+def _pade(T: float, order: int = 4):
+    """(numerator, denominator) of the Pade approximation of exp(-s T)."""
+    if T <= 0.0:
+        return np.array([1.0]), np.array([1.0])
+    c = [math.factorial(2 * order - k) * math.factorial(order)
+         / (math.factorial(2 * order) * math.factorial(k) * math.factorial(order - k))
+         for k in range(order + 1)]
+    den = np.array([c[k] * T ** k for k in range(order, -1, -1)])
+    num = np.array([c[k] * (-T) ** k for k in range(order, -1, -1)])
+    return num, den
+
+
+def loop_parts(lin: Dict[str, float], kp: float, kd: float, kf: float, dyn: LoopDynamics):
+    """The loop gain L(s) = C(s) A(s) P(s) (delay apart) as polynomials (highest power first):
+    C(s) = K_d s F_v(s) + K_p + K_f (a + c s^2) F_c(s) / s, the law (26) on the measured sway
+    and CoP; A(s) = 1 / (T_a s + 1); P(s) = 1 / (M s^2 + dG). Returns (num, den)."""
+    M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    nv, dv = _lowpass(dyn.velocity_filter_hz)
+    nc, dc = _lowpass(dyn.cop_filter_hz)
+    # C = [K_d s nv dc s + K_p dv dc s + K_f (c s^2 + a) nc dv] / (s dv dc)
+    c_num = np.polyadd(np.polyadd(
+        np.polymul([kd, 0.0, 0.0], np.polymul(nv, dc)),
+        np.polymul([kp, 0.0], np.polymul(dv, dc))),
+        np.polymul(kf * np.array([c, 0.0, a]), np.polymul(nc, dv)))
+    c_den = np.polymul([1.0, 0.0], np.polymul(dv, dc))
+    a_den = np.array([dyn.actuator_time_constant, 1.0]) if dyn.actuator_time_constant > 0 \
+        else np.array([1.0])
+    num = c_num
+    den = np.polymul(np.polymul(c_den, a_den), [M, 0.0, dG])
+    return num, den
+
+
+def loop_poles(lin, kp, kd, kf, dyn: LoopDynamics, pade_order: int = 4) -> FloatArray:
+    """Closed-loop poles [1/s] with the delays as Pade approximations: roots of
+    den(s) D_pade(s) + num(s) N_pade(s). Without delays and filters these are
+    :func:`closed_loop_poles`."""
+    num, den = loop_parts(lin, kp, kd, kf, dyn)
+    pn, pd = _pade(dyn.delay, pade_order)
+    return np.roots(np.polyadd(np.polymul(den, pd), np.polymul(num, pn)))
+
+
+def loop_response(lin, kp, kd, kf, dyn: LoopDynamics, w: FloatArray) -> FloatArray:
+    """L(j w) with the exact delay exp(-j w T)."""
+    num, den = loop_parts(lin, kp, kd, kf, dyn)
+    s = 1j * np.asarray(w, float)
+    return np.polyval(num, s) / np.polyval(den, s) * np.exp(-s * dyn.delay)
+
+
+def margins(lin, kp, kd, kf, dyn: LoopDynamics) -> Dict[str, float]:
+    """Phase margin [deg] at the gain crossover w_c [rad/s] (|L| = 1, the highest one), delay
+    margin PM / w_c [s] (the extra delay the loop takes), and the gain margins at the phase
+    crossovers (L = -1 real): ``gain_margin`` the factor the loop gain may grow by (the
+    crossover above w_c), ``gain_reduction_margin`` the factor it may shrink by (below: the
+    plant is open-loop unstable). nan where there is none."""
+    w = np.logspace(-2, 4.5, 40000)
+    L = loop_response(lin, kp, kd, kf, dyn, w)
+    mag = np.abs(L)
+    phase = np.unwrap(np.angle(L))
+    # The phase of -1: the odd multiple of pi nearest to the phase at the crossover.
+    above = np.nonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))[0]
+    out = {'crossover_rad_s': math.nan, 'phase_margin_deg': math.nan,
+           'delay_margin_s': math.nan, 'gain_margin': math.nan,
+           'gain_reduction_margin': math.nan}
+    if not len(above):
+        return out
+    k = above[-1]
+    wc = float(w[k])
+    ph = float(phase[k])
+    minus_one = math.pi * (2 * math.floor((ph + math.pi) / (2 * math.pi)) - 1)
+    pm = ph - minus_one
+    out.update(crossover_rad_s=wc, phase_margin_deg=math.degrees(pm),
+               delay_margin_s=pm / wc if pm > 0 else 0.0)
+    cross = np.nonzero(np.diff(np.sign(phase - minus_one)) != 0)[0]
+    up = [i for i in cross if w[i] > wc]
+    down = [i for i in cross if w[i] < wc]
+    if up:
+        out['gain_margin'] = float(1.0 / mag[up[0]])
+    if down:
+        out['gain_reduction_margin'] = float(mag[down[-1]])
+    return out
+
+
+def stability_limit(lin, kp, kd, kf, dyn: LoopDynamics, field: str, hi: float = 1.0,
+                    tol: float = 1e-5) -> float:
+    """The smallest value of ``field`` (a LoopDynamics field, e.g. 'sensor_delay' or
+    'actuator_time_constant') at which the closed loop (:func:`loop_poles`) is unstable,
+    by bisection in [its present value, hi]; nan if stable up to hi."""
+    from dataclasses import replace
+
+    def unstable(v):
+        return float(np.max(loop_poles(lin, kp, kd, kf, replace(dyn, **{field: v})).real)) >= 0
+
+    lo = getattr(dyn, field)
+    if unstable(lo):
+        return lo
+    if not unstable(hi):
+        return math.nan
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    return hi

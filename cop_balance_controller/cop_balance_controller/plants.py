@@ -20,9 +20,9 @@ from cop_balance_msgs_py.paramspec import ParamSpec
 from cop_balance_controller import upright
 from cop_balance_controller.core import (ANKLE_MODES, ControllerParams, CopBalanceController)
 from cop_balance_controller.law import BalanceLaw
-from cop_balance_controller.model import (BipedModel, closed_loop_poles,
-                                          controllability_determinant, design_gains, linearize,
-                                          lqr_gains)
+from cop_balance_controller.model import (BipedModel, controllability_determinant,
+                                          design_gains, linearize, loop_poles, LoopDynamics,
+                                          lqr_gains, margins, stability_limit)
 
 G = 9.81  # [m/s^2]
 
@@ -33,6 +33,7 @@ class Stability:
 
     poles: Tuple[complex, ...]
     note: str
+    margins: Dict[str, float] = None
 
     @property
     def worst(self) -> complex:
@@ -48,6 +49,13 @@ class Stability:
 
 def format_pole(z: complex) -> str:
     return f'{z.real:.3f}{z.imag:+.3f}j'
+
+
+def format_margins(m: Mapping) -> str:
+    """The margins of :func:`model.margins` for a log line."""
+    return (f'phase margin {m["phase_margin_deg"]:.1f} deg at {m["crossover_rad_s"]:.2f} '
+            f'rad/s, delay margin {m["delay_margin_s"] * 1e3:.1f} ms, gain margin '
+            f'{m["gain_margin"]:.3g} (reduction {m["gain_reduction_margin"]:.3g})')
 
 
 class DoubleSupport:
@@ -87,7 +95,7 @@ class DoubleSupport:
     )
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
               'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
-              'max_joint_speed', 'max_joint_angle')
+              'max_joint_speed', 'max_joint_angle', 'cop_filter_hz', 'velocity_filter_hz')
 
     @staticmethod
     def derived(robot) -> Dict[str, float]:
@@ -124,14 +132,38 @@ class DoubleSupport:
         """The model of section 3 with the description's masses, lengths and inertias."""
         return BipedModel.from_description(robot)
 
+    @staticmethod
+    def loop_dynamics(values: Mapping) -> LoopDynamics:
+        """The delays, lag and filters the parameter values give (absent keys: none)."""
+        rate = values.get('nominal_rate_hz', 0.0)
+        return LoopDynamics(**{k: float(values.get(k, 0.0)) for k in (
+            'sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_filter_hz',
+            'velocity_filter_hz')}, dt=1.0 / rate if rate else 0.0)
+
     def stability(self, values: Mapping, robot, at: float) -> Stability:
-        """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway ``at`` [rad],
-        and the controllability determinant of eq. (45)."""
+        """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway ``at`` [rad]
+        with the delays (Pade), actuator lag and filters of the parameter values; the
+        controllability determinant of eq. (45) and the loop's margins (with the sample hold's
+        dt/2 too: the poles leave it out, so a loop without delays has its 3 poles)."""
+        from dataclasses import replace
         lin = linearize(self.reduced_model(robot), at)
-        poles = closed_loop_poles(lin, values['kp'], values['kd'], values['kf'])
+        gains = values['kp'], values['kd'], values['kf']
+        dyn = self.loop_dynamics(values)
+        poles = loop_poles(lin, *gains, replace(dyn, dt=0.0))
         det = controllability_determinant(lin)
+        m = margins(lin, *gains, dyn)
         return Stability(tuple(complex(z) for z in poles),
-                         f'controllability determinant (eq. 45) {det:.4g}')
+                         f'controllability determinant (eq. 45) {det:.4g}; '
+                         f'{format_margins(m)}', m)
+
+    def limits(self, values: Mapping, robot) -> Dict[str, float]:
+        """Where the linear loop (with the values' other delays, lag and filters and the sample
+        hold) turns unstable: the sensor delay [s] and the actuator time constant [s]."""
+        lin = linearize(self.reduced_model(robot), 0.0)
+        gains = values['kp'], values['kd'], values['kf']
+        dyn = self.loop_dynamics(values)
+        return {f: stability_limit(lin, *gains, dyn, f)
+                for f in ('sensor_delay', 'actuator_time_constant')}
 
     def design(self, robot, pole: float) -> Tuple[float, float, float]:
         """K_p, K_d, K_f of a triple pole at -pole [1/s] on the linear model at phi = 0."""
@@ -208,7 +240,8 @@ class Upright:
             integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
             cop_margin=values['cop_margin'], l=robot.l,
             max_force=values['max_corner_force'], max_speed=values['max_joint_speed'],
-            max_angle=values['max_joint_angle'])
+            max_angle=values['max_joint_angle'], cop_filter_hz=values['cop_filter_hz'],
+            velocity_filter_hz=values['velocity_filter_hz'])
 
     def make_law(self, params: upright.UprightParams) -> BalanceLaw:
         return upright.UprightController(params)

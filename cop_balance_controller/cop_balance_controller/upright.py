@@ -41,11 +41,14 @@ class UprightParams:
     max_force: float = 1000.0         # a load cell beyond this is a sensor fault [N]
     max_speed: float = 100.0          # |theta_dot| beyond this is a sensor fault [rad/s]
     max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]
+    cop_filter_hz: float = 0.0        # low-pass of F_H, F_T [Hz], 0: none
+    velocity_filter_hz: float = 0.0   # low-pass of theta_dot [Hz], 0: none
 
     def __post_init__(self) -> None:
         problems = check_numbers(
             self, ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
-                   'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed', 'max_angle'),
+                   'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed', 'max_angle',
+                   'cop_filter_hz', 'velocity_filter_hz'),
             signed=('theta_desired',))
         if not problems and self.l <= 0.0:
             problems.append('l must be > 0')
@@ -138,9 +141,12 @@ class UprightController(IntegralLaw):
         if not valid:
             return StepResult((0.0,), math.nan, P_d, math.nan, math.nan, math.nan, 0.0,
                               self.integral, INVALID_INPUT, False)
+        if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
+            F_H, F_T = self.force_filter((F_H, F_T), dt)
+            theta_dot = self.rate_filter((theta_dot,), dt)[0]
         P_d = clamp(P_d, self._cop_limit)
         F_all = F_H + F_T
-        if F_all < p.min_total_force:
+        if F_all < p.min_total_force or F_all <= 0.0:
             tau, clipped = self._clip(-p.kd * theta_dot)
             return StepResult((tau,), math.nan, P_d, F_all, theta, theta_dot, tau,
                               self.integral, LOW_LOAD, clipped, clipped)

@@ -57,6 +57,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from cop_balance_sim.backend import PybulletBackend
+from cop_balance_sim.impairments import (Actuators, ImpairmentConfig, Sensors,
+                                         VELOCITY_SOURCES)
 from cop_balance_sim.robots import DEFAULT_ROBOTS
 from cop_balance_sim.upright_backend import UprightBackend
 
@@ -115,7 +117,47 @@ PARAMS = (
               'schedule late)', '', (0, 100), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'realtime: period of the timing status on '
               '/diagnostics', 's', (0.05, 60.0), read_only=True),
+    # Real sensors and actuators (cop_balance_sim.impairments), all off by default.
+    ParamSpec('load_cell_noise_std', 0.0, 'white Gaussian noise on each corner force, per '
+              'sample', 'N', (0.0, 100.0), read_only=True),
+    ParamSpec('load_cell_bias', [0.0, 0.0, 0.0, 0.0], 'constant offset of each load cell '
+              '(contract order)', 'N', (-100.0, 100.0), read_only=True),
+    ParamSpec('load_cell_scale_error', [0.0, 0.0, 0.0, 0.0], 'gain error of each load cell '
+              '(0.02: reads 2 % high)', '', (-0.5, 0.5), read_only=True),
+    ParamSpec('load_cell_bandwidth_hz', 0.0, 'first-order low-pass of cell and amplifier (0: '
+              'none)', 'Hz', (0.0, 1.0e5), read_only=True),
+    ParamSpec('load_cell_resolution', 0.0, 'load-cell quantization step (0: none)', 'N',
+              (0.0, 100.0), read_only=True),
+    ParamSpec('encoder_resolution', 0.0, 'joint-angle quantization step (0: none)', 'rad',
+              (0.0, 1.0), read_only=True),
+    ParamSpec('velocity_source', 'sensor', 'sensor: the simulator\'s joint velocities; '
+              'finite_difference: of the quantized angles over one step',
+              choices=VELOCITY_SOURCES, read_only=True),
+    ParamSpec('sensor_delay', 0.0, 'transport delay of all sensor streams (whole steps)', 's',
+              (0.0, 1.0), read_only=True),
+    ParamSpec('command_delay', 0.0, 'delay before a command takes effect (whole steps)', 's',
+              (0.0, 1.0), read_only=True),
+    ParamSpec('actuator_time_constant', 0.0, 'first-order lag from commanded to applied '
+              'torque (0: instant)', 's', (0.0, 10.0), read_only=True),
+    ParamSpec('noise_seed', 0, 'seed of the load-cell noise (a run with noise is '
+              'reproducible)', '', (0, 2 ** 31 - 1), read_only=True),
 )
+
+IMPAIRMENTS = ('load_cell_noise_std', 'load_cell_bias', 'load_cell_scale_error',
+               'load_cell_bandwidth_hz', 'load_cell_resolution', 'encoder_resolution',
+               'velocity_source', 'sensor_delay', 'command_delay', 'actuator_time_constant',
+               'noise_seed')
+
+
+def impairments_of(values, n_cells: int) -> ImpairmentConfig:
+    """The impairments the parameter values give; all-zero bias and scale lists of any length
+    are none (one parameter file serves both models)."""
+    v = {k: values[k] for k in IMPAIRMENTS}
+    for k in ('load_cell_bias', 'load_cell_scale_error'):
+        v[k] = tuple(float(x) for x in v[k])
+        if not any(v[k]):
+            v[k] = (0.0,) * n_cells
+    return ImpairmentConfig(**v)
 
 
 class SimNode(Node):
@@ -131,6 +173,12 @@ class SimNode(Node):
         self.backend = BACKENDS[v['model']].from_parameters(v, self.dt, v['gui'] or gui,
                                                             self.robot)
         self.joints = self.backend.joint_names
+        self.impairments = impairments_of(v, len(self.streams.corners))
+        self._impaired = not self.impairments.ideal
+        self.sensors = Sensors(self.impairments, self.dt, len(self.streams.corners))
+        self.actuators = Actuators(self.impairments, self.dt, len(self.joints))
+        if self._impaired:
+            self.get_logger().info(f'sensor and actuator impairments: {self.impairments}')
         self._apply(v)
         # The description, latched and recorded with every run (as robot_state_publisher).
         self.pub_description = self.create_publisher(
@@ -151,7 +199,7 @@ class SimNode(Node):
         self._encode_joints = JointStateEncoder(self.joints)
         self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
         self._commands_topic = self.resolve_topic_name(relative(TOPIC_COMMANDS))
-        self.obs = self.backend.observe()
+        self.obs = self._measured(self.backend.observe())
         self.awaiting_command = False
         self.finished = False
         self.steps = 0
@@ -325,7 +373,12 @@ class SimNode(Node):
         t0 = time.perf_counter()
         if self._t_published is not None:
             self.wait_time += t0 - self._t_published
-        self.obs = self.backend.hold() if cmd is None else self.backend.step(cmd)
+        if cmd is None:
+            obs = self.backend.hold()
+            self.actuators.reset(obs.effort)    # a released hold starts from its torque
+        else:
+            obs = self.backend.step(self.actuators.torque(cmd) if self._impaired else cmd)
+        self.obs = self._measured(obs)
         t1 = time.perf_counter()
         self.physics_time += t1 - t0
         self.steps += 1
@@ -341,6 +394,10 @@ class SimNode(Node):
             self.finished = True
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
                                    f'{self.steps} steps; holding')
+
+    def _measured(self, obs):
+        """What the sensors report of the true state ``obs`` (the impairments)."""
+        return self.sensors.measure(obs) if self._impaired else obs
 
     def timing(self) -> dict:
         """Real-time figures: deadline misses, miss rate and command latency p50/p99/max [ms]."""

@@ -11,6 +11,10 @@ from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.plants import format_pole, PLANTS
 from cop_balance_msgs_py import NODE_CONTROLLER
 
+#: Options that put real sensors, actuators and filters into the linear loop.
+LOOP_OPTIONS = ('sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_filter_hz',
+                'velocity_filter_hz')
+
 
 def controller_values(files=()) -> dict:
     """The controller's parameter values: the declared defaults, then each params file's
@@ -58,6 +62,9 @@ def cmd_gains(args) -> int:
         how = f'pole placement, triple pole at s = -{pole:.4g} 1/s'
     kp, kd, kf = (float(f'{k:.6g}') for k in gains)
     values.update(kp=kp, kd=kd, kf=kf)
+    for key in LOOP_OPTIONS:
+        if getattr(args, key) is not None:
+            values[key] = getattr(args, key)
     report = plant.stability(values, robot, 0.0)
     print(f'# robot {robot.summary()}')
     print(f'# {plant.name}: {plant.describe(robot)}')
@@ -67,6 +74,12 @@ def cmd_gains(args) -> int:
     print(f'# {report.note}')
     if report.max_real >= 0:
         print('# WARNING: unstable closed loop')
+    if hasattr(plant, 'limits'):
+        lim = plant.limits(values, robot)
+        print(f'# the linear loop turns unstable at a sensor delay of '
+              f'{lim["sensor_delay"] * 1e3:.1f} ms, at an actuator time constant of '
+              f'{lim["actuator_time_constant"] * 1e3:.1f} ms (each alone, with the rest as '
+              'given)')
     print(f'{NODE_CONTROLLER}:\n  ros__parameters:')
     if plant.name != PARAMS[0].default:
         print(f'    model: {plant.name}')
@@ -93,4 +106,10 @@ def add_parser(sub) -> None:
     gains.add_argument('--q', type=float, nargs=3, default=None,
                        help='LQR state weights on the coordinate, its rate and the integral')
     gains.add_argument('--r', type=float, default=None, help='LQR input weight')
+    for key, unit in (('sensor_delay', 's'), ('command_delay', 's'),
+                      ('actuator_time_constant', 's'), ('cop_filter_hz', 'Hz'),
+                      ('velocity_filter_hz', 'Hz')):
+        gains.add_argument('--' + key.replace('_', '-'), dest=key, type=float, default=None,
+                           help=f'[{unit}] in the loop of the stability check and margins '
+                                '(default: the params files\')')
     gains.set_defaults(func=cmd_gains)
