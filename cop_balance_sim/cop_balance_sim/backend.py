@@ -306,8 +306,10 @@ class PybulletBackend(SimBackend):
 def lever(F: float, moment: float, x_a: float, x_b: float) -> Tuple[float, float]:
     """A normal force F [N] with moment ``moment`` [N m] about the ankle split onto two load
     cells at x_a and x_b [m] from it (statically determinate): F_a + F_b = F,
-    F_a x_a + F_b x_b = moment."""
+    F_a x_a + F_b x_b = moment. The contacts lie between the cells (the sole ends at them),
+    so each share is in [0, F]; the clamp only removes rounding (a foot on one edge gave
+    -1e-15 N, which the controller rightly rejects as a negative reading)."""
     if F <= 0.0:
         return 0.0, 0.0
-    F_a = (moment - F * x_b) / (x_a - x_b)
+    F_a = min(max((moment - F * x_b) / (x_a - x_b), 0.0), F)
     return F_a, F - F_a
