@@ -181,3 +181,68 @@ def test_linear_stability_limit_holds_in_the_simulation_within_20_percent(field)
     limit = stability_limit(lin, KP, KD, KF, LoopDynamics(dt=DT), field)
     assert not _sim_unstable(**{field: 0.8 * limit})
     assert _sim_unstable(**{field: 1.2 * limit})
+
+
+COMMANDER = '''
+import sys
+import rclpy
+from rclpy.node import Node
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from cop_balance_msgs_py import CORNER_NAMES
+from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS
+rclpy.init()
+node = Node('zero_commander')
+pub = node.create_publisher(Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
+count = [0]
+def answer(_):
+    count[0] += 1
+    pub.publish(Float64MultiArray(data=[0.0] * 4))
+node.create_subscription(JointState, 'joint_states', answer, SENSOR_QOS)
+for c in CORNER_NAMES:
+    node.create_subscription(WrenchStamped, 'foot_forces/' + c, lambda _: None, SENSOR_QOS)
+while rclpy.ok() and count[0] < int(sys.argv[1]):
+    rclpy.spin_once(node, timeout_sec=0.1)
+pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+'''
+
+
+def _noisy_bag(tmp_path, name: str, seed: int):
+    """The sim with load-cell noise in lockstep, answered with zero effort 500 times by a
+    commander, recorded by the recorder node: the bag's sensor messages (raw CDR)."""
+    import subprocess
+    import sys
+    from cop_balance_msgs_py import CORNER_NAMES
+    from cop_balance_tools.bag import read_messages
+    from fault_tools import node_process, stop
+    bag = tmp_path / name
+    topics = ['/joint_states'] + [f'/foot_forces/{c}' for c in CORNER_NAMES]
+    rec = node_process('cop_balance_tools.recorder_node', f'bag_path:={bag}',
+                       f'topics:={topics!r}', 'use_sim_time:=false')
+    cmd = subprocess.Popen([sys.executable, '-c', COMMANDER, '500'])
+    sim = node_process('cop_balance_sim.sim_node', 'min_subscribers:=2',
+                       'load_cell_noise_std:=0.2', f'noise_seed:={seed}',
+                       'encoder_resolution:=0.0003835', 'velocity_source:=finite_difference')
+    try:
+        assert cmd.wait(timeout=120) == 0
+    finally:
+        stop(sim)
+        stop(rec, timeout=60)
+    out = {}
+    for topic, _, _, data in read_messages(bag, topics):
+        out.setdefault(topic, []).append(data)
+    assert len(out['/joint_states']) >= 500
+    return out
+
+
+def test_same_seed_same_bag(tmp_path):
+    # Lockstep with a fixed command is deterministic; the noise is seeded: the same seed
+    # gives the same recorded sensor streams byte for byte, another seed other forces.
+    a = _noisy_bag(tmp_path, 'a', 5)
+    b = _noisy_bag(tmp_path, 'b', 5)
+    c = _noisy_bag(tmp_path, 'c', 6)
+    n = min(len(a['/joint_states']), len(b['/joint_states']), len(c['/joint_states']))
+    for topic in a:
+        assert a[topic][:n] == b[topic][:n], topic
+    assert a['/foot_forces/right_outer'][:n] != c['/foot_forces/right_outer'][:n]
