@@ -1,5 +1,7 @@
-"""A subscriber that is up before a replay starts (run as a process): reliable, KEEP_LAST
-depth 5000 on the topics given, counting messages; prints 'ready' once subscribed and the
+"""A subscriber that is up before a replay starts (run as a process): reliable, KEEP_ALL on
+the topics given (a reader that falls behind slows play's KEEP_ALL writers instead of
+dropping: on a loaded machine a KEEP_LAST 5000 reader lost 1140 of 10001 at --rate 5),
+counting messages; prints 'ready' once subscribed and the
 counts as JSON on SIGINT.
 
     python tests/count_subscriber.py TOPIC...
@@ -13,7 +15,7 @@ from cop_balance_tools.replay import message_class
 from cop_balance_msgs_py import TOPIC_TYPES
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 
@@ -23,7 +25,7 @@ def main() -> None:
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     node = Node('count_subscriber')
     counts = {t: 0 for t in sys.argv[1:]}
-    qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
     for topic in counts:
         def cb(_, topic=topic):
             counts[topic] += 1

@@ -249,7 +249,7 @@ def test_play_clock_and_ctrl_c():
 
 
 def test_play_delivers_every_message_to_a_subscriber_that_was_up_before(tmp_path):
-    # A reliable subscriber (depth 5000) that is up before the replay starts must get every
+    # A reliable subscriber (KEEP_ALL) that is up before the replay starts must get every
     # recorded message of its topics, the first ones too: play waits until its publishers
     # have matched the subscriptions the graph shows (before: 3931 of 4001 per sensor stream).
     import json
