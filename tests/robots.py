@@ -43,10 +43,6 @@ def description_params(model: str = 'double_support') -> str:
     """A parameter file giving the controller the shipped robot's description, as launch files
     hand ``robot_description`` to it (for controller processes started without a sim)."""
     import tempfile
-    from pathlib import Path
-    import yaml
-    path = Path(tempfile.gettempdir()) / f'cop_balance_test_description_{model}.yaml'
+    from cop_balance_tools.launcher import description_params
     text = (ROBOT if model == 'double_support' else UPRIGHT).text
-    path.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
-        'robot_description': text}}}))
-    return str(path)
+    return str(description_params(tempfile.mkdtemp(prefix=f'cop_balance_test_{model}_'), text))

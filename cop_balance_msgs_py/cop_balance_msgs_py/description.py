@@ -259,6 +259,18 @@ def _revolute_children(joints, link: str) -> List[_Joint]:
             if j.parent == link and j.type in ('revolute', 'continuous')]
 
 
+def _one_joint(joints, links, link: str, what: str, role: str, child: str) -> _Joint:
+    """The single revolute child joint of ``link`` (``what``: how the error names the link,
+    ``role``: the joint it should be), whose child link (``child``) exists."""
+    kids = _revolute_children(joints, link)
+    if len(kids) != 1:
+        raise DescriptionError(f'{what} {link}: {len(kids)} revolute child joints, need one '
+                               f'{role}')
+    if kids[0].child not in links:
+        raise DescriptionError(f'joint {kids[0].name}: {child} link {kids[0].child} missing')
+    return kids[0]
+
+
 def _root(links, joints) -> str:
     children = {j.child for j in joints.values()}
     parents = {j.parent for j in joints.values()}
@@ -344,14 +356,8 @@ def _biped(name, links, joints, control, root, text) -> BipedDescription:
     for hip, side in zip(hips, ('right', 'left')):
         if hip.child not in links:
             raise DescriptionError(f'joint {hip.name}: child link {hip.child} missing')
-        ankles = _revolute_children(joints, hip.child)
-        if len(ankles) != 1:
-            raise DescriptionError(f'{side} leg link {hip.child}: {len(ankles)} revolute child '
-                                   'joints, need one ankle joint')
-        ankle = ankles[0]
-        if ankle.child not in links:
-            raise DescriptionError(f'joint {ankle.name}: foot link {ankle.child} missing')
-        chain.append((hip, ankle))
+        chain.append((hip, _one_joint(joints, links, hip.child, f'{side} leg link',
+                                      'ankle joint', 'foot')))
     (rh, ra), (lh, la) = chain
     if abs(rh.xyz[0] + lh.xyz[0]) > LENGTH_TOL or rh.xyz[0] >= 0.0:
         raise DescriptionError(f'hips {rh.name}, {lh.name} at x = {rh.xyz[0]:g}, {lh.xyz[0]:g} m:'
@@ -437,13 +443,7 @@ def _biped(name, links, joints, control, root, text) -> BipedDescription:
 
 
 def _upright(name, links, joints, control, root, text) -> UprightDescription:
-    kids = _revolute_children(joints, root)
-    if len(kids) != 1:
-        raise DescriptionError(f'foot link {root}: {len(kids)} revolute child joints, the '
-                               'upright model needs one ankle')
-    ankle = kids[0]
-    if ankle.child not in links:
-        raise DescriptionError(f'joint {ankle.name}: body link {ankle.child} missing')
+    ankle = _one_joint(joints, links, root, 'foot link', 'ankle (the upright model)', 'body')
     if ankle.sign != 1.0 or abs(ankle.pitch) > 1e-12:
         raise DescriptionError(f'joint {ankle.name}: the upright model needs axis (0 1 0) and '
                                'no origin pitch (theta = the joint angle)')

@@ -101,6 +101,17 @@ class Process:
             return ''
 
 
+def description_params(directory, text: str) -> Path:
+    """DIRECTORY/robot_description.yaml: a parameter file giving the controller the robot's
+    URDF ``text``, as launch files hand ``robot_description`` to ros2_control."""
+    import yaml
+    from cop_balance_msgs_py import NODE_CONTROLLER
+    path = Path(directory) / 'robot_description.yaml'
+    path.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
+        'robot_description': text}}}))
+    return path
+
+
 def in_namespace(params_file, ns: str) -> Path:
     """``params_file`` with its node sections moved into namespace ``ns`` (rcl matches a section
     ``cop_balance_controller`` only to the node of that name in the root namespace; ``/**`` and
@@ -122,8 +133,9 @@ def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str],
     """--ros-args for a node: parameter files, then overrides (``__params:=FILE`` entries are
     parameter files too); in a namespace other than '/', the node and its topics move there,
     /clock with them (rclpy's time source subscribes the absolute /clock)."""
+    from cop_balance_msgs_py import normalize_namespace
     args = ['--ros-args']
-    ns = '/' + namespace.strip('/')
+    ns = normalize_namespace(namespace)
     if ns != '/':
         args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
     for f in params_files:

@@ -11,7 +11,6 @@ commands with the recorded ones.
 
 import importlib
 import math
-from pathlib import Path
 import struct
 import subprocess
 import sys
@@ -212,11 +211,10 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                                      TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED,
                                      TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
-    from cop_balance_msgs_py import NODE_CONTROLLER, qualified
+    from cop_balance_msgs_py import qualified
     from cop_balance_tools.analysis import bag_namespace, bag_robot, group_by_stamp
-    from cop_balance_tools.launcher import config_dir, ros_environment
+    from cop_balance_tools.launcher import config_dir, description_params, ros_environment
     import tempfile
-    import yaml
 
     robot = bag_robot(bag, robot_file)
     ns = bag_namespace(bag)
@@ -263,9 +261,8 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
         raise BagError(f'{bag}: no complete sensor samples or no commands to compare')
     n = len(stamps)
 
-    description = Path(tempfile.mkdtemp(prefix='cop_balance_replay_')) / 'robot.yaml'
-    description.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
-        'robot_description': robot.text}}}))
+    description = description_params(tempfile.mkdtemp(prefix='cop_balance_replay_'),
+                                     robot.text)
     files = [config_dir() / 'cop_balance.yaml'] + list(params_files) + [description]
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).

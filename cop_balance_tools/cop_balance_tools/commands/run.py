@@ -69,8 +69,8 @@ def param_of(files, node: str, key: str, default=None):
 
 
 def robot_setup(robot_file, user_files, log=print):
-    """For ``run --robot``: the robot's description and the parameters of a run on it (a
-    standard parameter file's content): the model and the URDF for sim and controller, and
+    """For ``run --robot``: the parameters of a run on that robot (a standard parameter
+    file's content): the model and the URDF for sim and controller, and
     what the user's parameter files do not set - gains designed for it (the plant's pole
     rule) and the paper's schedule scaled to its support polygon - logged."""
     from cop_balance_controller.plants import format_pole, PLANTS
@@ -98,7 +98,7 @@ def robot_setup(robot_file, user_files, log=print):
               NODE_CONTROLLER: controller}
     if trajectory:
         params[NODE_TRAJECTORY] = trajectory
-    return robot, {k: {'ros__parameters': v} for k, v in params.items()}
+    return {k: {'ros__parameters': v} for k, v in params.items()}
 
 
 def model_of(files, node: str = '') -> str:
@@ -163,8 +163,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: []}
     if robot_file:
         import yaml
-        robot, params = robot_setup(robot_file, [Path(f) for f in params_files],
-                                    log=(lambda *_: None) if quiet else print)
+        params = robot_setup(robot_file, [Path(f) for f in params_files],
+                             log=(lambda *_: None) if quiet else print)
         # The run's own parameters go to OUT/robot_params.yaml, after the defaults and before
         # the user's files (replay-check of the bag takes it as --params-file).
         robot_params = out / 'robot_params.yaml'
@@ -172,20 +172,18 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         files.insert(1, robot_params)
         if not quiet:
             print(f'parameters of this robot: {robot_params}')
-    model = robot.model if robot_file else model_of(files)
-    if sim and not robot_file:
-        from cop_balance_sim.robots import default_robot
-        robot = default_robot(model) if not param_of(files, NODE_SIM, 'robot_description_file') \
-            else None
-        if robot is None:
-            from cop_balance_msgs_py.description import load_file
-            robot = load_file(param_of(files, NODE_SIM, 'robot_description_file'))
-    # The controller gets the description as a parameter (as launch files hand it to
-    # ros2_control), so it is subscribed before the sim starts; without --robot and without a
-    # sim it reads the driver's robot_description topic.
+    model = model_of(files)
+    # The controller gets the description the sim loads as a parameter (as launch files hand
+    # it to ros2_control), so it is subscribed before the sim starts; without --robot and
+    # without a sim it reads the driver's robot_description topic.
     if sim or robot_file:
-        over[NODE_CONTROLLER] += _description_file(log_dir_of(out), robot)
-    if sim and not robot_file and model_of(files, NODE_SIM) != model:
+        from cop_balance_msgs_py.description import load_file
+        from cop_balance_sim.robots import DEFAULT_ROBOTS
+        from cop_balance_tools.launcher import description_params
+        path = param_of(files, NODE_SIM, 'robot_description_file') or DEFAULT_ROBOTS[model]
+        over[NODE_CONTROLLER].append(
+            '__params:=' + str(description_params(log_dir_of(out), load_file(path).text)))
+    if sim and model_of(files, NODE_SIM) != model:
         raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
                          f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
                          'does)')
@@ -313,17 +311,6 @@ def log_dir_of(out: Path) -> Path:
     d = Path(out) / 'logs'
     d.mkdir(parents=True, exist_ok=True)
     return d
-
-
-def _description_file(log_dir: Path, robot):
-    """A parameter file giving the controller the description text (run --no-sim --robot:
-    no sim publishes it), as launch files pass robot_description."""
-    import yaml
-    from cop_balance_msgs_py import NODE_CONTROLLER
-    path = log_dir / 'robot_description.yaml'
-    path.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
-        'robot_description': robot.text}}}))
-    return [f'__params:={path}']
 
 
 def _run_against_driver(node, procs, streams, readers, duration, args_of, log_dir, env,
