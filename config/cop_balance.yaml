@@ -42,6 +42,7 @@ cop_balance_controller:
     # x_f, l_f, L, l_B and robot_mass are read-only parameters showing what was derived.
     # Fault handling (README, "Faults and safety").
     max_corner_force: 1000.0  # [N] beyond: a sensor fault
+    min_corner_force: -1.0    # [N] below: a sensor fault (0 to this: tared-cell noise)
     max_joint_speed: 100.0    # [rad/s]
     max_joint_angle: 6.2832   # [rad]
     sensor_timeout: 0.1       # [s] no complete sample: safe mode

@@ -141,7 +141,7 @@ def test_invalid_input_gives_zero_effort_and_keeps_integral():
     q = q_from_theta(MODEL.initial_theta())
     c.step(0.001, q, [0.0] * 4, [10.0, 10.0, 12.0, 12.0], 0.0)
     kept = c.integral
-    for bad in ([math.nan, 10, 10, 10], [math.inf, 10, 10, 10], [-1.0, 10, 10, 10]):
+    for bad in ([math.nan, 10, 10, 10], [math.inf, 10, 10, 10], [-1.01, 10, 10, 10]):
         r = c.step(0.001, q, [0.0] * 4, bad, 0.0)
         assert r.status == INVALID_INPUT and r.tau == (0.0, 0.0, 0.0, 0.0)
         assert c.integral == kept
@@ -149,6 +149,23 @@ def test_invalid_input_gives_zero_effort_and_keeps_integral():
     assert r.status == INVALID_INPUT
     r = c.step(0.0, q, [0.0] * 4, [10.0] * 4, 0.0)
     assert r.status == INVALID_INPUT
+
+
+def test_a_tared_cell_reading_slightly_below_zero_is_a_reading():
+    # An unloaded, tared load cell reads its residual offset plus noise: about half of its
+    # samples are negative. Down to min_corner_force (default -1 N) that is a reading, below it
+    # a sensor fault; with min_corner_force 0 any negative value is a fault.
+    q = q_from_theta(MODEL.initial_theta())
+    c = CopBalanceController(params())
+    r = c.step(0.001, q, [0.0] * 4, [-0.3, 12.0, 12.0, 12.0], 0.0)
+    assert r.status == OK
+    assert r.P_cop == pytest.approx(core.cop_from_corners(-0.3, 12.0, 12.0, 12.0, MODEL.x_f,
+                                                          MODEL.l_f)[0])
+    assert c.step(0.001, q, [0.0] * 4, [-1.5, 12.0, 12.0, 12.0], 0.0).status == INVALID_INPUT
+    strict = CopBalanceController(params(min_corner_force=0.0))
+    assert strict.step(0.001, q, [0.0] * 4, [-0.3, 12, 12, 12], 0.0).status == INVALID_INPUT
+    with pytest.raises(ValueError, match='min_corner_force'):
+        params(min_corner_force=0.5)
 
 
 def test_implausible_values_are_invalid_input():

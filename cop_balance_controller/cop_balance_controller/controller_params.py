@@ -42,6 +42,9 @@ COMMON = (
               (1.0, 100000.0), read_only=True),
     ParamSpec('max_corner_force', 1000.0, 'a corner force beyond this is a sensor fault', 'N',
               (1.0, 1.0e6)),
+    ParamSpec('min_corner_force', -1.0, 'a corner force below this is a sensor fault; between '
+              'it and 0 it is a tared load cell\'s offset and noise about zero, used as read',
+              'N', (-1.0e3, 0.0)),
     ParamSpec('max_joint_speed', 100.0, 'a joint speed beyond this is a sensor fault', 'rad/s',
               (0.1, 1.0e4)),
     ParamSpec('max_joint_angle', 6.2832, 'a |joint angle| beyond this is a sensor fault', 'rad',

@@ -54,6 +54,9 @@ class ControllerParams:
     min_total_force: float = 5.0      # F_all below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d is clamped this far inside the support polygon [m]
     max_corner_force: float = 1000.0  # a corner force beyond this is a sensor fault [N]
+    #: A corner force below this is a sensor fault [N]; between it and 0 it is a tared cell's
+    #: offset and noise about zero, used as read.
+    min_corner_force: float = -1.0
     max_joint_speed: float = 100.0    # a joint speed beyond this is a sensor fault [rad/s]
     max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
     cop_filter_hz: float = 0.0        # low-pass of the corner forces [Hz], 0: none
@@ -64,8 +67,10 @@ class ControllerParams:
             self, ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
                    'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
                    'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle',
-                   'cop_filter_hz', 'velocity_filter_hz'),
-            signed=('phi_desired',))
+                   'cop_filter_hz', 'velocity_filter_hz', 'min_corner_force'),
+            signed=('phi_desired', 'min_corner_force'))
+        if not problems and self.min_corner_force > 0.0:
+            problems.append(f'min_corner_force must be <= 0, got {self.min_corner_force!r}')
         if self.ankle_mode not in ANKLE_MODES:
             problems.append(f'ankle_mode must be one of {ANKLE_MODES}, got {self.ankle_mode!r}')
         if not 0.0 <= self.ankle_margin <= 1.0:
@@ -169,7 +174,7 @@ def distribute_pinv(tau_phi: float, J: Sequence[float], ankle_mode: str, ankle_l
 class CopBalanceController(IntegralLaw):
     """Stateful controller: holds the CoP-error integral of eq. (26).
 
-    ``step`` never returns a non-finite torque: invalid input (non-finite, negative or
+    ``step`` never returns a non-finite torque: invalid input (non-finite, too negative or
     implausibly large values, dt <= 0) yields zero effort and leaves the integral untouched; a
     low total load yields damping only and no integration. After a low-load episode the integral
     is re-initialized from the state (:meth:`restart_from`) by the caller, so the torque does
@@ -222,7 +227,7 @@ class CopBalanceController(IntegralLaw):
             # an implausible input too).
             if not (math.isfinite(dt + P_d + sum(q) + sum(q_dot) + sum(F)) and dt > 0.0):
                 return False
-            return (min(F) >= 0.0 and max(F) <= p.max_corner_force
+            return (min(F) >= p.min_corner_force and max(F) <= p.max_corner_force
                     and max(map(abs, q_dot)) <= p.max_joint_speed
                     and max(map(abs, q)) <= p.max_joint_angle)
         except TypeError:  # not numbers

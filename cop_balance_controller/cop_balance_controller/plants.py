@@ -95,7 +95,8 @@ class DoubleSupport:
     )
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
               'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
-              'max_joint_speed', 'max_joint_angle', 'cop_filter_hz', 'velocity_filter_hz')
+              'min_corner_force', 'max_joint_speed', 'max_joint_angle', 'cop_filter_hz',
+              'velocity_filter_hz')
 
     @staticmethod
     def derived(robot) -> Dict[str, float]:
@@ -239,7 +240,8 @@ class Upright:
             effort_limit=values['ankle_effort_limit'] or limit,
             integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
             cop_margin=values['cop_margin'], l=robot.l,
-            max_force=values['max_corner_force'], max_speed=values['max_joint_speed'],
+            max_force=values['max_corner_force'], min_force=values['min_corner_force'],
+            max_speed=values['max_joint_speed'],
             max_angle=values['max_joint_angle'], cop_filter_hz=values['cop_filter_hz'],
             velocity_filter_hz=values['velocity_filter_hz'])
 

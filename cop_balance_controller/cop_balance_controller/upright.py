@@ -39,6 +39,7 @@ class UprightParams:
     min_total_force: float = 5.0      # F_H + F_T below this: CoP undefined [N]
     cop_margin: float = 0.005         # P_d kept this far inside [-l, l] [m]
     max_force: float = 1000.0         # a load cell beyond this is a sensor fault [N]
+    min_force: float = -1.0           # below this too; between it and 0: offset and noise [N]
     max_speed: float = 100.0          # |theta_dot| beyond this is a sensor fault [rad/s]
     max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]
     cop_filter_hz: float = 0.0        # low-pass of F_H, F_T [Hz], 0: none
@@ -48,10 +49,12 @@ class UprightParams:
         problems = check_numbers(
             self, ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
                    'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed', 'max_angle',
-                   'cop_filter_hz', 'velocity_filter_hz'),
-            signed=('theta_desired',))
+                   'cop_filter_hz', 'velocity_filter_hz', 'min_force'),
+            signed=('theta_desired', 'min_force'))
         if not problems and self.l <= 0.0:
             problems.append('l must be > 0')
+        if not problems and self.min_force > 0.0:
+            problems.append(f'min_force must be <= 0, got {self.min_force!r}')
         if problems:
             raise ValueError('; '.join(problems))
 
@@ -133,8 +136,9 @@ class UprightController(IntegralLaw):
         try:
             (theta,), (theta_dot,), (F_H, F_T) = q, q_dot, F
             total = dt + P_d + theta + theta_dot + F_H + F_T
-            valid = math.isfinite(total) and dt > 0.0 and 0.0 <= F_H <= p.max_force \
-                and 0.0 <= F_T <= p.max_force and abs(theta_dot) <= p.max_speed \
+            valid = math.isfinite(total) and dt > 0.0 \
+                and p.min_force <= F_H <= p.max_force \
+                and p.min_force <= F_T <= p.max_force and abs(theta_dot) <= p.max_speed \
                 and abs(theta) <= p.max_angle
         except (TypeError, ValueError):
             valid = False
