@@ -29,6 +29,17 @@ cop_balance_controller:
     kd: 14.59                 # [N m s/rad]
     kf: 787.5                 # [N m/(m s)]
     phi_desired: 0.0          # [rad]
+    # The law: cop_feedback (the paper's, eq. 26); joint_trajectory or zmp_stabilizer, the
+    # baselines it is compared with (README, "Against the alternatives"). Their joint PD gives
+    # the sway a natural frequency of 20 rad/s, critically damped (baselines.joint_pd_gains);
+    # the damping control's time constant is hrpsys-base's default.
+    law: cop_feedback
+    joint_kp: 31.97           # [N m/rad]
+    joint_kd: 2.96            # [N m s/rad]
+    move_time: 0.6            # [s] minimum-jerk move between static postures
+    zmp_damping: 8.0          # [N m s/rad]
+    zmp_time_constant: 1.5    # [s]
+    max_correction: 0.3       # [rad]
     ankle_mode: distribute    # distribute | free
     ankle_margin: 0.8
     hip_effort_limit: 0.0     # [N m] 0: the robot description's limit

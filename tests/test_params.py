@@ -95,3 +95,28 @@ def test_unknown_node_is_a_clear_error():
                             env={**__import__('os').environ})
     assert result.returncode == 1
     assert 'not found' in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_baseline_law_gains_are_tuned_and_checked_like_the_papers():
+    # law joint_trajectory: its joint PD gains are the loop's (K = joint_kp |J|^2 must exceed
+    # -dG/dphi = 11.69 N m/rad; |J|^2 = 4.94 at phi = 0: joint_kp 1.0 is unstable), the law
+    # itself is read-only.
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml'),
+         '--params-file', description_params(), '-p', 'law:=joint_trajectory'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        got = param('get', NODE, 'law')
+        assert got.returncode == 0 and got.stdout.strip() == 'joint_trajectory', got.stderr
+        bad = param('set', NODE, 'joint_kp', '1.0')
+        assert bad.returncode == 1 and 'pole' in bad.stderr and 'joint_kp' in bad.stderr
+        assert param('set', NODE, 'joint_kp', '40.0').returncode == 0
+        assert param('get', NODE, 'joint_kp').stdout.strip() == '40.0'
+        ro = param('set', NODE, 'law', 'zmp_stabilizer')
+        assert ro.returncode == 1 and 'law' in ro.stderr
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=30)
+    assert proc.returncode in (0, -15), out
+    assert 'law joint_trajectory' in out

@@ -59,7 +59,8 @@ from cop_balance_controller.sampling import SampleAssembler
 
 #: The parameters the stability check depends on.
 LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'sensor_delay',
-               'command_delay', 'actuator_time_constant')
+               'command_delay', 'actuator_time_constant', 'law', 'joint_kp', 'joint_kd',
+               'zmp_damping', 'zmp_time_constant', 'ankle_mode')
 
 
 class ControllerNode(Node):
@@ -110,7 +111,8 @@ class ControllerNode(Node):
         n_joints = len(robot.joint_names)
         self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
         self._apply(v)                  # raises ValueError with the reason on a bad set
-        self.controller = self.plant.make_law(self._params)
+        self.controller = self.plant.make_law(self._params, robot)
+        self.get_logger().info(f'law {v["law"]}')
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
         self.assembler = SampleAssembler(
             1 + len(self.streams.corners),
@@ -182,14 +184,13 @@ class ControllerNode(Node):
             at = self._operating_point
             report = self.plant.stability(values, self.robot, at)
             where = f'{self.plant.coordinate}={at:.4f} rad'
+            gains = self.plant.law(values).gains_text(values)
             if report.max_real >= 0.0 and not values['allow_unstable_gains']:
                 raise ValueError(
-                    f'gains kp={params.kp} kd={params.kd} kf={params.kf} make the linearized '
-                    f'loop unstable at {where}: pole {format_pole(report.worst)} '
-                    f'(set allow_unstable_gains to override)')
+                    f'{gains} make the linearized loop unstable at {where}: pole '
+                    f'{format_pole(report.worst)} (set allow_unstable_gains to override)')
             self.get_logger().info(
-                f'gains kp={params.kp} kd={params.kd} kf={params.kf}: closed-loop poles '
-                f'{report.text()} at {where}; {report.note}')
+                f'{gains}: closed-loop poles {report.text()} at {where}; {report.note}')
         self._allow_unstable = values['allow_unstable_gains']
         self._loop = loop
         self._params = params
@@ -271,7 +272,8 @@ class ControllerNode(Node):
                   'time_base_changes': a.time_base_changes,
                   'dropped_incomplete': a.dropped_incomplete,
                   'skipped_stale_samples': a.skipped_stale,
-                  'integral': f'{self.controller.integral:.6g} {self.plant.integral_unit}',
+                  'integral': f'{self.controller.integral:.6g} '
+                  f'{getattr(self.controller, "integral_unit", self.plant.integral_unit)}',
                   **{f'rejected_{k}': n for k, n in self.rejected.items()},
                   **{f'episodes_{k}': n for k, n in sorted(ep.count.items())}}
         st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]

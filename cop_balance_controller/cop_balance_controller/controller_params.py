@@ -11,6 +11,10 @@ COMMON = (
     ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'the plant model and its law: '
               + '; '.join(f'{p.name}: {p.__doc__.splitlines()[0]}' for p in PLANTS.values()),
               choices=tuple(PLANTS), read_only=True),
+    ParamSpec('law', 'cop_feedback', 'cop_feedback: the paper\'s law (26); joint_trajectory: '
+              'joint PD tracking of the nominal model\'s static postures; zmp_stabilizer: that '
+              'plus a CoP damping control (double support only)',
+              choices=tuple(PLANTS[MODEL_DOUBLE_SUPPORT].LAWS), read_only=True),
     ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
     ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
     ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),

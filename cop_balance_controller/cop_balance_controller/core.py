@@ -61,14 +61,27 @@ class ControllerParams:
     max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
     cop_filter_hz: float = 0.0        # low-pass of the corner forces [Hz], 0: none
     velocity_filter_hz: float = 0.0   # low-pass of phi_dot [Hz], 0: none
+    law: str = 'cop_feedback'         # which law (plants.DoubleSupport.LAWS)
+    # The baseline laws (cop_balance_controller.baselines).
+    joint_kp: float = 31.97           # joint PD stiffness [N m/rad]
+    joint_kd: float = 2.96            # joint PD damping [N m s/rad]
+    move_time: float = 0.6            # minimum-jerk move between static postures [s]
+    zmp_damping: float = 8.0          # D of the damping control [N m s/rad]
+    zmp_time_constant: float = 1.5    # T of the damping control [s]
+    max_correction: float = 0.3       # |delta| of the damping control [rad]
 
     def __post_init__(self) -> None:
         problems = check_numbers(
             self, ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
                    'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
                    'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle',
-                   'cop_filter_hz', 'velocity_filter_hz', 'min_corner_force'),
+                   'cop_filter_hz', 'velocity_filter_hz', 'min_corner_force', 'joint_kp',
+                   'joint_kd', 'move_time', 'zmp_damping', 'zmp_time_constant',
+                   'max_correction'),
             signed=('phi_desired', 'min_corner_force'))
+        for name in ('move_time', 'zmp_damping', 'zmp_time_constant'):
+            if not problems and getattr(self, name) <= 0.0:
+                problems.append(f'{name} must be > 0, got {getattr(self, name)!r}')
         if not problems and self.min_corner_force > 0.0:
             problems.append(f'min_corner_force must be <= 0, got {self.min_corner_force!r}')
         if self.ankle_mode not in ANKLE_MODES:
@@ -180,6 +193,20 @@ class CopBalanceController(IntegralLaw):
     is re-initialized from the state (:meth:`restart_from`) by the caller, so the torque does
     not jump when the load returns.
     """
+
+    @classmethod
+    def for_model(cls, params: ControllerParams, model) -> 'CopBalanceController':
+        """The law for a robot's reduced model (law 26 needs only the parameters)."""
+        return cls(params)
+
+    @staticmethod
+    def loop_gains(values, model, at: float) -> Tuple[float, float, float, float]:
+        """(K_p, K_d, K_f, integral leak) of the linearized loop with law (26)."""
+        return values['kp'], values['kd'], values['kf'], 0.0
+
+    @staticmethod
+    def gains_text(values) -> str:
+        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
 
     def _configure(self, params: ControllerParams) -> None:
         self._cop_limit = params.cop_limit()

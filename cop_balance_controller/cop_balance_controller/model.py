@@ -329,6 +329,9 @@ class LoopDynamics:
     cop_filter_hz: float = 0.0           # [Hz]
     velocity_filter_hz: float = 0.0      # [Hz]
     dt: float = 0.0                      # [s]
+    #: The law's integral leaks at this rate [1/s] (0: a pure integral; a damping control's
+    #: 1 / T, cop_balance_controller.baselines).
+    integral_leak: float = 0.0
 
     @property
     def delay(self) -> float:
@@ -358,17 +361,20 @@ def _pade(T: float, order: int = 4):
 
 def loop_parts(lin: Dict[str, float], kp: float, kd: float, kf: float, dyn: LoopDynamics):
     """The loop gain L(s) = C(s) A(s) P(s) (delay apart) as polynomials (highest power first):
-    C(s) = K_d s F_v(s) + K_p + K_f (a + c s^2) F_c(s) / s, the law (26) on the measured sway
-    and CoP; A(s) = 1 / (T_a s + 1); P(s) = 1 / (M s^2 + dG). Returns (num, den)."""
+    C(s) = K_d s F_v(s) + K_p + K_f (a + c s^2) F_c(s) / (s + leak), the law (26) on the measured
+    sway and CoP; A(s) = 1 / (T_a s + 1); P(s) = 1 / (M s^2 + dG). Returns (num, den)."""
     M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
     nv, dv = _lowpass(dyn.velocity_filter_hz)
     nc, dc = _lowpass(dyn.cop_filter_hz)
-    # C = [K_d s nv dc s + K_p dv dc s + K_f (c s^2 + a) nc dv] / (s dv dc)
+    # The integrator (1 / (s + leak)); a law without a CoP term (K_f = 0) has none.
+    integ = np.array([1.0, dyn.integral_leak]) if kf != 0.0 else np.array([1.0])
+    # C = [K_d s nv dc (s + leak) + K_p dv dc (s + leak) + K_f (c s^2 + a) nc dv]
+    #     / ((s + leak) dv dc)
     c_num = np.polyadd(np.polyadd(
-        np.polymul([kd, 0.0, 0.0], np.polymul(nv, dc)),
-        np.polymul([kp, 0.0], np.polymul(dv, dc))),
+        np.polymul(np.polymul([kd, 0.0], integ), np.polymul(nv, dc)),
+        np.polymul(np.polymul([kp], integ), np.polymul(dv, dc))),
         np.polymul(kf * np.array([c, 0.0, a]), np.polymul(nc, dv)))
-    c_den = np.polymul([1.0, 0.0], np.polymul(dv, dc))
+    c_den = np.polymul(integ, np.polymul(dv, dc))
     a_den = np.array([dyn.actuator_time_constant, 1.0]) if dyn.actuator_time_constant > 0 \
         else np.array([1.0])
     num = c_num

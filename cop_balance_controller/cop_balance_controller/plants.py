@@ -18,6 +18,7 @@ from cop_balance_msgs_py.contract import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, m
 from cop_balance_msgs_py.paramspec import ParamSpec
 
 from cop_balance_controller import upright
+from cop_balance_controller.baselines import JointTrajectoryLaw, ZmpStabilizerLaw
 from cop_balance_controller.core import (ANKLE_MODES, ControllerParams, CopBalanceController)
 from cop_balance_controller.law import BalanceLaw
 from cop_balance_controller.model import (BipedModel, controllability_determinant,
@@ -74,8 +75,24 @@ class DoubleSupport:
     #: The paper's schedule as fractions of the support half width x_f + l_f (0.04 m is 31.5 %
     #: of the paper robot's 0.127 m): times [s] and positions.
     SCHEDULE = ((0.0, 0.5, 3.5, 6.5), (0.0, 0.315, -0.315, 0.315))
+    #: The laws, by the controller's ``law`` parameter: the paper's and the two it is compared
+    #: with (cop_balance_controller.baselines).
+    LAWS = {'cop_feedback': CopBalanceController, 'joint_trajectory': JointTrajectoryLaw,
+            'zmp_stabilizer': ZmpStabilizerLaw}
     specs = (
         ParamSpec('phi_desired', 0.0, 'phi_d of eq. (26)', 'rad', (-0.5, 0.5)),
+        # The baselines (law joint_trajectory, zmp_stabilizer); defaults for the shipped robot
+        # (baselines.joint_pd_gains: the sway's natural frequency 20 rad/s, critically damped).
+        ParamSpec('joint_kp', 31.97, 'baselines: joint PD stiffness', 'N m/rad', (0.0, 1.0e5)),
+        ParamSpec('joint_kd', 2.96, 'baselines: joint PD damping', 'N m s/rad', (0.0, 1.0e4)),
+        ParamSpec('move_time', 0.6, 'baselines: minimum-jerk move between the static postures '
+                  '(longer where the nominal CoP would leave the polygon)', 's', (0.01, 60.0)),
+        ParamSpec('zmp_damping', 8.0, 'zmp_stabilizer: damping gain D of the CoP damping '
+                  'control', 'N m s/rad', (1.0e-3, 1.0e5)),
+        ParamSpec('zmp_time_constant', 1.5, 'zmp_stabilizer: time constant T of the damping '
+                  'control (its leak)', 's', (1.0e-3, 1.0e4)),
+        ParamSpec('max_correction', 0.3, 'zmp_stabilizer: largest posture correction', 'rad',
+                  (0.0, 1.0)),
         ParamSpec('ankle_mode', 'distribute', 'distribute: minimum-norm joint torques with '
                   'ankle limits (eq. 35); free: hips only', choices=ANKLE_MODES),
         ParamSpec('ankle_margin', 0.8, 'fraction of the foot half width the foot CoP may use',
@@ -96,7 +113,8 @@ class DoubleSupport:
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
               'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
               'min_corner_force', 'max_joint_speed', 'max_joint_angle', 'cop_filter_hz',
-              'velocity_filter_hz')
+              'velocity_filter_hz', 'law', 'joint_kp', 'joint_kd', 'move_time', 'zmp_damping',
+              'zmp_time_constant', 'max_correction')
 
     @staticmethod
     def derived(robot) -> Dict[str, float]:
@@ -125,13 +143,17 @@ class DoubleSupport:
                                 hip_effort_limit=hip, ankle_effort_limit=ankle,
                                 **{k: values[k] for k in self.FIELDS})
 
-    def make_law(self, params: ControllerParams) -> BalanceLaw:
-        return CopBalanceController(params)
+    def make_law(self, params: ControllerParams, robot) -> BalanceLaw:
+        return self.LAWS[params.law].for_model(params, self.reduced_model(robot))
 
     @staticmethod
     def reduced_model(robot) -> BipedModel:
         """The model of section 3 with the description's masses, lengths and inertias."""
         return BipedModel.from_description(robot)
+
+    def law(self, values: Mapping):
+        """The law class the parameter values choose (default the paper's)."""
+        return self.LAWS[values.get('law', 'cop_feedback')]
 
     @staticmethod
     def loop_dynamics(values: Mapping) -> LoopDynamics:
@@ -147,9 +169,10 @@ class DoubleSupport:
         controllability determinant of eq. (45) and the loop's margins (with the sample hold's
         dt/2 too: the poles leave it out, so a loop without delays has its 3 poles)."""
         from dataclasses import replace
-        lin = linearize(self.reduced_model(robot), at)
-        gains = values['kp'], values['kd'], values['kf']
-        dyn = self.loop_dynamics(values)
+        model = self.reduced_model(robot)
+        lin = linearize(model, at)
+        *gains, leak = self.law(values).loop_gains(values, model, at)
+        dyn = replace(self.loop_dynamics(values), integral_leak=leak)
         poles = loop_poles(lin, *gains, replace(dyn, dt=0.0))
         det = controllability_determinant(lin)
         m = margins(lin, *gains, dyn)
@@ -160,9 +183,11 @@ class DoubleSupport:
     def limits(self, values: Mapping, robot) -> Dict[str, float]:
         """Where the linear loop (with the values' other delays, lag and filters and the sample
         hold) turns unstable: the sensor delay [s] and the actuator time constant [s]."""
-        lin = linearize(self.reduced_model(robot), 0.0)
-        gains = values['kp'], values['kd'], values['kf']
-        dyn = self.loop_dynamics(values)
+        from dataclasses import replace
+        model = self.reduced_model(robot)
+        lin = linearize(model, 0.0)
+        *gains, leak = self.law(values).loop_gains(values, model, 0.0)
+        dyn = replace(self.loop_dynamics(values), integral_leak=leak)
         return {f: stability_limit(lin, *gains, dyn, f)
                 for f in ('sensor_delay', 'actuator_time_constant')}
 
@@ -229,7 +254,21 @@ class Upright:
         return {'body_mass': robot.M, 'body_com_height': robot.L, 'body_inertia': robot.I,
                 'foot_half_length': robot.l, 'robot_mass': robot.total_mass}
 
+    LAWS = {'cop_feedback': upright.UprightController}
+
+    def law(self, values: Mapping):
+        name = values.get('law', 'cop_feedback')
+        if name not in self.LAWS:
+            raise ValueError(f'law {name} is not available for the upright model (only '
+                             f'{", ".join(self.LAWS)})')
+        return self.LAWS[name]
+
+    @staticmethod
+    def gains_text(values) -> str:
+        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
+
     def law_params(self, values: Mapping, robot) -> upright.UprightParams:
+        self.law(values)
         limit = robot.effort_limits[0]
         if values['ankle_effort_limit'] > limit:
             raise ValueError(f'ankle_effort_limit {values["ankle_effort_limit"]} N m exceeds '
@@ -245,7 +284,7 @@ class Upright:
             max_angle=values['max_joint_angle'], cop_filter_hz=values['cop_filter_hz'],
             velocity_filter_hz=values['velocity_filter_hz'])
 
-    def make_law(self, params: upright.UprightParams) -> BalanceLaw:
+    def make_law(self, params: upright.UprightParams, robot) -> BalanceLaw:
         return upright.UprightController(params)
 
     @staticmethod
