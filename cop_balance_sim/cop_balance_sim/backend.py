@@ -34,6 +34,9 @@ class SimConfig:
     friction: float = 1.0             # lateral friction coefficient of feet and ground
     g: float = 9.81                   # [m/s^2]
     settle_steps: int = 300           # steps holding the initial posture before t = 0
+    #: Model mismatch: the body (pelvis) mass and inertia of the simulated robot are its
+    #: description's times this; the controller keeps the description.
+    body_mass_scale: float = 1.0
     gui: bool = False
 
 
@@ -203,7 +206,8 @@ class PybulletBackend(SimBackend):
                         robot: BipedDescription) -> 'PybulletBackend':
         """The backend the sim node's parameter values and robot description describe."""
         return cls(SimConfig(time_step=time_step, solver_iterations=values['solver_iterations'],
-                             friction=values['friction'], gui=gui), robot)
+                             friction=values['friction'], gui=gui,
+                             body_mass_scale=values['body_mass_scale']), robot)
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
@@ -228,6 +232,11 @@ class PybulletBackend(SimBackend):
             p.changeDynamics(self._robot, link, lateralFriction=cfg.friction, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.changeDynamics(self._plane, -1, lateralFriction=cfg.friction, physicsClientId=c)
+        if cfg.body_mass_scale != 1.0:
+            mass, _, inertia = p.getDynamicsInfo(self._robot, -1, physicsClientId=c)[:3]
+            p.changeDynamics(self._robot, -1, mass=mass * cfg.body_mass_scale,
+                             localInertiaDiagonal=[v * cfg.body_mass_scale for v in inertia],
+                             physicsClientId=c)
         self._apply_gravity()
         self._settle()
         return self.observe()

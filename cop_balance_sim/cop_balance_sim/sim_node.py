@@ -99,6 +99,9 @@ PARAMS = (
               (-100.0, 100.0)),
     ParamSpec('external_force_y', 0.0, 'vertical external force on the body CoG (+ up)', 'N',
               (-100.0, 100.0)),
+    ParamSpec('body_mass_scale', 1.0, 'model mismatch: the simulated body (pelvis) mass and '
+              'inertia are the description\'s times this (the controller keeps the '
+              'description\'s)', '', (0.1, 10.0), read_only=True),
     ParamSpec('ground_slope', 0.0, 'lateral ground slope, rising to the left', 'rad',
               (-0.3, 0.3)),
     ParamSpec('max_sim_time', 0.0, 'stop stepping at this sim time (0: never)', 's',

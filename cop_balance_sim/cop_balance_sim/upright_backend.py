@@ -50,6 +50,8 @@ class UprightBackend(SimBackend):
         """The backend the sim node's parameter values describe (level ground only)."""
         if values['ground_slope'] != 0.0:
             raise ValueError('ground_slope: the upright model stands on level ground')
+        if values['body_mass_scale'] != 1.0:
+            raise ValueError('body_mass_scale: double support model only')
         return cls(UprightConfig(time_step=time_step,
                                  solver_iterations=values['solver_iterations'],
                                  friction=values['friction'], theta0=values['theta0'], gui=gui),
