@@ -134,6 +134,8 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     out['F'] = np.array([[corners[k][j][1].wrench.force.z for k, j in enumerate(row)]
                          for row in zip(*picks)]).reshape(-1, len(names))
     out['n_joint_states'] = np.array(len(joints))
+    out['t_joints'] = np.array([_stamp(m) for _, m in joints])
+    out['effort'] = np.array([list(m.effort) for _, m in joints]).reshape(len(joints), -1)
     # The last status of each node on /diagnostics: the sim's real-time timing (deadline
     # misses, command latency) and the controller's sample counters.
     last = {}
@@ -148,6 +150,13 @@ def desired_at(t: np.ndarray, t_des: np.ndarray, P_des: np.ndarray) -> np.ndarra
     """Zero-order hold of the streamed desired CoP at times t (before the first: the first)."""
     idx = np.searchsorted(t_des, t + 1e-9, side='right') - 1
     return P_des[np.clip(idx, 0, len(P_des) - 1)]
+
+
+def _effort_rms(s: Dict[str, np.ndarray], t_end: float):
+    effort = s.get('effort')
+    if effort is None or not effort.size:
+        return None
+    return float(np.sqrt(np.mean(effort[s['t_joints'] <= t_end + 1e-9] ** 2)))
 
 
 def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> Dict:
@@ -171,9 +180,18 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
             if len(outside) else 0.0
         tail = tt >= b - TAIL
         phi_m = (s['t_state'] >= max(a, b - TAIL)) & (s['t_state'] < b)
+        # How far the CoP goes outside the interval between the previous and the new P_d
+        # after a change: the wrong-way swing (the non-minimum-phase zero) or the overshoot.
+        if k > 0 and np.any(t < a - 1e-9):
+            prev = float(P_d[t < a - 1e-9][-1])
+            lo, hi = min(prev, float(P_d[m][-1])), max(prev, float(P_d[m][-1]))
+            excursion = float(np.max(np.maximum(lo - P[m], P[m] - hi).clip(min=0.0)))
+        else:
+            excursion = None
         segments.append({
             'start': round(a, 6), 'end': round(min(b, float(t[-1])), 6),
             'P_d': float(P_d[m][-1]),
+            'max_excursion_mm': None if excursion is None else excursion * 1e3,
             'is_change': k > 0,
             'settling_time_s': settle,
             'settled_within_1s': bool(k == 0 or settle <= SETTLE_LIMIT),
@@ -227,6 +245,10 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
                                            for g in change_segments), default=0.0),
         'max_abs_error_after_settling_mm': max((g['max_abs_error_after_1s_mm'] or 0.0
                                                 for g in change_segments), default=0.0),
+        'max_excursion_mm': max((g['max_excursion_mm'] or 0.0 for g in change_segments),
+                                default=0.0),
+        # RMS of the applied joint efforts (/joint_states) while the controller ran [N m].
+        'effort_rms_Nm': _effort_rms(s, float(t[-1])),
         'phi_left_plateau': float(np.mean(lefts)) if lefts else None,
         'phi_right_plateau': float(np.mean(rights)) if rights else None,
         'phi_asymmetry': symmetry,
