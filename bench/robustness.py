@@ -8,8 +8,10 @@ For each impairment the levels run in increasing severity until the robot falls;
 *fails* when it misses the paper's targets (settle to 2 mm within 1.0 s after each change of
 P_d, stationary error <= 0.5 mm against the CoP the cells report) or unloads an edge
 (<= 0.1 N), and *falls* when the report says so or the loop goes unstable (stationary error
-above 5 mm). For the delays and the lag the stability limit is then bisected to 1 ms. Prints
-a markdown table and writes OUT/robustness.json.
+above 5 mm). For the delays and the lag the fall is then bisected to 1 ms, and so is the
+stability limit of the loop itself: a 20 mm step of P_d, held (far from the polygon's edges),
+unstable when it falls or still errs by more than 2 mm at the end of 10 s - next to the linear
+model's limit. Prints a markdown table and writes OUT/robustness.json.
 """
 
 import argparse
@@ -57,8 +59,14 @@ PREDICTED = {'sensor_delay': 'sensor_delay', 'command_delay': 'sensor_delay',
              'actuator_time_constant': 'actuator_time_constant'}
 
 
-def run_level(out: Path, name: str, params: dict, tag: str) -> dict:
-    """One run through the nodes with these sim parameters; its verdict and metrics."""
+#: The small step of the stability runs: 20 mm at 0.5 s, held (the loop's linear behaviour,
+#: far from the support polygon's edges).
+SMALL_STEP = {'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, 0.02]}
+
+
+def _run(out: Path, name: str, params: dict, tag: str, trajectory: dict = None):
+    """One 10 s run through the nodes with these sim (and trajectory) parameters: its metrics,
+    or the exception of a run that did not finish."""
     from cop_balance_tools.analysis import write_report
     from cop_balance_tools.commands.run import run_scenario
     d = out / f'{name}_{tag}'
@@ -66,24 +74,62 @@ def run_level(out: Path, name: str, params: dict, tag: str) -> dict:
         shutil.rmtree(d)
     d.mkdir(parents=True)
     pf = d / 'params.yaml'
-    pf.write_text(yaml.safe_dump({'cop_balance_sim': {'ros__parameters': params}}))
+    doc = {'cop_balance_sim': {'ros__parameters': params}}
+    if trajectory:
+        doc['cop_balance_trajectory'] = {'ros__parameters': trajectory}
+    pf.write_text(yaml.safe_dump(doc))
     try:
         bag, _ = run_scenario(d, d / 'bag', 10.0, [pf], quiet=True)
         m = write_report(bag, d)
-    except Exception as exc:                     # a run that did not finish: a fall
-        return {'params': params, 'fails': True, 'falls': True, 'error': str(exc)[:300]}
+    except (RuntimeError, TimeoutError) as exc:  # a run that did not finish: a fall
+        return exc
+    shutil.rmtree(d / 'bag')                     # keep the report, not 4 MB per run
+    return m
+
+
+def unstable(out: Path, name: str, value: float) -> bool:
+    """The 20 mm step with this delay or lag: unstable when the robot falls or the error over
+    the last 0.5 s is still above 2 mm (a stable loop has settled to < 0.01 mm by then)."""
+    make = SWEEPS[name][0]
+    m = _run(out, name, make(value), f'stability_{value:.4f}', SMALL_STEP)
+    if isinstance(m, Exception):
+        return True
+    return bool(m['fell'] or m['max_tail_mean_abs_error_mm'] > 2.0)
+
+
+def stability_limit(out: Path, name: str, predicted: float) -> float:
+    """The simulated stability limit of the small-step loop, bisected to 1 ms from a bracket
+    around the linear model's prediction."""
+    lo, hi = 0.5 * predicted, 1.5 * predicted
+    if unstable(out, name, lo):
+        lo = 0.0
+    if not unstable(out, name, hi):
+        return math.inf
+    while hi - lo > 0.001:
+        mid = round(0.5 * (lo + hi), 4)
+        u = unstable(out, name, mid)
+        print(f'  stability {name} {mid:.4f}: unstable {u}', flush=True)
+        lo, hi = (lo, mid) if u else (mid, hi)
+    return hi
+
+
+def run_level(out: Path, name: str, params: dict, tag: str) -> dict:
+    """One run of the paper scenario through the nodes with these sim parameters; its
+    verdict and metrics."""
+    m = _run(out, name, params, tag)
+    if isinstance(m, Exception):
+        return {'params': params, 'fails': True, 'falls': True, 'error': str(m)[:300]}
     tail = m['max_tail_mean_abs_error_mm']
     falls = bool(m['fell'] or tail > 5.0 or m['desired_changes'] < 3)
     fails = bool(falls or m['max_settling_time_s'] > 1.0 or tail > 0.5 or m['edge_lifted'])
-    shutil.rmtree(d / 'bag')                     # keep the report, not 4 MB per run
     return {'params': params, 'fails': fails, 'falls': falls,
             'settle_s': m['max_settling_time_s'], 'tail_mm': tail,
             'min_edge_N': m['min_edge_force_N'], 'fell': m['fell']}
 
 
-def sweep(out: Path, name: str) -> dict:
+def sweep(out: Path, name: str, predicted: dict) -> dict:
     make, levels, unit, what = SWEEPS[name]
-    rows, first_fail, first_fall, last_stable = [], None, None, 0.0
+    rows, first_fail, first_fall, last_stable, last_good = [], None, None, 0.0, None
     for v in levels:
         r = run_level(out, name, make(v), f'{v:.6g}')
         r['level'] = v
@@ -92,20 +138,24 @@ def sweep(out: Path, name: str) -> dict:
               f'({r.get("settle_s")}, {r.get("tail_mm")})', flush=True)
         if r['fails'] and first_fail is None:
             first_fail = v
+        if not r['fails'] and first_fail is None:
+            last_good = v
         if r['falls']:
             first_fall = v
             break
         last_stable = v
     result = {'name': name, 'unit': unit, 'what': what, 'runs': rows, 'first_fail': first_fail,
-              'first_fall': first_fall}
+              'first_fall': first_fall, 'last_good': last_good}
     if name in PREDICTED and first_fall is not None:
-        lo, hi = last_stable, first_fall          # bisect the simulated stability limit
+        lo, hi = last_stable, first_fall          # bisect the paper scenario's fall
         while hi - lo > 0.001:
             mid = round(0.5 * (lo + hi), 4)
             r = run_level(out, name, make(mid), f'bisect_{mid:.4f}')
             print(f'  bisect {mid:.4f}: falls {r["falls"]}', flush=True)
             lo, hi = (lo, mid) if r['falls'] else (mid, hi)
-        result['simulated_limit'] = hi
+        result['fall_limit'] = hi
+    if name in PREDICTED:
+        result['stability_limit'] = stability_limit(out, name, predicted[PREDICTED[name]])
     return result
 
 
@@ -118,21 +168,26 @@ def predictions() -> dict:
 
 
 def table(results, predicted) -> str:
-    lines = ['| impairment (alone) | first fails the targets at | falls / unstable at | '
-             'linear model\'s limit | simulated limit |', '|---|---|---|---|---|']
+    lines = ['| impairment (alone) | meets the targets up to | first fails at | falls at '
+             '(paper scenario) | linear model\'s limit | simulated limit (20 mm step) |',
+             '|---|---|---|---|---|---|']
     for r in results:
-        def fmt(v):
+        def fmt(v, never='never'):
             if v is None:
-                return 'never (swept to ' + f'{r["runs"][-1]["level"]:.4g} {r["unit"]})'
+                return f'{never} (swept to {r["runs"][-1]["level"]:.4g} {r["unit"]})'
             return f'{v:.4g} {r["unit"]}'
         pred = predicted.get(PREDICTED.get(r['name'], ''), None)
-        sim = r.get('simulated_limit')
+        sim = r.get('stability_limit')
         p_text = '' if pred is None else f'{pred * 1e3:.1f} ms'
         s_text = '' if sim is None else f'{sim * 1e3:.1f} ms'
         if sim is not None and pred is not None:
             s_text += f' ({(sim / pred - 1) * 100:+.0f} %)'
-        lines.append(f'| {r["what"]} (`{r["name"]}`) | {fmt(r["first_fail"])} | '
-                     f'{fmt(r["first_fall"])} | {p_text} | {s_text} |')
+        fall = fmt(r['first_fall'])
+        if r.get('fall_limit') is not None:
+            fall = f'{r["fall_limit"] * 1e3:.1f} ms (bisected)'
+        good = '-' if r['last_good'] is None else f'{r["last_good"]:.4g} {r["unit"]}'
+        lines.append(f'| {r["what"]} (`{r["name"]}`) | {good} | {fmt(r["first_fail"])} | '
+                     f'{fall} | {p_text} | {s_text} |')
     return '\n'.join(lines)
 
 
@@ -144,7 +199,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     predicted = predictions()
-    results = [sweep(out, n) for n in (args.only or SWEEPS)]
+    results = [sweep(out, n, predicted) for n in (args.only or SWEEPS)]
     (out / 'robustness.json').write_text(json.dumps({'predicted': predicted,
                                                     'results': results}, indent=2))
     print(table(results, predicted))

@@ -193,12 +193,12 @@ def test_upright_model_refuses_the_baselines():
 
 
 def test_compare_runs_every_law_through_the_nodes(tmp_path):
-    # One run per law end to end (the nominal scenario, 4.5 s: two changes of P_d), the
+    # One run per law end to end (the nominal scenario, 5 s: two changes of P_d), the
     # documented command; the baselines meet settle <= 1.0 s and steady <= 2 mm there, so a
     # bad number elsewhere is the disturbance (issue of the comparison).
     out = tmp_path / 'cmp'
     p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'compare', '-o', str(out),
-                        '--scenarios', 'nominal', '--duration', '4.5'], cwd=ROOT,
+                        '--scenarios', 'nominal', '--duration', '5'], cwd=ROOT,
                        capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stdout + p.stderr
     rows = json.loads((out / 'comparison.json').read_text())
@@ -213,6 +213,13 @@ def test_compare_runs_every_law_through_the_nodes(tmp_path):
         log = (out / r['law'] / 'nominal' / 'logs' / 'cop_balance_controller.log').read_text()
         assert f'law {r["law"]}' in log
     assert (out / 'comparison.png').stat().st_size > 10000
+    # A baseline's bag replays into a fresh controller with the run's scenario file: the law
+    # (its plan clock, its damping state) is a function of the recorded samples.
+    run = out / 'zmp_stabilizer' / 'nominal'
+    p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check',
+                        str(run / 'bag'), '--params-file', str(run / 'scenario.yaml')],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and 'OK' in p.stdout, p.stdout + p.stderr
 
 
 def test_body_mass_scale_makes_the_simulated_body_heavier():

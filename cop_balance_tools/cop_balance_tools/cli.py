@@ -9,6 +9,7 @@
   cop-balance param list|get|set|dump|load NODE ...
   cop-balance info|plot|play|replay-check BAG ...; cop-balance bag recover BAG
   cop-balance check-driver [...]
+  cop-balance compare -o DIR [--laws ...] [--scenarios ...] [--duration S]
 """
 
 import argparse
@@ -19,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 
 from cop_balance_tools import param_client
 from cop_balance_tools.bag import BagError
-from cop_balance_tools.commands import bags, driver, gains, robots, run
+from cop_balance_tools.commands import bags, compare, driver, gains, robots, run
 from cop_balance_tools.launcher import ros_environment
 from cop_balance_tools.param_client import ParamError
 
@@ -28,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    for group in (run, gains, param_client, bags, driver, robots):
+    for group in (run, gains, param_client, bags, driver, robots, compare):
         group.add_parser(sub)
     return parser
 
