@@ -3,7 +3,7 @@
 <package format="3">
   <name>cop_balance_sim</name>
   <version>0.1.0</version>
-  <description>pybullet model of the frontal-plane biped of Ito et al. (IFAC 2003), publishing
+  <description>pybullet and MuJoCo models of the frontal-plane biped of Ito et al. (IFAC 2003), publishing
     joint states and foot-edge load cells and applying effort commands.</description>
   <maintainer email="team@cop-balance.invalid">cop_balance team</maintainer>
   <license>Apache-2.0</license>
@@ -16,6 +16,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

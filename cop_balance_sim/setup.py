@@ -17,7 +17,8 @@ setup(
     zip_safe=False,
     maintainer='cop_balance team',
     maintainer_email='team@cop-balance.invalid',
-    description='pybullet simulator of the cop_balance biped behind the topic contract.',
+    description='pybullet and MuJoCo simulators of the cop_balance biped behind the topic '
+                'contract.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

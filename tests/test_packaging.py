@@ -75,7 +75,7 @@ ROS = {'rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'd
 ALLOWED = {
     'cop_balance_msgs_py': ROS,
     'cop_balance_controller': ROS | {'numpy', 'cop_balance_msgs_py'},
-    'cop_balance_sim': ROS | {'numpy', 'pybullet', 'cop_balance_msgs_py'},
+    'cop_balance_sim': ROS | {'numpy', 'pybullet', 'mujoco', 'cop_balance_msgs_py'},
     'cop_balance_tools': ROS | {'numpy', 'yaml', 'matplotlib', 'rosbags', 'mcap',
                                 'cop_balance_msgs_py', 'cop_balance_controller',
                                 'cop_balance_sim', 'ament_index_python', 'launch',
@@ -83,8 +83,9 @@ ALLOWED = {
 }
 #: The controller's functional core and the contract's constants and codec import no ROS.
 NO_ROS = [('cop_balance_controller', m) for m in (
-    'core', 'law', 'model', 'upright', 'plants', 'sampling', 'trajectory', 'controller_params',
-    'episodes')] + [('cop_balance_msgs_py', m) for m in ('contract', 'paramspec', 'cdr')]
+    'core', 'law', 'model', 'upright', 'plants', 'baselines', 'sampling', 'trajectory',
+    'controller_params', 'episodes')] + [('cop_balance_msgs_py', m)
+                                         for m in ('contract', 'paramspec', 'cdr')]
 
 
 def _imports(path: Path, module_level: bool = False) -> set:

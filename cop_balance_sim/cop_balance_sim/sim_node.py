@@ -1,4 +1,5 @@
-"""ROS 2 node around the pybullet backend: the simulated robot behind the topic contract.
+"""ROS 2 node around a simulator backend (pybullet or MuJoCo): the simulated robot behind the
+topic contract.
 
 Publishes /clock, /joint_states and the four /foot_forces/* wrenches (one sample, one stamp) and
 applies /effort_controller/commands. Two timing modes:
@@ -57,13 +58,26 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from cop_balance_sim.backend import PybulletBackend
+from cop_balance_sim.mujoco_backend import MujocoBackend
 from cop_balance_sim.impairments import (Actuators, ImpairmentConfig, Sensors,
                                          VELOCITY_SOURCES)
 from cop_balance_sim.robots import DEFAULT_ROBOTS
 from cop_balance_sim.upright_backend import UprightBackend
 
-#: The backend simulating each model (the contract's model names).
-BACKENDS = {MODEL_DOUBLE_SUPPORT: PybulletBackend, MODEL_UPRIGHT: UprightBackend}
+#: The backend simulating each model (the contract's model names) in each physics engine.
+ENGINES = {
+    'pybullet': {MODEL_DOUBLE_SUPPORT: PybulletBackend, MODEL_UPRIGHT: UprightBackend},
+    'mujoco': {MODEL_DOUBLE_SUPPORT: MujocoBackend},
+}
+
+
+def backend_class(values):
+    """The backend class the parameter values choose (ValueError: none for that pair)."""
+    engine = ENGINES[values['engine']]
+    if values['model'] not in engine:
+        raise ValueError(f'engine {values["engine"]} has no {values["model"]} model (it '
+                         f'simulates {", ".join(engine)})')
+    return engine[values['model']]
 
 
 def robot_of(values):
@@ -81,6 +95,8 @@ PARAMS = (
               read_only=True),
     ParamSpec('theta0', 0.0, 'upright model: initial lean added to the description\'s posture',
               'rad', (-0.5, 0.5), read_only=True),
+    ParamSpec('engine', 'pybullet', 'physics engine: pybullet | mujoco (double support only)',
+              choices=tuple(ENGINES), read_only=True),
     ParamSpec('mode', 'lockstep', 'lockstep: one step per command; realtime: fixed rate',
               choices=('lockstep', 'realtime'), read_only=True),
     ParamSpec('rate_hz', 1000.0, 'physics and sample rate', 'Hz', (10.0, 10000.0),
@@ -173,8 +189,9 @@ class SimNode(Node):
         self.streams = model_streams(v['model'])
         self.robot = robot_of(v)
         self.get_logger().info(f'robot {self.robot.summary()}')
-        self.backend = BACKENDS[v['model']].from_parameters(v, self.dt, v['gui'] or gui,
-                                                            self.robot)
+        self.backend = backend_class(v).from_parameters(v, self.dt, v['gui'] or gui,
+                                                        self.robot)
+        self.get_logger().info(f'engine {v["engine"]}')
         self.joints = self.backend.joint_names
         self.impairments = impairments_of(v, len(self.streams.corners))
         self._impaired = not self.impairments.ideal

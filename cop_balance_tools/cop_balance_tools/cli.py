@@ -10,6 +10,7 @@
   cop-balance info|plot|play|replay-check BAG ...; cop-balance bag recover BAG
   cop-balance check-driver [...]
   cop-balance compare -o DIR [--laws ...] [--scenarios ...] [--duration S]
+  cop-balance study SPEC.yaml -o DIR [--workers N] [--scheduler ADDRESS]
 """
 
 import argparse
@@ -20,7 +21,7 @@ from rclpy.executors import ExternalShutdownException
 
 from cop_balance_tools import param_client
 from cop_balance_tools.bag import BagError
-from cop_balance_tools.commands import bags, compare, driver, gains, robots, run
+from cop_balance_tools.commands import bags, compare, driver, gains, robots, run, study
 from cop_balance_tools.launcher import ros_environment
 from cop_balance_tools.param_client import ParamError
 
@@ -29,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    for group in (run, gains, param_client, bags, driver, robots, compare):
+    for group in (run, gains, param_client, bags, driver, robots, compare, study):
         group.add_parser(sub)
     return parser
 

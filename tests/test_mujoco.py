@@ -1,0 +1,71 @@
+"""The MuJoCo backend (cop_balance_sim.mujoco_backend): the same robot standing, the same
+closed loop as pybullet within the statics' and the dynamics' tolerances, and the engine
+through the nodes."""
+
+import json
+from pathlib import Path
+import subprocess
+
+import pytest
+
+from cop_balance_sim.mujoco_backend import MujocoBackend
+from cop_balance_tools.headless import run_metrics
+
+from robots import ROBOT, WEIGHT
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_robot_stands_on_its_feet_with_its_weight():
+    b = MujocoBackend()
+    try:
+        o = b.observe()
+        assert sum(o.F) == pytest.approx(WEIGHT, rel=1e-4)
+        assert b.total_mass == pytest.approx(ROBOT.total_mass)
+        # Symmetric robot, symmetric loads: the right foot mirrors the left.
+        assert o.F[0] == pytest.approx(o.F[3], abs=1e-3)
+        assert o.F[1] == pytest.approx(o.F[2], abs=1e-3)
+        assert o.base_position[2] == pytest.approx(ROBOT.hip_height, abs=1e-3)
+        for _ in range(500):                      # no torque, no fall within 0.5 s: the
+            o = b.step([0.0] * 4)                 # closed chain stands on friction alone
+        assert sum(o.F) == pytest.approx(WEIGHT, rel=1e-3)
+    finally:
+        b.close()
+
+
+def test_upright_model_has_no_mujoco_backend():
+    from cop_balance_sim.sim_node import backend_class
+    with pytest.raises(ValueError, match='no upright model'):
+        backend_class({'engine': 'mujoco', 'model': 'upright'})
+
+
+SCENARIOS = {'nominal': {}, 'fx_+0.1Mg': {'external_force_x': 0.1 * ROBOT.M * 9.81},
+             'fx_-0.1Mg': {'external_force_x': -0.1 * ROBOT.M * 9.81},
+             'slope_+0.05': {'ground_slope': 0.05}}
+
+
+@pytest.mark.parametrize('scenario', list(SCENARIOS))
+def test_engines_agree_on_equilibria_and_settling(scenario):
+    # The issue's tolerances: equilibria (phi plateaus, set by statics) within 2 %, settling
+    # times within 15 %; headless (test_study.py: headless = nodes within 1 %).
+    m = {e: run_metrics([], 10.0, {'cop_balance_sim': {'engine': e, **SCENARIOS[scenario]}})
+         for e in ('pybullet', 'mujoco')}
+    for key in ('phi_left_plateau', 'phi_right_plateau'):
+        assert m['mujoco'][key] == pytest.approx(m['pybullet'][key], rel=0.02), key
+    for a, b in zip(m['mujoco']['segments'], m['pybullet']['segments']):
+        assert a['settling_time_s'] == pytest.approx(b['settling_time_s'], rel=0.15)
+    assert not m['mujoco']['fell'] and m['mujoco']['max_tail_mean_abs_error_mm'] < 0.05
+
+
+def test_mujoco_engine_through_the_nodes(tmp_path):
+    params = tmp_path / 'mujoco.yaml'
+    params.write_text('cop_balance_sim:\n  ros__parameters:\n    engine: mujoco\n')
+    p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'run', '--out',
+                        str(tmp_path / 'run'), '--params-file', str(params), '--duration', '5'],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    m = json.loads((tmp_path / 'run' / 'metrics.json').read_text())
+    assert m['samples'] == 5001 and m['desired_changes'] == 2 and not m['fell']
+    assert m['max_settling_time_s'] <= 1.0 and m['max_tail_mean_abs_error_mm'] <= 0.5
+    assert m['total_force_at_rest_N'] == pytest.approx(WEIGHT, rel=1e-3)
+    assert 'engine mujoco' in (tmp_path / 'run' / 'logs' / 'cop_balance_sim.log').read_text()
