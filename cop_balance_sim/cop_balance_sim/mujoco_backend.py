@@ -88,9 +88,11 @@ class MujocoBackend:
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
         self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
         self._feet = [m.body(n).id for n in self.robot.foot_links]
-        self._foot_of_geom = {g: k for g in range(m.ngeom) for k, b in enumerate(self._feet)
-                              if m.geom_bodyid[g] == b}
-        self._force6 = np.zeros(6)
+        # Per geom: 0 / 1 for the right / left foot's, -1 for the others (the plane).
+        self._foot_of_geom = [self._feet.index(b) if b in self._feet else -1
+                              for b in m.geom_bodyid.tolist()]
+        if m.opt.cone != mj.mjtCone.mjCONE_PYRAMIDAL:
+            raise ValueError('the load cells read pyramidal-cone contact forces')
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
@@ -178,19 +180,23 @@ class MujocoBackend:
         return tuple(tau.tolist())
 
     def _edge_forces(self, foot_pos) -> Tuple[float, float, float, float]:
-        mj, m, d = self._mj, self.model, self.data
+        d = self.data
+        n = d.ncon
         sums = [[0.0, 0.0], [0.0, 0.0]]  # per foot: normal force, moment about the ankle
-        con = d.contact
-        feet = self._foot_of_geom
-        for i, (g1, g2, x) in enumerate(zip(con.geom1.tolist(), con.geom2.tolist(),
-                                            con.pos[:, 0].tolist())):
-            k = feet.get(g1, feet.get(g2))    # the other geom is the plane: feet only touch it
-            if k is None:
-                continue
-            mj.mj_contactForce(m, d, i, self._force6)
-            normal = float(self._force6[0])
-            sums[k][0] += normal
-            sums[k][1] += normal * (x - foot_pos[k][0])
+        if n:
+            con = d.contact
+            feet = self._foot_of_geom
+            f = d.efc_force.tolist()
+            # Condim-3 pyramidal cone (MuJoCo's default): the normal force of a contact is the
+            # sum of its 4 pyramid-edge forces (what mj_contactForce computes, one by one).
+            for a, g1, g2, x in zip(con.efc_address[:n].tolist(), con.geom1[:n].tolist(),
+                                    con.geom2[:n].tolist(), con.pos[:n, 0].tolist()):
+                k = feet[g1] if feet[g1] >= 0 else feet[g2]
+                if k < 0:
+                    continue
+                normal = f[a] + f[a + 1] + f[a + 2] + f[a + 3]
+                sums[k][0] += normal
+                sums[k][1] += normal * (x - foot_pos[k][0])
         x_RO, x_RI, x_LI, x_LO = self.robot.cell_x
         (F_RO, F_RI), (F_LO, F_LI) = (lever(F, mom, x_o, x_i) for (F, mom), (x_o, x_i) in
                                       zip(sums, ((x_RO, x_RI), (x_LO, x_LI))))

@@ -1,0 +1,40 @@
+"""The loop across two hosts: scripts/two_hosts.sh puts the sim and the control side in two
+network namespaces joined by a veth pair (needs root); the loop closes over the link and the
+bag written on the control side is complete."""
+
+import json
+import os
+from pathlib import Path
+import re
+import shutil
+import subprocess
+import warnings
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_loop_closes_across_two_network_namespaces(tmp_path):
+    if os.geteuid() != 0 or not shutil.which('ip'):
+        warnings.warn('test_loop_closes_across_two_network_namespaces DID NOT RUN: it needs '
+                      'root and iproute2 for ip netns')
+        pytest.skip('needs root and iproute2 (ip netns): the two-host loop was NOT tested')
+    out = tmp_path / 'two_hosts'
+    p = subprocess.run([str(ROOT / 'scripts' / 'two_hosts.sh'), str(out), '6'], cwd=ROOT,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    m = json.loads((out / 'metrics.json').read_text())
+    # Lockstep over the link: every sample of the 6 s the sim ran is in the bag, with a
+    # command for it (the controller's state), and the scenario's first change settled.
+    assert m['samples'] == 6001
+    from cop_balance_tools.bag import bag_info
+    counts = {t['topic']: t['count'] for t in bag_info(out / 'bag')['topics']}
+    assert counts['/joint_states'] == 6001 and counts['/cop_balance_controller/state'] == 6001
+    assert all(counts[f'/foot_forces/{c}'] == 6001 for c in ('right_outer', 'right_inner',
+                                                             'left_inner', 'left_outer'))
+    assert not m['fell'] and m['segments'][1]['settling_time_s'] <= 1.0
+    # The messages went over the veth (the namespaces share no loopback, and the script
+    # allows UDP only): megabytes of it.
+    sent = float(re.search(r'robot computer sent ([\d.]+) MB', p.stdout).group(1))
+    assert sent > 5.0, p.stdout
