@@ -193,3 +193,23 @@ def test_gains_command_prints_the_shipped_gains(capsys, args, config, node):
         {k: shipped[k] for k in ('kp', 'kd', 'kf')}
     if '--gains' in args:
         assert '-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' in out
+
+
+def test_cop_step_response_matches_a_fine_simulation_of_the_linear_loop():
+    # The eigen-decomposition form against forward Euler at 10 us of the same state matrix;
+    # it ends at the new P_d (the integral) and first swings the wrong way (c < 0).
+    from cop_balance_controller.model import closed_loop_matrix, cop_step_response
+    lin = linearize(MODEL, 0.0)
+    kp, kd, kf = 81.89, 14.59, 787.5
+    t = np.linspace(0.0, 3.0, 301)
+    y = cop_step_response(lin, kp, kd, kf, t)
+    A = closed_loop_matrix(lin, kp, kd, kf)
+    out = np.array([lin['a'], 0.0, 0.0]) + lin['c'] * A[1]
+    x, h, ref = np.zeros(3), 1e-5, []
+    for k in range(300001):
+        if k % 1000 == 0:
+            ref.append(out @ x)
+        x = x + h * (A @ x + np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(y, ref, atol=2e-4)
+    assert y[-1] == pytest.approx(1.0, abs=1e-3)
+    assert y.min() == pytest.approx(-0.44, abs=0.01)     # README: 44 % the wrong way first

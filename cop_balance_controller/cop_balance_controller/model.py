@@ -236,6 +236,21 @@ def closed_loop_poles(lin: Dict[str, float], kp: float, kd: float, kf: float) ->
     return np.linalg.eigvals(closed_loop_matrix(lin, kp, kd, kf))
 
 
+def cop_step_response(lin: Dict[str, float], kp: float, kd: float, kf: float,
+                      t: FloatArray) -> FloatArray:
+    """The linearized loop's CoP after a unit step of P_d at t = 0, at the times t [s]
+    (dimensionless: 1 is the new P_d). From the state matrix of :func:`closed_loop_matrix`,
+    x(t) = V diag((exp(lambda t) - 1) / lambda) V^-1 B with B the step's input to the integral,
+    P = a phi + c phi_dd."""
+    A = closed_loop_matrix(lin, kp, kd, kf)
+    lam, V = np.linalg.eig(A)
+    w = np.linalg.solve(V, np.array([0.0, 0.0, 1.0]))
+    out = np.array([lin['a'], 0.0, 0.0]) + lin['c'] * A[1]
+    t = np.asarray(t, float)
+    modes = np.expm1(np.outer(t, lam)) / lam            # (n, 3)
+    return np.real(modes @ (w * (out @ V)))
+
+
 def design_gains(lin: Dict[str, float], pole: float) -> Tuple[float, float, float]:
     """K_p [N m/rad], K_d [N m s/rad], K_f [N m/(m s)] placing a triple pole at s = -pole.
 
