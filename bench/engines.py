@@ -86,8 +86,8 @@ def headless_speed(iterations: int) -> None:
 
 def study_throughput() -> None:
     from cop_balance_tools.study import run_local, tasks_of
-    gains = [60.0, 70.0, 81.89, 90.0, 100.0, 110.0, 120.0, 130.0]
-    spec = {'duration': 5.0, 'grid': {'cop_balance_controller.kp': gains},
+    gains = [60.0 + 5.0 * k for k in range(16)]
+    spec = {'duration': 10.0, 'grid': {'cop_balance_controller.kp': gains},
             'base': {'cop_balance_sim': {'ros__parameters': {'engine': 'mujoco'}}}}
     tasks = tasks_of(spec)
     out = {}
@@ -97,7 +97,8 @@ def study_throughput() -> None:
         assert not any(r['error'] for r in rows)
         out.setdefault(workers, []).append(len(tasks) / (time.perf_counter() - t0))
     r1, r2 = max(out[1]), max(out[2])
-    print(f'study throughput (8 MuJoCo runs of 5 s): 1 worker {r1:.2f} runs/s, 2 workers '
+    print(f'study throughput (16 MuJoCo runs of 10 s, worker start included): 1 worker '
+          f'{r1:.2f} runs/s, 2 workers '
           f'{r2:.2f} runs/s: {r2 / r1:.2f} x')
 
 

@@ -85,8 +85,8 @@ class MujocoBackend:
         self.data = mj.MjData(self.model)
         m = self.model
         self._base = m.body(base.name).id
-        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
-        self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
+        self._qadr = [int(m.jnt_qposadr[m.joint(n).id]) for n in self.joint_names]
+        self._dadr = [int(m.jnt_dofadr[m.joint(n).id]) for n in self.joint_names]
         self._feet = [m.body(n).id for n in self.robot.foot_links]
         # Per geom: 0 / 1 for the right / left foot's, -1 for the others (the plane).
         self._foot_of_geom = [self._feet.index(b) if b in self._feet else -1
@@ -116,11 +116,9 @@ class MujocoBackend:
 
     def step(self, tau: Sequence[float]) -> Observation:
         """Apply joint efforts tau [N m] (joint_names order) for one physics step and observe."""
-        tau = [float(v) for v in tau]
-        if len(tau) != 4 or not all(math.isfinite(v) for v in tau):
+        tau = [min(max(float(v), -m), m) for v, m in zip(tau, self.robot.effort_limits)]
+        if len(tau) != 4 or not math.isfinite(sum(tau)) or len(tau) != len(self.joint_names):
             raise ValueError(f'step needs 4 finite efforts, got {tau!r}')
-        lim = self.robot.effort_limits
-        tau = [min(max(v, -m), m) for v, m in zip(tau, lim)]
         self._apply(tau)
         self._effort = tuple(tau)
         self._t += self.config.time_step
@@ -134,12 +132,13 @@ class MujocoBackend:
 
     def observe(self) -> Observation:
         d = self.data
-        q = tuple(d.qpos[self._qadr].tolist())
-        q_dot = tuple(d.qvel[self._dadr].tolist())
-        foot_pos = tuple(tuple(p) for p in d.xpos[self._feet].tolist())
+        qpos, qvel, xpos = d.qpos.tolist(), d.qvel.tolist(), d.xpos.tolist()
+        foot_pos = tuple(tuple(xpos[b]) for b in self._feet)
         w, x, y, z = d.xquat[self._base].tolist()
-        return Observation(self._t, q, q_dot, self._effort, self._edge_forces(foot_pos),
-                           tuple(d.xpos[self._base].tolist()), (x, y, z, w), foot_pos)
+        return Observation(self._t, tuple(qpos[a] for a in self._qadr),
+                           tuple(qvel[a] for a in self._dadr), self._effort,
+                           self._edge_forces(foot_pos), tuple(xpos[self._base]), (x, y, z, w),
+                           foot_pos)
 
     def close(self) -> None:
         self.data = None
