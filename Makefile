@@ -26,6 +26,7 @@ $(STAMP): Makefile requirements.txt constraints.txt \
 demo: $(STAMP)
 	rm -rf out/demo
 	$(VENV)/bin/cop-balance run --out out/demo
+	$(VENV)/bin/cop-balance animate out/demo/bag -o out/demo/robot.gif
 
 test: $(STAMP)
 	$(PY) -m pytest tests

@@ -136,6 +136,13 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     out['n_joint_states'] = np.array(len(joints))
     out['t_joints'] = np.array([_stamp(m) for _, m in joints])
     out['effort'] = np.array([list(m.effort) for _, m in joints]).reshape(len(joints), -1)
+    # Positions in the robot description's joint order (a driver may order them otherwise).
+    names = list(out['robot'].joint_names)
+    try:
+        out['q'] = np.array([[m.position[list(m.name).index(n)] for n in names]
+                             for _, m in joints]).reshape(len(joints), len(names))
+    except ValueError:        # joints the description does not name: no positions to draw
+        out['q'] = None
     # The last status of each node on /diagnostics: the sim's real-time timing (deadline
     # misses, command latency) and the controller's sample counters.
     last = {}

@@ -11,6 +11,7 @@
   cop-balance check-driver [...]
   cop-balance compare -o DIR [--laws ...] [--scenarios ...] [--duration S]
   cop-balance study SPEC.yaml -o DIR [--workers N] [--scheduler ADDRESS]
+  cop-balance animate BAG -o FILE.gif [--fps 30] [--speed 1.0]
 """
 
 import argparse
@@ -21,7 +22,8 @@ from rclpy.executors import ExternalShutdownException
 
 from cop_balance_tools import param_client
 from cop_balance_tools.bag import BagError
-from cop_balance_tools.commands import bags, compare, driver, gains, robots, run, study
+from cop_balance_tools.commands import (animate, bags, compare, driver, gains, robots, run,
+                                        study)
 from cop_balance_tools.launcher import ros_environment
 from cop_balance_tools.param_client import ParamError
 
@@ -30,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    for group in (run, gains, param_client, bags, driver, robots, compare, study):
+    for group in (run, gains, param_client, bags, driver, robots, compare, study, animate):
         group.add_parser(sub)
     return parser
 
