@@ -51,3 +51,21 @@ def test_animate_refuses_what_it_cannot_write(tmp_path):
                               str(tmp_path / 'r.gif')], cwd=ROOT, capture_output=True,
                              text=True, timeout=120)
     assert missing.returncode == 1 and 'not a rosbag2 directory' in missing.stderr
+
+
+def test_run_prints_a_live_status_line_unless_quiet(tmp_path):
+    # Into a pipe the status comes as lines, at most two per second of wall time.
+    import re
+    import time
+    t0 = time.monotonic()
+    p = subprocess.run([COP_BALANCE, 'run', '--out', str(tmp_path / 'a'), '--duration', '2'],
+                       cwd=ROOT, capture_output=True, text=True, timeout=300)
+    wall = time.monotonic() - t0
+    assert p.returncode == 0, p.stdout + p.stderr
+    lines = [x for x in p.stdout.splitlines()
+             if re.match(r't = +[\d.]+ s .*CoP error +[-+][\d.]+ mm +diagnostics (OK|WARN)', x)]
+    assert lines and len(lines) <= 2 * wall + 1, p.stdout
+    assert re.search(r'[\d.]+ x real time', p.stdout.split('scenario of')[0])
+    q = subprocess.run([COP_BALANCE, 'run', '--out', str(tmp_path / 'b'), '--duration', '1',
+                        '--quiet'], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert q.returncode == 0 and 'diagnostics' not in q.stdout.split('scenario of')[0], q.stdout

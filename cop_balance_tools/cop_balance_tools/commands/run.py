@@ -208,6 +208,7 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         JointState, q(TOPIC_CONTROLLER_STATE), lambda _: None,
         QoSProfile(depth=1, reliability=STATUS_QOS.reliability), raw=True)
     final = {'state': -1, 'first': None, 'last': None}
+    status = None if quiet else Status(node, q)
 
     def spin():
         time.sleep(0.02)
@@ -226,6 +227,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             final['first'] = seen
         final['last'] = seen
         final['state'] = seen[0]
+        if status is not None:
+            status.update(data, seen)
 
     t_wall = time.monotonic()
     try:
@@ -266,6 +269,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             end_ns = int(round(duration * 1e9))
             wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
                        f'the scenario to reach {duration} s of sim time', spin)
+            if status is not None and status.tty:
+                print()                  # end the rewritten status line
             # Rate from the first to the last state the monitor took: sim time over the DDS
             # reception times (wall clock) of the two.
             (t0, r0), (t1, r1) = final['first'], final['last']
@@ -297,6 +302,65 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     bad = {k: v for k, v in codes.items() if v not in (0, -2)}
     _check_stopped(procs, bad, record, bag)
     return bag, stats
+
+
+class Status:
+    """The live status line of a run, at most twice a second: sim time, real-time factor,
+    the present CoP error (the controller's P_d less the CoP it measured) and the worst
+    /diagnostics level. On a terminal it rewrites one line; into a file or a pipe it prints
+    lines."""
+
+    PERIOD = 0.5   # [s]
+    LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+    def __init__(self, node, q) -> None:
+        import sys
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        from rclpy.qos import QoSProfile
+        from cop_balance_msgs_py import TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS
+        from cop_balance_msgs_py.qos import STATUS_QOS
+        depth1 = QoSProfile(depth=1, reliability=STATUS_QOS.reliability)
+        self._cop = node.create_subscription(PointStamped, q(TOPIC_COP_MEASURED),
+                                             lambda _: None, depth1, raw=True)
+        self._diag = node.create_subscription(DiagnosticArray, q(TOPIC_DIAGNOSTICS),
+                                              lambda _: None, depth1, raw=True)
+        self._types = (PointStamped, DiagnosticArray)
+        self.tty = sys.stdout.isatty()
+        self._next = 0.0
+        self._last = None
+        self._level = 0
+        self._P_cop = None
+
+    def _take(self, sub, msgtype):
+        from rclpy.serialization import deserialize_message
+        with sub.handle:
+            taken = sub.handle.take_message(msgtype, True)
+        return None if taken is None else deserialize_message(taken[0], msgtype)
+
+    def update(self, state_cdr: bytes, seen) -> None:
+        now = time.monotonic()
+        if now < self._next:
+            return
+        self._next = now + self.PERIOD
+        from cop_balance_msgs_py.cdr import decode_joint_state
+        cop = self._take(self._cop, self._types[0])
+        if cop is not None:
+            self._P_cop = cop.point.x
+        diag = self._take(self._diag, self._types[1])
+        if diag is not None and diag.status:
+            self._level = max(ord(st.level) if isinstance(st.level, bytes) else int(st.level)
+                              for st in diag.status)
+        t_ns, recv = seen
+        rate = ''
+        if self._last is not None and recv > self._last[1]:
+            rate = f'{(t_ns - self._last[0]) / (recv - self._last[1]):5.2f} x real time  '
+        self._last = seen
+        P_d = decode_joint_state(state_cdr)[2][2]
+        error = '' if self._P_cop is None else f'CoP error {(P_d - self._P_cop) * 1e3:+7.2f} mm  '
+        line = (f't = {t_ns * 1e-9:7.2f} s  {rate}{error}'
+                f'diagnostics {self.LEVELS.get(self._level, self._level)}')
+        print(('\r' + line) if self.tty else line, end='' if self.tty else '\n', flush=True)
 
 
 def _check_stopped(procs, bad, record, bag) -> None:
@@ -342,6 +406,7 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
     _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
+                            quiet=args.quiet,
                             record=not args.no_record, background_nice=args.background_nice,
                             sim=not args.no_sim, robot_file=args.robot,
                             namespace=args.namespace)
@@ -389,6 +454,8 @@ def add_parser(sub) -> None:
     run.add_argument('--no-record', action='store_true',
                      help='no recorder (no bag, figure or metrics): for timing comparisons')
     run.add_argument('--title', default='', help='figure title')
+    run.add_argument('--quiet', action='store_true',
+                     help='no live status line (sim time, rate, CoP error, diagnostics)')
     run.set_defaults(func=cmd_run)
     rep = sub.add_parser('report', help='metrics and figure of a recorded bag')
     rep.add_argument('bag')
