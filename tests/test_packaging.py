@@ -76,7 +76,7 @@ ALLOWED = {
     'cop_balance_msgs_py': ROS,
     'cop_balance_controller': ROS | {'numpy', 'cop_balance_msgs_py'},
     'cop_balance_sim': ROS | {'numpy', 'pybullet', 'mujoco', 'cop_balance_msgs_py'},
-    'cop_balance_tools': ROS | {'numpy', 'yaml', 'matplotlib', 'rosbags', 'mcap',
+    'cop_balance_tools': ROS | {'numpy', 'yaml', 'matplotlib', 'PIL', 'dask', 'rosbags', 'mcap',
                                 'cop_balance_msgs_py', 'cop_balance_controller',
                                 'cop_balance_sim', 'ament_index_python', 'launch',
                                 'launch_ros'},
