@@ -81,7 +81,11 @@ def test_study_on_a_dask_local_cluster():
     import dask
     from dask.distributed import Client, LocalCluster
     from study_helpers import crash_or_run
-    with dask.config.set({'distributed.scheduler.allowed-failures': 0}):
+    # A worker's death counts against every task it held: an innocent one that was queued on
+    # it is retried elsewhere (allowed-failures 2), the one that kills every worker it runs
+    # on is reported after three deaths.
+    with dask.config.set({'distributed.scheduler.allowed-failures': 2,
+                          'distributed.scheduler.worker-saturation': 1.0}):
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None) as cluster, Client(cluster) as client:
             rows = run_dask(_tasks(), client, runner=crash_or_run)

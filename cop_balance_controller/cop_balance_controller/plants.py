@@ -263,10 +263,6 @@ class Upright:
                              f'{", ".join(self.LAWS)})')
         return self.LAWS[name]
 
-    @staticmethod
-    def gains_text(values) -> str:
-        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
-
     def law_params(self, values: Mapping, robot) -> upright.UprightParams:
         self.law(values)
         limit = robot.effort_limits[0]

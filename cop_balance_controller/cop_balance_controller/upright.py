@@ -110,6 +110,11 @@ class UprightController(IntegralLaw):
     the double-support core; invalid input gives zero torque, low load damping only.
     """
 
+    @staticmethod
+    def gains_text(values) -> str:
+        """The gains of the parameter values, for the node's stability log line."""
+        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
+
     def _configure(self, params: UprightParams) -> None:
         self._cop_limit = max(params.l - params.cop_margin, 0.0)
 
