@@ -35,7 +35,7 @@ import numpy as np
 
 from cop_balance_controller.core import (ControllerParams, cop_from_corners,
                                          CopBalanceController, distribute, jacobian, sway)
-from cop_balance_controller.law import clamp, INVALID_INPUT, LOW_LOAD, OK, StepResult
+from cop_balance_controller.law import clamp, LOW_LOAD, OK, StepResult
 from cop_balance_controller.model import (BipedModel, configuration, cop, generalized_gravity,
                                           linearize, mass_matrix)
 
@@ -204,15 +204,8 @@ class JointTrajectoryLaw(CopBalanceController):
              F: Sequence[float], P_d: float) -> StepResult:
         p = self.params
         if not self._valid(dt, q, q_dot, F, P_d):
-            return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
-                              0.0, self.integral, INVALID_INPUT, False)
-        s = p.joint_sign
-        theta = self.theta(q)
-        theta_dot = [s[i] * q_dot[i] for i in range(4)]
-        phi, phi_dot = sway(theta, theta_dot)                                    # eq. (25)
-        if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
-            F = self.force_filter(F, dt)
-            phi_dot = self.rate_filter((phi_dot,), dt)[0]
+            return self._invalid(P_d)
+        theta, theta_dot, phi, phi_dot, F = self._measured(dt, q, q_dot, F)   # eq. (25)
         J = jacobian(theta, p.L, p.l_B)
         F_all = F[0] + F[1] + F[2] + F[3]
         if F_all < p.min_total_force or F_all <= 0.0:

@@ -244,6 +244,24 @@ class CopBalanceController(IntegralLaw):
             value = math.nan
         return self._start_integral(value)
 
+    def _measured(self, dt: float, q, q_dot, F):
+        """The paper's angles and rates, the sway phi and its rate (eq. 25) and the corner
+        forces, through the law's filters (valid input)."""
+        p = self.params
+        s = p.joint_sign
+        theta = self.theta(q)
+        theta_dot = [s[i] * q_dot[i] for i in range(4)]
+        phi, phi_dot = sway(theta, theta_dot)
+        if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
+            F = self.force_filter(F, dt)
+            phi_dot = self.rate_filter((phi_dot,), dt)[0]
+        return theta, theta_dot, phi, phi_dot, F
+
+    def _invalid(self, P_d: float) -> StepResult:
+        """The answer to invalid input: zero effort, the integral untouched."""
+        return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
+                          0.0, self.integral, INVALID_INPUT, False)
+
     def _valid(self, dt, q, q_dot, F, P_d) -> bool:
         """All inputs finite and plausible (a sensor fault otherwise)."""
         p = self.params
@@ -270,14 +288,8 @@ class CopBalanceController(IntegralLaw):
         """
         p = self.params
         if not self._valid(dt, q, q_dot, F, P_d):
-            return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
-                              0.0, self.integral, INVALID_INPUT, False)
-        s = p.joint_sign
-        theta = self.theta(q)
-        phi, phi_dot = sway(theta, [s[i] * q_dot[i] for i in range(4)])          # eq. (25)
-        if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
-            F = self.force_filter(F, dt)
-            phi_dot = self.rate_filter((phi_dot,), dt)[0]
+            return self._invalid(P_d)
+        theta, _, phi, phi_dot, F = self._measured(dt, q, q_dot, F)
         P_d = clamp(P_d, self._cop_limit)
         J = jacobian(theta, p.L, p.l_B)
         F_all = F[0] + F[1] + F[2] + F[3]                                        # eq. (19)

@@ -67,7 +67,26 @@ class Observation:
     foot_positions: Tuple[Tuple[float, float, float], ...]  # right, left ankle positions [m]
 
 
-class SimBackend(abc.ABC):
+class Disturbances:
+    """The settings every backend takes while running (each engine applies them: the force
+    each step, the slope through ``_apply_gravity``)."""
+
+    def set_external_force(self, F_x: float, F_y: float) -> None:
+        """Constant force on the body CoG [N]: F_x along the model's x (double support:
+        lateral, + left; upright: + forward), F_y vertical, + up."""
+        if not (math.isfinite(F_x) and math.isfinite(F_y)):
+            raise ValueError('external force must be finite')
+        self.external_force = (float(F_x), float(F_y))
+
+    def set_ground_slope(self, slope: float) -> None:
+        """Lateral ground slope [rad], positive when the ground rises to the left."""
+        if not math.isfinite(slope) or abs(slope) > 0.5:
+            raise ValueError('ground slope must be finite and within +/-0.5 rad')
+        self.ground_slope = float(slope)
+        self._apply_gravity()
+
+
+class SimBackend(Disturbances, abc.ABC):
     """Interface every simulator backend implements (upkie-style).
 
     A pybullet backend sets ``self._robot``, ``self._joints`` (pybullet joint indices in
@@ -177,13 +196,6 @@ class SimBackend(abc.ABC):
                 pass
             self._client = None
 
-    def set_external_force(self, F_x: float, F_y: float) -> None:
-        """Constant force on the body CoG [N]: F_x along the model's x (double support:
-        lateral, + left; upright: + forward), F_y vertical, + up."""
-        if not (math.isfinite(F_x) and math.isfinite(F_y)):
-            raise ValueError('external force must be finite')
-        self.external_force = (float(F_x), float(F_y))
-
     @abc.abstractmethod
     def effort_limits(self) -> Tuple[float, float, float, float]:
         """|effort| limits [N m] in JOINTS order; step() clamps efforts to them."""
@@ -275,13 +287,6 @@ class PybulletBackend(SimBackend):
                            tuple(base_pos), tuple(base_orn), foot_pos)
 
     # -- settings that may change while running -------------------------------------------
-    def set_ground_slope(self, slope: float) -> None:
-        """Lateral ground slope [rad], positive when the ground rises to the left."""
-        if not math.isfinite(slope) or abs(slope) > 0.5:
-            raise ValueError('ground slope must be finite and within +/-0.5 rad')
-        self.ground_slope = float(slope)
-        self._apply_gravity()
-
     @property
     def total_mass(self) -> float:
         p, c = self._p, self._client

@@ -20,7 +20,7 @@ import numpy as np
 
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
-from cop_balance_sim.backend import lever, Observation, URDF_PATH
+from cop_balance_sim.backend import Disturbances, lever, Observation, URDF_PATH
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class MujocoConfig:
     body_mass_scale: float = 1.0      # model mismatch, as SimConfig.body_mass_scale
 
 
-class MujocoBackend:
+class MujocoBackend(Disturbances):
     """Torque-controlled MuJoCo model of the biped its description gives."""
 
     HOLD_FORCE = 50.0        # [N m], as SimBackend.HOLD_FORCE
@@ -142,17 +142,6 @@ class MujocoBackend:
 
     def close(self) -> None:
         self.data = None
-
-    def set_external_force(self, F_x: float, F_y: float) -> None:
-        if not (math.isfinite(F_x) and math.isfinite(F_y)):
-            raise ValueError('external force must be finite')
-        self.external_force = (float(F_x), float(F_y))
-
-    def set_ground_slope(self, slope: float) -> None:
-        if not math.isfinite(slope) or abs(slope) > 0.5:
-            raise ValueError('ground slope must be finite and within +/-0.5 rad')
-        self.ground_slope = float(slope)
-        self._apply_gravity()
 
     @property
     def total_mass(self) -> float:
