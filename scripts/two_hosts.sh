@@ -53,14 +53,16 @@ mkdir -p "$OUT"
 cd "$ROOT"
 # The robot computer: the sim, lockstep, waiting for controller and recorder.
 PROFILE=$ROOT/cop_balance_msgs_py/cop_balance_msgs_py/fastdds.xml
+# It runs 1 s longer than the control side (which starts on its first sample), and stops
+# when the script ends.
 ip netns exec "$ROBOT" env FASTRTPS_DEFAULT_PROFILES_FILE="$PROFILE" .venv/bin/sim_node --ros-args \
-    --params-file config/cop_balance.yaml -p max_sim_time:="$SIM_S" -p min_subscribers:=2 \
+    --params-file config/cop_balance.yaml -p max_sim_time:="$(python3 -c "print($SIM_S + 1)")" -p min_subscribers:=2 \
     -p min_clock_subscribers:=2 > "$OUT/sim.log" 2>&1 &
 SIM_PID=$!
-# The control computer: controller, recorder, then the trajectory (run --no-sim), for long
-# enough that the lockstep loop reaches SIM_SECONDS of sim time.
+# The control computer: controller, recorder, then the trajectory (run --no-sim), until the
+# sim's stamps have advanced SIM_SECONDS.
 ip netns exec "$CONTROL" .venv/bin/cop-balance run --no-sim --out "$OUT" \
-    --duration "$(python3 -c "print(2 * $SIM_S + 10)")" --title "sim in $ROBOT, control in $CONTROL"
+    --duration "$SIM_S" --title "sim in $ROBOT, control in $CONTROL"
 # What crossed the link (the robot computer's side of it).
 ip -n "$ROBOT" -s -j link show "$VR" | python3 -c '
 import json, sys

@@ -271,3 +271,43 @@ def test_producer_stopping_while_the_recorder_lags_loses_nothing(tmp_path):
     report('recording and bags', 'producer stops while the recorder lags', 1,
            'producer waits for acknowledgements; nothing lost', True, sent=sent,
            recorded=len(got), producer_wait_s=round(waited, 2))
+
+
+def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
+        ros, tmp_path, monkeypatch, capsys):
+    # cop-balance run's way of stopping a node (SIGINT, SIGUSR1 for the stacks after the
+    # timeout, SIGKILL) on a recorder whose teardown never ends: its bag is complete, so run
+    # warns instead of failing; a recorder that hangs before its bag is closed still fails.
+    from cop_balance_msgs_py import NODE_RECORDER
+    from cop_balance_tools import launcher
+    from cop_balance_tools.commands.run import _check_stopped
+    monkeypatch.setitem(launcher.MODULES, NODE_RECORDER, 'hang_after_close')
+    env = launcher.ros_environment(dict(os.environ))
+    env['PYTHONPATH'] = os.pathsep.join([str(ROOT / 'tests'), env.get('PYTHONPATH', '')])
+    bag = tmp_path / 'bag'
+    p = launcher.Process(NODE_RECORDER, ['--ros-args', '-p', f'bag_path:={bag}', '-p',
+                                         'use_sim_time:=false', '-p',
+                                         f'topics:=[{TOPIC_COP_DESIRED}]'], tmp_path, env)
+    src = Source()
+    ros.add_node(src)
+    try:
+        assert spin_until(ros, lambda: src.pub.get_subscription_count() >= 1, 30), p.tail()
+        src.burst(100, 0.5)
+        src.burst(1000, 0.5)
+        spin_until(ros, lambda: False, 0.3)
+        assert p.stop(timeout=5.0) == -9
+    finally:
+        ros.remove_node(src)
+        src.destroy_node()
+    log = p.log_path.read_text()
+    assert f'closed {bag}:' in log and 'most recent call first' in log, log
+    assert '_never_returns' in log          # the stack shows where it hangs
+    # Complete: everything from the first message the recorder saw to the last one sent.
+    got = stamps_in(bag)
+    assert [i for _, i in got] == list(range(got[0][1], len(src.sent)))
+    _check_stopped([p], {NODE_RECORDER: -9}, True, bag)
+    assert 'closed' in capsys.readouterr().err
+    # The same kill before the bag was closed (no "closed" in the log) is an error.
+    p.log_path.write_text(log.replace(f'closed {bag}:', 'still writing'))
+    with pytest.raises(RuntimeError, match='most recent call first'):
+        _check_stopped([p], {NODE_RECORDER: -9}, True, bag)

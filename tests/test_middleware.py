@@ -4,8 +4,10 @@ acknowledged within about one heartbeat period (50 ms) instead of Fast DDS's def
 
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
 
 from cop_balance_tools.launcher import ros_environment
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
@@ -13,20 +15,27 @@ from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 # A reliable reader in one process, a reliable writer in another that publishes a burst of 100
 # and waits until the reader has acknowledged all of it (a reader acknowledges on the writer's
 # heartbeat).
+# It spins until its stdin closes (no signal in the way of the measurement); SIGUSR1 prints its
+# stacks, for a reader that does not end.
 READER = '''
+import faulthandler, signal, sys, threading
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
+faulthandler.register(signal.SIGUSR1, all_threads=True)
 rclpy.init()
 n = Node('profile_reader')
 n.create_subscription(Float64MultiArray, '/profile_probe', lambda m: None,
                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+closed = threading.Event()
+threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
 print('ready', flush=True)
-try:
-    rclpy.spin(n)
-except Exception:
-    pass
+while not closed.is_set():
+    rclpy.spin_once(n, timeout_sec=0.1)
+n.destroy_node()
+rclpy.shutdown()
+print('done', flush=True)
 '''
 WRITER = '''
 import time
@@ -63,16 +72,35 @@ def test_ros_environment_sets_the_profile_unless_the_user_has_one():
         assert all(env.get(v) in (None, '/my/profile.xml') for v in PROFILE_VARIABLES)
 
 
-def _ack_wait(env):
+def _start_reader(env):
     reader = subprocess.Popen([sys.executable, '-c', READER], env=env, text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT)
+    assert reader.stdout.readline().strip() == 'ready'
+    return reader
+
+
+def _end_reader(reader) -> None:
+    """Close the reader's stdin and wait for it to end; one that hangs is killed after its
+    stacks are printed (it is the probe, not the measurement)."""
+    reader.stdin.close()
     try:
-        assert reader.stdout.readline().strip() == 'ready'
+        reader.wait(30)
+    except subprocess.TimeoutExpired:
+        reader.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        reader.kill()
+        print('probe reader did not end; its stacks:\n' + reader.stdout.read())
+    reader.wait()
+
+
+def _ack_wait(env):
+    reader = _start_reader(env)
+    try:
         out = subprocess.run([sys.executable, '-c', WRITER], env=env, capture_output=True,
                              text=True, timeout=120)
     finally:
-        reader.terminate()
-        reader.communicate(timeout=30)
+        _end_reader(reader)
     assert 'Error' not in out.stderr, out.stderr   # Fast DDS reports XML errors on stderr
     return float(re.search(r'waits (\S+)', out.stdout).group(1))
 
@@ -111,16 +139,13 @@ def test_a_participant_started_later_is_matched_within_a_few_announcement_period
     # 10 such publishers waited 1.6-2.7 s (the older participant answers on its next
     # announcement). Bound with room for a loaded machine.
     env = ros_environment(dict(os.environ))
-    reader = subprocess.Popen([sys.executable, '-c', READER], env=env, text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    reader = _start_reader(env)
     try:
-        assert reader.stdout.readline().strip() == 'ready'
         waits = []
         for _ in range(8):
             out = subprocess.run([sys.executable, '-c', MATCHER], env=env, capture_output=True,
                                  text=True, timeout=60)
             waits.append(float(re.search(r'matched (\S+)', out.stdout).group(1)))
     finally:
-        reader.terminate()
-        reader.communicate(timeout=30)
+        _end_reader(reader)
     assert max(waits) < 0.6, waits

@@ -301,3 +301,45 @@ def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
                   r'command\)', r.stdout)
     assert m and int(m.group(2)) == int(m.group(1)) - 1, r.stdout
     assert 'OK' in r.stdout
+
+
+def test_replay_check_pairs_by_the_command_in_the_state_when_topics_arrive_out_of_order(
+        tmp_path):
+    # The first 2 s of the sample bag rewritten as the controller records now - each state
+    # carries the command it answered with (contract: the entries after the model's names) -
+    # and with every command from 0.5 s on arriving two samples late (after the next states, as
+    # a retransmitted sample does). Paired by reception order, 1500 samples would be compared
+    # with another sample's command; by the command in the state all 2001 match to 1e-9 N m.
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from cop_balance_tools.bag import BagWriter
+    from cop_balance_msgs_py import JOINT_NAMES
+    out = tmp_path / 'late_commands'
+    writer = BagWriter(out)
+    pending, late = None, []
+    for topic, msgtype, t, data in read_messages(BAGS / 'paper_fx0'):
+        if t > 2_000_000_000:
+            break
+        writer.add_topic(topic, msgtype)
+        if topic == '/effort_controller/commands':
+            pending = list(deserialize_message(data, Float64MultiArray).data)
+            if t >= 500_000_000:
+                late.append(data)
+                continue
+        elif topic == '/cop_balance_controller/state':
+            st = deserialize_message(data, JointState)
+            st.name = list(st.name) + list(JOINT_NAMES)
+            st.position = list(st.position) + [0.0] * 4
+            st.velocity = list(st.velocity) + [0.0] * 4
+            st.effort = list(st.effort) + pending
+            data = serialize_message(st)
+            if len(late) > 2:
+                writer.write('/effort_controller/commands', t, late.pop(0))
+        writer.write(topic, t, data)
+    writer.close()
+    r = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check', str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'replayed 2001 samples into a fresh controller (2001 with a recorded command)' \
+        in r.stdout and 'OK' in r.stdout, r.stdout

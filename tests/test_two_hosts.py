@@ -25,14 +25,18 @@ def test_loop_closes_across_two_network_namespaces(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stdout + p.stderr
     m = json.loads((out / 'metrics.json').read_text())
-    # Lockstep over the link: every sample of the 6 s the sim ran is in the bag, with a
-    # command for it (the controller's state), and the scenario's first change settled.
-    assert m['samples'] == 6001
+    # Lockstep over the link: the control side ran until the sim's stamps had advanced 6 s
+    # (the sim goes 1 s further, stalled once the controller stops); every sample in the bag
+    # has its four corner forces and a command for it (the controller's state; the sample the
+    # controller was answering when it stopped may have none, nor be among the analysed).
+    assert 6001 <= m['samples'] <= 6100, m['samples']
     from cop_balance_tools.bag import bag_info
     counts = {t['topic']: t['count'] for t in bag_info(out / 'bag')['topics']}
-    assert counts['/joint_states'] == 6001 and counts['/cop_balance_controller/state'] == 6001
-    assert all(counts[f'/foot_forces/{c}'] == 6001 for c in ('right_outer', 'right_inner',
-                                                             'left_inner', 'left_outer'))
+    n = counts['/joint_states']
+    assert n - 1 <= counts['/cop_balance_controller/state'] <= n
+    assert n - 1 <= m['samples'] <= n
+    assert all(counts[f'/foot_forces/{c}'] == n for c in ('right_outer', 'right_inner',
+                                                          'left_inner', 'left_outer'))
     assert not m['fell'] and m['segments'][1]['settling_time_s'] <= 1.0
     # The messages went over the veth (the namespaces share no loopback, and the script
     # allows UDP only): megabytes of it.

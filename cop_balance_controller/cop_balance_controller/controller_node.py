@@ -163,7 +163,8 @@ class ControllerNode(Node):
         self._decode_joints = JointStateDecoder()
         self._encode_cmd = Float64ArrayEncoder(n_joints)
         self._encode_cop = PointStampedEncoder(WORLD_FRAME)
-        self._encode_state = JointStateEncoder(self.streams.state_names)
+        self._encode_state = JointStateEncoder(self.streams.state_names +
+                                               list(robot.joint_names))
         self._zero = [0.0] * n_joints
         self._diag_due = 0.0
         self.create_timer(0.02, self._watchdog, clock=self._steady)
@@ -425,8 +426,8 @@ class ControllerNode(Node):
         x = r.coordinate if math.isfinite(r.coordinate) else 0.0
         x_dot = r.coordinate_rate if math.isfinite(r.coordinate_rate) else 0.0
         self.pub_state.publish(self._encode_state(
-            sec, nsec, (x, r.integral, r.P_d), (x_dot, 0.0, 0.0),
-            (r.generalized_force, self._params.kf * r.integral, 0.0)))
+            sec, nsec, (x, r.integral, r.P_d, *q), (x_dot, 0.0, 0.0, *q_dot),
+            (r.generalized_force, self._params.kf * r.integral, 0.0, *tau)))
         self.samples += 1
         self._after_step(r, P_d, stamp)
 

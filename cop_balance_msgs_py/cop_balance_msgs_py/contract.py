@@ -75,7 +75,11 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 #: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
 #: 'cop_integral' carries position int(P_d - P_CoP) dt [m s] and effort K_f * integral [N m];
 #: 'cop_desired' carries position the desired CoP the step used, after clamping [m] (what a
-#: replay needs to reproduce the step exactly).
+#: replay needs to reproduce the step exactly). After the model's names, one entry per commanded
+#: joint (its name, command order): the sample's position and velocity and the effort
+#: commanded for it [N m] - the controller's output with the stamp of the sample it answers
+#: (ros2_controllers' state messages carry theirs), so a command pairs with its sample even
+#: when the two topics arrive out of order.
 STATE_JOINT_PHI = 'phi'
 STATE_JOINT_INTEGRAL = 'cop_integral'
 STATE_JOINT_DESIRED = 'cop_desired'

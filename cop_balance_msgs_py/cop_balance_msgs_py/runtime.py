@@ -111,16 +111,21 @@ def run_node(factory: Callable[[], Node], args=None,
     The signals only set a flag: spinning ends, then the node waits (bounded) until its
     reliable publishers' readers have acknowledged everything (:func:`wait_for_acks`), then
     ``on_shutdown`` runs (e.g. to close a bag) before the node is destroyed and the context
-    shuts down; a non-zero int ``on_shutdown`` returns becomes the exit code.
+    shuts down; a non-zero int ``on_shutdown`` returns becomes the exit code. SIGUSR1 prints
+    the stack of every thread to stderr (for a node that hangs).
 
     With ``drain`` (a counter of messages handled, e.g. the recorder's), the node first keeps
     spinning until the counter has not moved for 0.3 s (at most 10 s), so what the middleware
     already holds for it (acknowledged, not yet taken) is handled.
     """
+    import faulthandler
     import signal
     import time
     from rclpy.signals import SignalHandlerOptions
     stop = []
+    # SIGUSR1 prints every thread's stack to stderr (the node's log under cop-balance run):
+    # the launcher asks for it before it kills a node that does not stop.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args if args is not None else sys.argv,
                signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):

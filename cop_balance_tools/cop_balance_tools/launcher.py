@@ -83,12 +83,18 @@ class Process:
             self.popen.send_signal(signal.SIGINT)
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code."""
+        """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code. Before the kill,
+        SIGUSR1 has the node print its threads' stacks into its log (run_node registers it)."""
         if self.alive():
             self.popen.send_signal(signal.SIGINT)
             try:
                 self.popen.wait(timeout)
             except subprocess.TimeoutExpired:
+                self.popen.send_signal(signal.SIGUSR1)
+                try:
+                    self.popen.wait(1.0)
+                except subprocess.TimeoutExpired:
+                    pass
                 self.popen.kill()
                 self.popen.wait()
         self._log.close()

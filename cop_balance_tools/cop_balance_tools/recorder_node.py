@@ -268,13 +268,11 @@ class RecorderNode(Node):
             f'(what was flushed before is kept: cop-balance bag recover {self.bag.path})')
 
     def close(self) -> None:
+        # Called once spinning has ended, so no callback adds to the queue any more; the
+        # subscriptions go with the node, after the bag is complete.
         for topic, n in self.received.items():
             if not n:          # subscribed, nothing came: still listed, as rosbag2 does
                 self._announce(topic)
-        for sub in list(self._subs.values()) + [self._clock_backup]:
-            if sub is not None:
-                self.destroy_subscription(sub)
-        self._subs, self._clock_backup = {}, None
         self.queue.put(None)
         self._thread.join()
         total = sum(self.bag.counts.values())

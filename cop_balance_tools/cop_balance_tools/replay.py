@@ -232,9 +232,11 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     recorded: Dict[int, List[float]] = {}      # sample stamp -> the command that answered it
     used_desired: Dict[int, float] = {}        # sample stamp -> the P_d its step used
     pending = None
-    # The controller publishes the command, then its state with the sample's stamp: in the
-    # bag's (reception) order, a state pairs with the command just before it. Pairing by the
-    # state's stamp, a lost message costs its own sample, not every comparison after it.
+    # The recorded command of a sample: the efforts of the controller's state after the
+    # model's names (the command it published, with the sample's stamp). A state without them
+    # pairs with the command just before it in the bag's (reception) order, which the two
+    # topics keep only while the recorder takes them as they were sent.
+    n_model = len(streams.state_names)
     in_bag = {qualified(t, ns): t for t in wanted}
     for topic, _, _, data in read_messages(bag, list(in_bag)):
         topic = in_bag[topic]
@@ -247,7 +249,9 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
             stamp = header_stamp_ns(data)
             if STATE_JOINT_DESIRED in st.name:
                 used_desired[stamp] = st.position[list(st.name).index(STATE_JOINT_DESIRED)]
-            if pending is not None:
+            if len(st.name) > n_model:
+                recorded[stamp] = list(st.effort[n_model:])
+            elif pending is not None:
                 recorded[stamp], pending = pending, None
     joints = raw[TOPIC_JOINT_STATES]
     anchors = [t for t, _ in joints]

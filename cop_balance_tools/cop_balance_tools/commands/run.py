@@ -4,6 +4,7 @@ figure and metrics."""
 import json
 from pathlib import Path
 import struct
+import sys
 import time
 
 from cop_balance_tools.launcher import config_dir, node_args, Process, ros_environment, wait_until
@@ -242,7 +243,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
         if not sim:
             stats = _run_against_driver(node, procs, streams, readers, duration, args_of,
-                                        log_dir, env, background_nice, spin, final, quiet, q)
+                                        log_dir, env, background_nice, spin, final, quiet, q,
+                                        timeout_factor)
         else:
             procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                                  nice=background_nice))
@@ -302,6 +304,14 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     bad = {k: v for k, v in codes.items() if v not in (0, -2)}
     _check_stopped(procs, bad, record, bag)
     return bag, stats
+
+
+def _hung_after_closing(p, bag) -> bool:
+    """A recorder that was killed (-9) after it had closed ``bag`` (its log says so, and
+    metadata.yaml is there): the bag is complete, only the node's teardown hung."""
+    from cop_balance_msgs_py import NODE_RECORDER
+    return (p.name == NODE_RECORDER and p.popen.returncode == -9
+            and (Path(bag) / 'metadata.yaml').exists() and f'closed {bag}:' in p.tail(200))
 
 
 class Status:
@@ -364,8 +374,16 @@ class Status:
 
 
 def _check_stopped(procs, bad, record, bag) -> None:
+    for p in procs:
+        if p.name in bad and _hung_after_closing(p, bag):
+            # Its stacks are in its log (Process.stop asked for them before the kill).
+            print(f'warning: the recorder closed {bag} (complete) but then did not exit; it '
+                  f'was killed, its threads\' stacks are in {p.log_path}', file=sys.stderr)
+            del bad[p.name]
     if bad:
-        logs = '\n'.join(f'--- {p.name}:\n{p.tail()}' for p in procs if p.name in bad)
+        # A killed node (-9) printed its threads' stacks before (Process.stop): show them.
+        logs = '\n'.join(f'--- {p.name}:\n{p.tail(80 if bad[p.name] == -9 else 15)}'
+                         for p in procs if p.name in bad)
         raise RuntimeError(f'nodes exited with errors {bad}:\n{logs}')
     if record and not (bag / 'metadata.yaml').exists():
         raise RuntimeError(f'recorder did not close {bag} (no metadata.yaml)')
@@ -378,7 +396,7 @@ def log_dir_of(out: Path) -> Path:
 
 
 def _run_against_driver(node, procs, streams, readers, duration, args_of, log_dir, env,
-                        background_nice, spin, final, quiet, q):
+                        background_nice, spin, final, quiet, q, timeout_factor):
     """run --no-sim, after recorder and controller are started: see run_scenario."""
     from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COMMANDS
     wait_until(lambda: all(node.count_publishers(q(t)) >= 1
@@ -392,14 +410,18 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
                'the controller\'s first command (are the five streams complete?)', spin)
     procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                          nice=background_nice))
-    t_start = time.monotonic()
-    wait_until(lambda: time.monotonic() - t_start >= duration, duration + 60.0, procs,
-               f'{duration} s of wall time', spin)
+    # ``duration`` in the driver's time (the stamps of the controller's states, which are its
+    # joint states'): wall time for a robot, sim time for a sim in lockstep on another host.
+    t_start, t0 = time.monotonic(), final['first'][0]
+    end_ns = t0 + int(round(duration * 1e9))
+    wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
+               f'the driver\'s stamps to advance {duration} s (a stalled driver?)', spin)
+    wall = time.monotonic() - t_start
     (t0, _), (t1, _) = final['first'], final['last']
     if not quiet:
-        print(f'ran {duration} s of wall time against the driver (controller states over '
-              f'{(t1 - t0) * 1e-9:.3f} s of driver stamps)')
-    return {'wall_time_s': duration, 'driver_span_s': (t1 - t0) * 1e-9}
+        print(f'ran {(t1 - t0) * 1e-9:.3f} s of driver stamps against the driver in {wall:.1f} s '
+              'of wall time')
+    return {'wall_time_s': wall, 'driver_span_s': (t1 - t0) * 1e-9}
 
 
 def cmd_run(args) -> int:
@@ -435,7 +457,8 @@ def add_parser(sub) -> None:
     run = sub.add_parser('run', help='run the scenario through the four nodes and record it')
     run.add_argument('--out', default='out/run', help='output directory (figure, metrics, logs)')
     run.add_argument('--bag', default=None, help='bag directory to create (default OUT/bag)')
-    run.add_argument('--duration', type=float, default=10.0, help='sim time to run [s]')
+    run.add_argument('--duration', type=float, default=10.0,
+                     help='sim time to run [s]; with --no-sim, time of the driver\'s stamps')
     run.add_argument('--params-file', action='append', default=[],
                      help='ROS parameter YAML layered over config/cop_balance.yaml (repeatable)')
     run.add_argument('--robot', default=None, metavar='URDF',
