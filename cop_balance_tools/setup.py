@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder_node = cop_balance_tools.recorder_node:main',
+            'markers_node = cop_balance_tools.markers_node:main',
             'cop-balance = cop_balance_tools.cli:main',
         ],
     },

@@ -101,9 +101,11 @@ def test_controller_computes_once_per_complete_sample(controller, ros):
     assert spin_until(ros, lambda: len(h.cops) == 1 and len(h.states) == 1)
     assert h.cops[0].point.x == pytest.approx(0.0, abs=1e-15)
     assert h.cops[0].header.stamp.nanosec == 2_000_000
-    assert list(h.states[0].name) == ['phi', 'cop_integral', 'cop_desired']
+    # The model's names, then the commanded joints (contract order) with the effort sent.
+    assert list(h.states[0].name) == ['phi', 'cop_integral', 'cop_desired', *JOINT_NAMES]
     assert h.states[0].position[2] == pytest.approx(0.01)
     assert h.states[0].position[1] == pytest.approx(1e-5)
+    assert list(h.states[0].effort[3:]) == list(h.commands[0])
 
 
 def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):

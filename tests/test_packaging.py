@@ -18,7 +18,7 @@ PACKAGES = {
     'cop_balance_msgs_py': [],
     'cop_balance_sim': ['sim_node'],
     'cop_balance_controller': ['controller_node', 'trajectory_node'],
-    'cop_balance_tools': ['recorder_node', 'cop-balance'],
+    'cop_balance_tools': ['recorder_node', 'markers_node', 'cop-balance'],
 }
 
 
@@ -71,7 +71,7 @@ def test_launch_file_starts_the_installed_nodes():
 
 # What each package may import besides the standard library (the import graph's arrows).
 ROS = {'rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'diagnostic_msgs',
-       'rosgraph_msgs', 'builtin_interfaces'}
+       'rosgraph_msgs', 'builtin_interfaces', 'visualization_msgs'}
 ALLOWED = {
     'cop_balance_msgs_py': ROS,
     'cop_balance_controller': ROS | {'numpy', 'cop_balance_msgs_py'},
@@ -215,14 +215,16 @@ def test_law_defaults_are_the_shipped_parameters():
 
 def test_readme_lists_every_declared_parameter():
     # The README's parameter list (the section "Parameters") names every declared parameter
-    # of the four nodes.
+    # of the five nodes.
     import re
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
     from cop_balance_sim.sim_node import PARAMS as SIM
     from cop_balance_tools.recorder_node import PARAMS as REC
+    from cop_balance_tools.markers_node import PARAMS as MARK
     text = (ROOT / 'README.md').read_text()
     section = text[text.index('## Parameters'):text.index('\n## ', text.index('## Parameters'))]
     named = set(re.findall(r'`([a-zA-Z_][a-zA-Z0-9_]*)`', section))
-    missing = [s.name for specs in (CTRL, TRAJ, SIM, REC) for s in specs if s.name not in named]
+    missing = [s.name for specs in (CTRL, TRAJ, SIM, REC, MARK) for s in specs
+               if s.name not in named]
     assert not missing, missing

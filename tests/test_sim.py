@@ -202,3 +202,43 @@ def test_equilibrium_torque_matches_model():
     from cop_balance_controller.model import generalized_gravity
     assert np.mean(tau) == pytest.approx(generalized_gravity(MODEL, float(np.mean(phi))),
                                          rel=0.02)
+
+
+def test_gui_overlay_draws_cop_forces_and_external_force_as_debug_lines():
+    # The lines of --gui: an arrow per cell (6 mm/N up from the cell), the CoP at eq. (18) of
+    # the published forces, the external force from the body CoG; drawn at 30 Hz of sim time,
+    # each frame replacing the last one's lines (pybullet's replaceItemUniqueId returns the id
+    # it replaced; a DIRECT client has no window and returns -1, so a recording stand-in
+    # takes its place here).
+    from cop_balance_sim.overlay import GuiOverlay, overlay_lines
+    x = ROBOT.cell_world_x
+    F = (10.0, 14.0, 12.0, 13.05)
+    lines = overlay_lines(x, F, (0.0, 0.0, 0.3), (2.0, 0.0))
+    assert [line[1][2] for line in lines[:4]] == pytest.approx([0.006 * f for f in F])
+    assert [line[0][0] for line in lines[:4]] == list(x)
+    P = sum(f * xi for f, xi in zip(F, x)) / sum(F)
+    assert lines[4][0][0] == pytest.approx(P) and lines[4][1][0] == pytest.approx(P)
+    assert lines[5][0] == (0.0, 0.0, 0.3) and lines[5][1] == pytest.approx((0.012, 0.0, 0.3))
+    assert len(overlay_lines(x, (0.0,) * 4, (0, 0, 0.3), (0.0, 0.0))) == 4
+
+    class Client:
+        def __init__(self):
+            self.items, self.next = {}, 0
+
+        def addUserDebugLine(self, a, b, color, lineWidth, replaceItemUniqueId,
+                             physicsClientId):
+            uid = replaceItemUniqueId
+            if uid < 0:
+                uid, self.next = self.next, self.next + 1
+            self.items[uid] = (a, b)
+            return uid
+
+        def removeUserDebugItem(self, uid, physicsClientId):
+            del self.items[uid]
+    p = Client()
+    overlay = GuiOverlay(p, 0)
+    overlay.draw(0.0, lines)
+    overlay.draw(0.01, lines[:4])              # within 1/30 s: not redrawn
+    assert len(p.items) == 6
+    overlay.draw(0.034, lines[:4])             # no load, no push: the CoP and arrow go
+    assert sorted(p.items) == [0, 1, 2, 3] and p.next == 6

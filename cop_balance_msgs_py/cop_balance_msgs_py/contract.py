@@ -15,7 +15,8 @@ Frame and sign conventions follow Ito et al. (IFAC 2003), section 3:
 import math
 
 __all__ = [
-    'NODE_SIM', 'NODE_CONTROLLER', 'NODE_TRAJECTORY', 'NODE_RECORDER', 'NODE_NAMES',
+    'NODE_SIM', 'NODE_CONTROLLER', 'NODE_TRAJECTORY', 'NODE_RECORDER', 'NODE_MARKERS',
+    'NODE_NAMES', 'TOPIC_MARKERS', 'TOPIC_EXTERNAL_FORCE',
     'TOPIC_JOINT_STATES', 'TOPIC_FOOT_FORCES', 'TOPIC_COMMANDS', 'TOPIC_COP_DESIRED',
     'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_DIAGNOSTICS',
     'TOPIC_TYPES',
@@ -33,7 +34,8 @@ NODE_SIM = 'cop_balance_sim'
 NODE_CONTROLLER = 'cop_balance_controller'
 NODE_TRAJECTORY = 'cop_balance_trajectory'
 NODE_RECORDER = 'cop_balance_recorder'
-NODE_NAMES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER)
+NODE_MARKERS = 'cop_balance_markers'
+NODE_NAMES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER, NODE_MARKERS)
 
 #: Joint order of /effort_controller/commands (ros2_control JointGroupEffortController order).
 #: /joint_states is matched by name, never by position.
@@ -70,6 +72,12 @@ TOPIC_CLOCK = '/clock'
 TOPIC_ROBOT_DESCRIPTION = '/robot_description'
 #: diagnostic_msgs/DiagnosticArray of the nodes (faults, safe modes, counts), as on any ROS robot.
 TOPIC_DIAGNOSTICS = '/diagnostics'
+#: visualization_msgs/MarkerArray in WORLD_FRAME drawn from the sensor streams (RViz, Foxglove).
+TOPIC_MARKERS = '/cop_balance/markers'
+#: geometry_msgs/WrenchStamped: the external force the sim applies to the body CoG (force.x
+#: lateral, force.z vertical [N], WORLD_FRAME); transient local, sent when set and on each
+#: change. Simulator truth, which a hardware driver does not have.
+TOPIC_EXTERNAL_FORCE = '/sim/external_force'
 
 #: Names of the joints in the controller's state message (sensor_msgs/JointState):
 #: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
@@ -101,6 +109,8 @@ TOPIC_TYPES = {
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
     TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
     TOPIC_ROBOT_DESCRIPTION: 'std_msgs/msg/String',
+    TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
+    TOPIC_EXTERNAL_FORCE: 'geometry_msgs/msg/WrenchStamped',
 }
 
 #: The five streams of one sensor sample; all carry the same header.stamp.

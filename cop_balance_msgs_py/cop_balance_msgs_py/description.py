@@ -94,6 +94,9 @@ class BipedDescription:
     x_f: float         # ankle distance from the midpoint of the ankles [m]
     hip_height: float  # hips above the ankles at the initial posture [m]
     model: str = MODEL_DOUBLE_SUPPORT
+    #: the feet's collision boxes (right, left): (size, centre in the foot frame) [m], or None
+    foot_boxes: Tuple[Optional[Tuple[Tuple[float, float, float], Tuple[float, float, float]]],
+                      ...] = (None, None)
     text: str = field(default='', repr=False, compare=False)
 
     @property
@@ -109,6 +112,13 @@ class BipedDescription:
     def support_half_width(self) -> float:
         """x_f + l_f: the support polygon's half width [m]."""
         return self.x_f + self.l_f
+
+    @property
+    def cell_world_x(self) -> Tuple[float, float, float, float]:
+        """Lateral positions of the load cells with both feet flat at -/+ x_f [m] (RO, RI,
+        LI, LO): the x of eq. (18)."""
+        ro, ri, li, lo = self.cell_x
+        return (-self.x_f + ro, -self.x_f + ri, self.x_f + li, self.x_f + lo)
 
     @property
     def height(self) -> float:
@@ -439,7 +449,9 @@ def _biped(name, links, joints, control, root, text) -> BipedDescription:
         M=body.mass, m=legs[0].mass, m_f=feet[0].mass, L=L_side[0], l=l_side[0],
         l_B=0.5 * (lh.xyz[0] - rh.xyz[0]), l_f=l_f, I_B=body.i_yy, I_leg=legs[0].i_yy,
         foot_com_height=feet[0].com[2], theta_A0=theta_RA, x_f=x_f,
-        hip_height=-ankles[0][1], text=text)
+        hip_height=-ankles[0][1],
+        foot_boxes=tuple(None if f.box is None else (f.box, f.box_origin) for f in feet),
+        text=text)
 
 
 def _upright(name, links, joints, control, root, text) -> UprightDescription:

@@ -39,12 +39,26 @@ DESCRIPTION_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+#: /sim/external_force: latched, the force in effect for a late joiner.
+EXTERNAL_FORCE_QOS = DESCRIPTION_QOS
+
+#: /cop_balance/markers: reliable, a short history (RViz and Foxglove subscribe reliable).
+MARKERS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
 def qos_for_topic(topic: str) -> QoSProfile:
     """The contract QoS of a contract topic (STATUS_QOS for any other topic)."""
     from cop_balance_msgs_py.contract import (SENSOR_TOPICS, TOPIC_CLOCK, TOPIC_COMMANDS,
+                                              TOPIC_EXTERNAL_FORCE, TOPIC_MARKERS,
                                               TOPIC_ROBOT_DESCRIPTION)
     if topic == TOPIC_ROBOT_DESCRIPTION:
         return DESCRIPTION_QOS
+    if topic == TOPIC_EXTERNAL_FORCE:
+        return EXTERNAL_FORCE_QOS
+    if topic == TOPIC_MARKERS:
+        return MARKERS_QOS
     if topic in SENSOR_TOPICS:
         return SENSOR_QOS
     if topic == TOPIC_COMMANDS:

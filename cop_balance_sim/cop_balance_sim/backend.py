@@ -21,6 +21,7 @@ from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
 from cop_balance_sim.robots import DEFAULT_ROBOTS
+from cop_balance_sim.overlay import GuiOverlay, overlay_lines
 
 URDF_PATH = DEFAULT_ROBOTS[MODEL_DOUBLE_SUPPORT]
 
@@ -211,7 +212,10 @@ class PybulletBackend(SimBackend):
         self.joint_names = self.robot.joint_names
         self._robot = None
         self._plane = None
+        self._overlay = None
         self._connect(config)
+        if config.gui:
+            self._overlay = GuiOverlay(self._p, self._client)
 
     @classmethod
     def from_parameters(cls, values, time_step: float, gui: bool,
@@ -283,8 +287,12 @@ class PybulletBackend(SimBackend):
         feet = p.getLinkStates(self._robot, self._feet, physicsClientId=c)
         # Link frames of the feet are at the ankle axes (URDF joint origins).
         foot_pos = tuple(tuple(s[4]) for s in feet)
-        return Observation(self._t, q, q_dot, self._effort, self._edge_forces(foot_pos),
-                           tuple(base_pos), tuple(base_orn), foot_pos)
+        obs = Observation(self._t, q, q_dot, self._effort, self._edge_forces(foot_pos),
+                          tuple(base_pos), tuple(base_orn), foot_pos)
+        if self._overlay is not None:
+            self._overlay.draw(obs.t, overlay_lines(self.robot.cell_world_x, obs.F, base_pos,
+                                                    self.external_force))
+        return obs
 
     # -- settings that may change while running -------------------------------------------
     @property

@@ -41,14 +41,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
                                  NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
-                                 TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION)
+                                 TOPIC_DIAGNOSTICS, TOPIC_EXTERNAL_FORCE, TOPIC_JOINT_STATES,
+                                 TOPIC_ROBOT_DESCRIPTION, WORLD_FRAME)
 from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
                                      JointStateEncoder, WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.description import load, load_file
-from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS,
-                                     STATUS_QOS)
-from cop_balance_msgs_py.runtime import decode_raw, run_node
+from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS,
+                                     EXTERNAL_FORCE_QOS, SENSOR_QOS, STATUS_QOS)
+from cop_balance_msgs_py.runtime import decode_raw, ns_to_stamp, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
@@ -199,6 +200,11 @@ class SimNode(Node):
         self.actuators = Actuators(self.impairments, self.dt, len(self.joints))
         if self._impaired:
             self.get_logger().info(f'sensor and actuator impairments: {self.impairments}')
+        # The external force in effect (simulator truth, for markers and bags), latched; sent
+        # when one is set and on each change.
+        self.pub_external = self.create_publisher(WrenchStamped, relative(TOPIC_EXTERNAL_FORCE),
+                                                  EXTERNAL_FORCE_QOS)
+        self._external_sent = (0.0, 0.0)
         self._apply(v)
         # The description, latched and recorded with every run (as robot_state_publisher).
         self.pub_description = self.create_publisher(
@@ -256,6 +262,15 @@ class SimNode(Node):
     # -- parameters ------------------------------------------------------------------------
     def _apply(self, values) -> None:
         self.backend.set_external_force(values['external_force_x'], values['external_force_y'])
+        F = (values['external_force_x'], values['external_force_y'])
+        if F != self._external_sent:
+            msg = WrenchStamped()
+            msg.header.frame_id = WORLD_FRAME
+            obs = getattr(self, 'obs', None)
+            ns_to_stamp(int(round(obs.t * 1e9)) if obs is not None else 0, msg.header.stamp)
+            msg.wrench.force.x, msg.wrench.force.z = F
+            self.pub_external.publish(msg)
+            self._external_sent = F
         self.backend.set_ground_slope(values['ground_slope'])
         self.max_sim_time = values['max_sim_time']
 

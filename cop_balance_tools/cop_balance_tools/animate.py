@@ -2,28 +2,16 @@
 angles and load cells (so a hardware bag animates too), with the measured and the desired CoP,
 the four corner forces, the sway phi and the time, above the CoP trace.
 
-The links come from the robot description in the bag: theta = sign q + offset (the paper's
-angles), ankles at x = -/+ x_f on the ankle-axis line z = 0, hips at L (sin, cos) of the ankle
-angles from them (eq. 29's chain: the right hip at (-x_f + L sin theta_RA, L cos theta_RA), the
-left at (x_f - L sin theta_LA, L cos theta_LA)).
+The links come from the robot description in the bag, placed as the markers place them
+(cop_balance_tools.scene).
 """
 
 from pathlib import Path
 import time
-from typing import Dict, Tuple
 
 import numpy as np
 
-FORCE_SCALE = 0.006     # [m/N]: 12 N (a quarter of the robot at rest) is a 72 mm arrow
-
-
-def frontal_points(robot, q) -> Dict[str, Tuple[float, float]]:
-    """(x, z) of the ankles and hips [m] for joint positions q (description order)."""
-    th = [s * v + o for s, v, o in zip(robot.joint_sign, q, robot.joint_offset)]
-    x_f, L = robot.x_f, robot.L
-    return {'right_ankle': (-x_f, 0.0), 'left_ankle': (x_f, 0.0),
-            'right_hip': (-x_f + L * np.sin(th[0]), L * np.cos(th[0])),
-            'left_hip': (x_f - L * np.sin(th[3]), L * np.cos(th[3]))}
+from cop_balance_tools.scene import cell_x, FORCE_SCALE, frontal_points
 
 
 def _at(t_s: np.ndarray, values: np.ndarray, t: float):
@@ -57,7 +45,7 @@ def animate(bag, path, fps: float = 30.0, speed: float = 1.0, robot_file=None) -
     duration = float(t_q[-1])
     frames = int(np.floor(duration * fps / speed + 1e-9)) + 1
     x_o, x_i = robot.x_f + robot.l_f, robot.x_f - robot.l_f
-    cells = np.array([-x_o, -x_i, x_i, x_o])    # corner x in the world, RO, RI, LI, LO
+    cells = cell_x(robot)                       # corner x in the world, RO, RI, LI, LO
 
     fig, (ax, tr) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=80,
                                  gridspec_kw={'height_ratios': [3, 1.4]})

@@ -12,9 +12,11 @@ import sys
 import time
 from typing import Dict, List, Optional, Sequence
 
-from cop_balance_msgs_py import NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY
+from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
+                                 NODE_TRAJECTORY)
 
 MODULES = {
+    NODE_MARKERS: 'cop_balance_tools.markers_node',
     NODE_SIM: 'cop_balance_sim.sim_node',
     NODE_CONTROLLER: 'cop_balance_controller.controller_node',
     NODE_TRAJECTORY: 'cop_balance_controller.trajectory_node',
@@ -108,13 +110,13 @@ class Process:
 
 
 def description_params(directory, text: str) -> Path:
-    """DIRECTORY/robot_description.yaml: a parameter file giving the controller the robot's
-    URDF ``text``, as launch files hand ``robot_description`` to ros2_control."""
+    """DIRECTORY/robot_description.yaml: a parameter file giving controller and markers node
+    the robot's URDF ``text``, as launch files hand ``robot_description`` to ros2_control."""
     import yaml
-    from cop_balance_msgs_py import NODE_CONTROLLER
+    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_MARKERS
     path = Path(directory) / 'robot_description.yaml'
-    path.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {
-        'robot_description': text}}}))
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': {'robot_description': text}}
+                                    for node in (NODE_CONTROLLER, NODE_MARKERS)}))
     return path
 
 

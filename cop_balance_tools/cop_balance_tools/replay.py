@@ -195,7 +195,7 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
 
 
 def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
-                 timeout: float = 10.0, robot_file=None) -> Dict:
+                 timeout: float = 10.0, robot_file=None, progress: bool = False) -> Dict:
     """Feed the bag's sensor samples to a fresh controller node in lockstep; compare commands.
     The controller gets the bag's robot description (or ``robot_file``); a bag recorded in a
     namespace is fed to it in the root namespace."""
@@ -298,6 +298,8 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                    and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
         desired = PointStamped()
         last = None
+        from cop_balance_tools.progress import Progress
+        bar = Progress(n, 'samples') if progress else None
         for k, stamp in enumerate(stamps):
             P_d = used_desired[stamp]
             if math.isfinite(P_d) and P_d != last:
@@ -313,6 +315,8 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                 pub.publish(data)
             spin_until(lambda: len(got) > k, f'the command of sample {k}')
             fresh[stamp] = got[k]
+            if bar is not None:
+                bar.update()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

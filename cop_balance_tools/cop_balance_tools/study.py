@@ -19,12 +19,13 @@ worker died (locally the worker is replaced; Dask retries on other workers as it
 
 import itertools
 import random
-import sys
 import time
 from pathlib import Path
 from typing import Callable, Dict, List, Sequence
 
 import yaml
+
+from cop_balance_tools.progress import Progress
 
 #: The report's metrics in a study row (analysis.compute_metrics), then the run's speed.
 METRICS = ('max_settling_time_s', 'max_tail_mean_abs_error_mm',
@@ -93,31 +94,6 @@ def run_task(task: dict) -> dict:
     except Exception as exc:                      # the run's own error, as data
         row.update({k: None for k in METRICS}, error=f'{type(exc).__name__}: {exc}')
     return row
-
-
-class Progress:
-    """A one-line progress bar on stderr (at most 4 updates a second)."""
-
-    def __init__(self, total: int, stream=sys.stderr) -> None:
-        self.total, self.done, self.errors = total, 0, 0
-        self.t0 = self.last = time.monotonic()
-        self.stream = stream
-
-    def update(self, row: dict) -> None:
-        self.done += 1
-        self.errors += bool(row.get('error'))
-        now = time.monotonic()
-        if now - self.last < 0.25 and self.done < self.total:
-            return
-        self.last = now
-        frac = self.done / self.total
-        eta = (now - self.t0) / frac * (1 - frac) if frac else 0.0
-        bar = '#' * int(30 * frac) + '.' * (30 - int(30 * frac))
-        self.stream.write(f'\r[{bar}] {self.done}/{self.total} runs, {self.errors} errors, '
-                          f'{now - self.t0:.0f} s, eta {eta:.0f} s')
-        if self.done == self.total:
-            self.stream.write('\n')
-        self.stream.flush()
 
 
 def run_local(tasks: Sequence[dict], workers: int, runner: Callable = run_task,

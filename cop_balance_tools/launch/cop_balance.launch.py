@@ -1,7 +1,7 @@
 """ros2 launch cop_balance_tools cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
     [robot:=ROBOT.urdf]
 
-The four nodes of the paper scenario on a full ROS 2 install (the same processes that
+The five nodes of the paper scenario on a full ROS 2 install (the same processes that
 `cop-balance run` starts where ros2 launch is not available). The sim runs for max_sim_time.
 Like `cop-balance run`, it gives the nodes the project's Fast DDS profile unless the
 environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's URDF goes to the
@@ -44,6 +44,9 @@ def generate_launch_description():
         Node(package='cop_balance_tools', executable='recorder_node',
              name='cop_balance_recorder', output='screen',
              parameters=files + [{'bag_path': LaunchConfiguration('bag')}]),
+        Node(package='cop_balance_tools', executable='markers_node',
+             name='cop_balance_markers', output='screen',
+             parameters=files + [{'robot_description': description}]),
         Node(package='cop_balance_controller', executable='controller_node',
              name='cop_balance_controller', output='screen',
              parameters=files + [{'robot_description': description}]),
@@ -53,5 +56,5 @@ def generate_launch_description():
              output='screen',
              parameters=files + [{'robot_description_file': robot,
                                   'max_sim_time': LaunchConfiguration('duration'),
-                                  'min_subscribers': 2, 'min_clock_subscribers': 3}]),
+                                  'min_subscribers': 3, 'min_clock_subscribers': 3}]),
     ])

@@ -39,7 +39,7 @@ def cmd_play(args) -> int:
 def cmd_replay_check(args) -> int:
     from cop_balance_tools.replay import replay_check
     r = replay_check(args.bag, args.params_file, tolerance=args.tolerance,
-                     robot_file=args.robot)
+                     robot_file=args.robot, progress=not args.quiet)
     print(f"replayed {r['samples']} samples into a fresh controller ({r['compared']} with a "
           f"recorded command): largest command "
           f"difference {r['max_abs_difference']:.3g} N m (sample {r['worst_sample']}, "
@@ -91,6 +91,7 @@ def add_parser(sub) -> None:
     rc.add_argument('--params-file', action='append', default=[],
                     help='parameters of the recorded run, layered over the defaults')
     rc.add_argument('--tolerance', type=float, default=1e-9, help='[N m]')
+    rc.add_argument('--quiet', action='store_true', help='no progress bar')
     rc.add_argument('--robot', default=None, metavar='URDF',
                     help='the robot (default: the bag\'s /robot_description)')
     rc.set_defaults(func=cmd_replay_check)

@@ -136,15 +136,18 @@ def cmd_compare(args) -> int:
     names = args.laws or laws()
     scenarios = args.scenarios or list(SCENARIOS)
     rows, traces = [], {}
+    from cop_balance_tools.progress import Progress
     total, k = len(names) * len(scenarios), 0
+    bar = Progress(total, 'runs')
     for sc in scenarios:
         for law in names:
             k += 1
             row, tr = run_one(out, law, sc, robot, args.duration, args.params_file)
             rows.append(row)
             traces[(law, sc)] = tr
-            print(f'[{k}/{total}] {law:16s} {sc:15s} settle {row["settle_s"]} s, steady '
-                  f'{row["steady_mm"]} mm, fell {row["fell"]}', flush=True)
+            bar.print(f'[{k}/{total}] {law:16s} {sc:15s} settle {row["settle_s"]} s, steady '
+                      f'{row["steady_mm"]} mm, fell {row["fell"]}')
+            bar.update(row)
     (out / 'comparison.json').write_text(json.dumps(rows, indent=2))
     figure(traces, names, scenarios, out / 'comparison.png')
     print(table(rows))

@@ -146,10 +146,10 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY,
-                                     model_streams, normalize_namespace, qualified,
-                                     TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE,
-                                     TOPIC_COP_DESIRED)
+    from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
+                                     NODE_TRAJECTORY, model_streams, normalize_namespace,
+                                     qualified, TOPIC_CLOCK, TOPIC_COMMANDS,
+                                     TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED)
     from cop_balance_msgs_py.qos import STATUS_QOS
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
@@ -161,7 +161,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     for f in files:
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
-    over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: []}
+    over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: [],
+            NODE_MARKERS: []}
     if robot_file:
         import yaml
         params = robot_setup(robot_file, [Path(f) for f in params_files],
@@ -182,8 +183,9 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         from cop_balance_sim.robots import DEFAULT_ROBOTS
         from cop_balance_tools.launcher import description_params
         path = param_of(files, NODE_SIM, 'robot_description_file') or DEFAULT_ROBOTS[model]
-        over[NODE_CONTROLLER].append(
-            '__params:=' + str(description_params(log_dir_of(out), load_file(path).text)))
+        description = description_params(log_dir_of(out), load_file(path).text)
+        over[NODE_CONTROLLER].append(f'__params:={description}')
+        over[NODE_MARKERS].append(f'__params:={description}')
     if sim and model_of(files, NODE_SIM) != model:
         raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
                          f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
@@ -236,6 +238,9 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         if record:
             procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
                                  log_dir, env, nice=background_nice))
+            # The markers go into the bag (a run without one needs none).
+            procs.append(Process(NODE_MARKERS, args_of(NODE_MARKERS), log_dir, env,
+                                 nice=background_nice))
         readers = 2 if record else 1
         # /clock readers: the time sources of controller and trajectory, and the recorder's
         # subscription (its log times come from the /clock it records).
@@ -253,16 +258,17 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                 names = set(node.get_node_names())
                 nodes = {NODE_CONTROLLER, NODE_TRAJECTORY}
                 if record:
-                    nodes.add(NODE_RECORDER)
+                    nodes |= {NODE_RECORDER, NODE_MARKERS}
                 if not nodes <= names:
                     return False
-                return (all(node.count_subscribers(q(t)) >= readers
+                return (all(node.count_subscribers(q(t)) >= readers + record
                             for t in streams.sensor_topics)
                         and node.count_publishers(q(TOPIC_COMMANDS)) >= 1
                         and node.count_publishers(q(TOPIC_COP_DESIRED)) >= 1
                         and node.count_subscribers(q(TOPIC_COP_DESIRED)) >= readers
                         and node.count_subscribers(q(TOPIC_CLOCK)) >= clock_readers)
-            wait_until(graph_ready, 60.0, procs, 'controller, trajectory and recorder', spin)
+            wait_until(graph_ready, 60.0, procs, 'controller, trajectory, recorder and markers',
+                       spin)
             sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
                         f'min_clock_subscribers:={clock_readers}']
             if gui:
