@@ -5,10 +5,11 @@ are noisy, so every figure is measured side by side with its reference in the sa
 1. Controller core step (scalar math) against an np.linalg.pinv version of the same step.
 2. Sensor-to-command latency inside the controller node (last sensor message of a sample in,
    command published), from the node's own measurement during a recorded lockstep run.
-3. Lockstep rate through ROS (four processes, Fast DDS) with recording on (`cop-balance run`:
-   recorder and trajectory at nice 10, the project's Fast DDS profile), against the same at
-   nice 0, with Fast DDS's default writer heartbeat (3 s instead of the profile's 50 ms),
-   without the recorder, and with the SingleThreadedExecutor.
+3. Lockstep rate through ROS (five processes, Fast DDS) with recording on (`cop-balance run`:
+   recorder, markers node and trajectory at nice 10, the project's Fast DDS profile), against
+   the same without the markers node, at nice 0, with Fast DDS's default writer heartbeat (3 s
+   instead of the profile's 50 ms), without the recorder, and with the
+   SingleThreadedExecutor.
 4. Sensor-message codec: rclpy's message conversion (serialize / deserialize) against the
    cop_balance_msgs_py.cdr functions the sim and controller use, per message.
 5. Replay of the 10 s, 1 kHz sample bag at --rate 1 and 5 while the recorder records it:
@@ -124,7 +125,8 @@ DEFAULT_HEARTBEAT_PROFILE = '''<?xml version="1.0" encoding="UTF-8"?>
 '''
 
 
-def run_system(duration, record=True, executor='events', nice=None, profile=None):
+def run_system(duration, record=True, executor='events', nice=None, profile=None,
+               markers=True):
     env = dict(os.environ, COP_BALANCE_EXECUTOR=executor)
     if profile is not None:   # a Fast DDS profile of the user's: cop-balance run keeps it
         path = Path(tempfile.mkdtemp(prefix='cop_bench_dds_')) / 'profile.xml'
@@ -137,6 +139,8 @@ def run_system(duration, record=True, executor='events', nice=None, profile=None
         cmd += ['--background-nice', str(nice)]
     if not record:
         cmd.append('--no-record')
+    if not markers:
+        cmd.append('--no-markers')
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     if proc.returncode != 0:
         raise RuntimeError(proc.stdout[-2000:] + proc.stderr[-2000:])
@@ -189,15 +193,16 @@ def main():
         print(f'{name}: rclpy deserialize {des:.2f} us vs cdr decode {dec:.2f} us; rclpy '
               f'serialize {ser:.2f} us vs cdr encode {enc:.2f} us')
     rows = []
-    for label, record, ex, nice, profile in (
-            ('recording, EventsExecutor', True, 'events', None, None),
-            ('recording, recorder and trajectory at nice 0', True, 'events', 0, None),
+    for label, record, ex, nice, profile, markers in (
+            ('recording, EventsExecutor', True, 'events', None, None, True),
+            ('recording, no markers node', True, 'events', None, None, False),
+            ('recording, recorder and trajectory at nice 0', True, 'events', 0, None, True),
             ('recording, Fast DDS default heartbeat 3 s', True, 'events', None,
-             DEFAULT_HEARTBEAT_PROFILE),
-            ('no recorder, EventsExecutor', False, 'events', None, None),
-            ('recording, SingleThreadedExecutor', True, 'single', None, None)):
+             DEFAULT_HEARTBEAT_PROFILE, True),
+            ('no recorder, EventsExecutor', False, 'events', None, None, True),
+            ('recording, SingleThreadedExecutor', True, 'single', None, None, True)):
         for _ in range(args.repeat):
-            rate, lat = run_system(args.duration, record, ex, nice, profile)
+            rate, lat = run_system(args.duration, record, ex, nice, profile, markers)
             rows.append((label, rate, lat))
             print(f'lockstep {args.duration:.0f} s at 1 kHz, {label}: {rate:.2f} x real time; '
                   f'controller sensor-to-command p50 {lat[0]:.0f} us, p99 {lat[1]:.0f} us')

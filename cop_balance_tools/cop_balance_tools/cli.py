@@ -1,7 +1,7 @@
 """``cop-balance``: bring-up, reports, bag tools, tuning and gain design for cop_balance.
 
   cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
-                  [--robot URDF] [--namespace NS] [--no-sim] [--no-record]
+                  [--robot URDF] [--namespace NS] [--no-sim] [--no-record] [--no-markers]
   cop-balance report BAG [-o DIR] [--robot URDF]
   cop-balance gains [--robot URDF] [--model M] [--pole P | --bandwidth HZ | --q Q Q Q --r R |
                     --gains KP KD KF]

@@ -12,7 +12,7 @@ Each message is stamped with the sample it draws (the joint states' stamp, the f
 within half a sample of it), at about ``rate_hz`` in the streams' own time (sim time in
 lockstep), so a bag holds the same markers whatever the loop's speed. Ids are fixed per marker;
 the first message starts with a DELETEALL, so a replayed bag draws cleanly. The node takes the
-newest sample of each stream from depth-1 readers every few milliseconds (a second, hidden node
+newest sample of each stream from depth-1 readers every 10 ms (a second, hidden node
 holds them, which no executor spins) instead of waking for each of the 5000 messages a second,
 which the lockstep loop would pay for.
 
@@ -102,7 +102,7 @@ class MarkersNode(Node):
         else:
             self._description_sub = self.create_subscription(
                 String, relative(TOPIC_ROBOT_DESCRIPTION), self._on_description, DESCRIPTION_QOS)
-        poll = min(0.005, 0.25 / v['rate_hz'])
+        poll = min(0.01, 0.25 / v['rate_hz'])
         self.create_timer(poll, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def destroy_node(self) -> None:
@@ -137,6 +137,7 @@ class MarkersNode(Node):
         self._external = (f.x, f.z) if (f.x, f.z) != (0.0, 0.0) else None
 
     def _take(self, k: int) -> None:
+        """The newest message of stream k, if a new one came, with its header stamp."""
         sub, msgtype = self._readers[k]
         with sub.handle:
             taken = sub.handle.take_message(msgtype, False)
@@ -146,15 +147,18 @@ class MarkersNode(Node):
 
     # -- output ----------------------------------------------------------------------------
     def _poll(self) -> None:
-        for k in range(len(self._readers)):
-            self._take(k)
-        if self.robot is None or any(n is None for n in self._newest):
+        # The joint states first: the forces are taken only when a marker is due.
+        self._take(0)
+        if self.robot is None or self._newest[0] is None:
             return
-        stamp, joints = self._newest[0]
+        stamp = self._newest[0][0]
         if self._next_ns is not None and stamp < self._next_ns:
             return
-        if any(abs(s - stamp) > TOLERANCE_NS for s, _ in self._newest[1:]):
+        for k in range(1, len(self._readers)):
+            self._take(k)
+        if any(n is None or abs(n[0] - stamp) > TOLERANCE_NS for n in self._newest[1:]):
             return                       # the sample's forces are not all here yet
+        joints = self._newest[0][1]
         try:
             index = [list(joints.name).index(j) for j in self.robot.joint_names]
         except ValueError:

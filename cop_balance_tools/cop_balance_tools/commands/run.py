@@ -125,7 +125,7 @@ BACKGROUND_NICE = 10
 def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
                  timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
                  background_nice: int = BACKGROUND_NICE, sim: bool = True,
-                 robot_file=None, namespace: str = '/'):
+                 robot_file=None, namespace: str = '/', markers: bool = True):
     """Start recorder, controller, trajectory and the sim (which waits for their
     subscriptions; the controller waits for the robot description the sim publishes); run to
     ``duration`` s of sim time; stop them all; returns the bag path and timing figures.
@@ -235,10 +235,11 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
 
     t_wall = time.monotonic()
     try:
+        markers = markers and record      # the markers go into the bag (no bag, no markers)
         if record:
             procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
                                  log_dir, env, nice=background_nice))
-            # The markers go into the bag (a run without one needs none).
+        if markers:
             procs.append(Process(NODE_MARKERS, args_of(NODE_MARKERS), log_dir, env,
                                  nice=background_nice))
         readers = 2 if record else 1
@@ -258,10 +259,12 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                 names = set(node.get_node_names())
                 nodes = {NODE_CONTROLLER, NODE_TRAJECTORY}
                 if record:
-                    nodes |= {NODE_RECORDER, NODE_MARKERS}
+                    nodes.add(NODE_RECORDER)
+                if markers:
+                    nodes.add(NODE_MARKERS)
                 if not nodes <= names:
                     return False
-                return (all(node.count_subscribers(q(t)) >= readers + record
+                return (all(node.count_subscribers(q(t)) >= readers + markers
                             for t in streams.sensor_topics)
                         and node.count_publishers(q(TOPIC_COMMANDS)) >= 1
                         and node.count_publishers(q(TOPIC_COP_DESIRED)) >= 1
@@ -436,6 +439,7 @@ def cmd_run(args) -> int:
     _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
                             quiet=args.quiet,
                             record=not args.no_record, background_nice=args.background_nice,
+                            markers=not args.no_markers,
                             sim=not args.no_sim, robot_file=args.robot,
                             namespace=args.namespace)
     if args.no_record:
@@ -482,6 +486,8 @@ def add_parser(sub) -> None:
                           'running already (use --params-file config/hardware.yaml: wall time)')
     run.add_argument('--no-record', action='store_true',
                      help='no recorder (no bag, figure or metrics): for timing comparisons')
+    run.add_argument('--no-markers', action='store_true',
+                     help='no markers node (no /cop_balance/markers in the bag)')
     run.add_argument('--title', default='', help='figure title')
     run.add_argument('--quiet', action='store_true',
                      help='no live status line (sim time, rate, CoP error, diagnostics)')
