@@ -100,6 +100,8 @@ class MarkersNode(Node):
         if v['robot_description']:
             self._configure(v['robot_description'])
         else:
+            self.get_logger().info('waiting for the robot description on '
+                                   f'{self.resolve_topic_name(relative(TOPIC_ROBOT_DESCRIPTION))}')
             self._description_sub = self.create_subscription(
                 String, relative(TOPIC_ROBOT_DESCRIPTION), self._on_description, DESCRIPTION_QOS)
         poll = min(0.01, 0.25 / v['rate_hz'])
