@@ -25,7 +25,7 @@ import tempfile
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FULL_ROS = ('colcon ', 'source ', 'ros2 ')
+FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ')
 LOCAL = re.compile(r'^(\.venv/bin/|make\b)')
 
 

@@ -146,10 +146,10 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
-                                     NODE_TRAJECTORY, model_streams, normalize_namespace,
-                                     qualified, TOPIC_CLOCK, TOPIC_COMMANDS,
-                                     TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED)
+    from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, NODE_CONTROLLER, NODE_MARKERS,
+                                     NODE_RECORDER, NODE_SIM, NODE_TRAJECTORY, model_streams,
+                                     normalize_namespace, qualified, TOPIC_CLOCK,
+                                     TOPIC_COMMANDS, TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED)
     from cop_balance_msgs_py.qos import STATUS_QOS
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
@@ -235,7 +235,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
 
     t_wall = time.monotonic()
     try:
-        markers = markers and record      # the markers go into the bag (no bag, no markers)
+        # The markers go into the bag (no bag, no markers); they draw the double support model.
+        markers = markers and record and model == MODEL_DOUBLE_SUPPORT
         if record:
             procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
                                  log_dir, env, nice=background_nice))
