@@ -23,7 +23,7 @@ __all__ = [
     'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
     'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
     'STATE_JOINT_DESIRED',
-    'COMMAND_RATE_HZ', 'MODEL_DOUBLE_SUPPORT', 'MODEL_UPRIGHT', 'MODELS',
+    'COMMAND_RATE_HZ', 'FORCE_ARROW_SCALE', 'MODEL_DOUBLE_SUPPORT', 'MODEL_UPRIGHT', 'MODELS',
     'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
     'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
@@ -98,6 +98,10 @@ STATE_JOINT_FORCE_INTEGRAL = 'force_integral'
 
 #: Nominal sample rate of the sensor streams and of the command loop [Hz].
 COMMAND_RATE_HZ = 1000.0
+
+#: Arrow length per newton where a force is drawn (markers, animation, the sim's window) [m/N]:
+#: 12 N, a quarter of the shipped robot at rest, is 72 mm.
+FORCE_ARROW_SCALE = 0.006
 
 TOPIC_TYPES = {
     TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',

@@ -5,9 +5,9 @@ about 30 Hz of sim time, replacing the previous frame's lines."""
 
 from typing import List, Optional, Sequence, Tuple
 
-Line = Tuple[Tuple[float, float, float], Tuple[float, float, float], Tuple[float, float, float]]
+from cop_balance_msgs_py.contract import FORCE_ARROW_SCALE as FORCE_SCALE
 
-FORCE_SCALE = 0.006       # [m/N], as the markers and the animation draw them
+Line = Tuple[Tuple[float, float, float], Tuple[float, float, float], Tuple[float, float, float]]
 ORANGE, RED, PURPLE = (1.0, 0.55, 0.0), (0.85, 0.1, 0.1), (0.6, 0.2, 0.8)
 
 

@@ -11,7 +11,8 @@ import time
 
 import numpy as np
 
-from cop_balance_tools.scene import cell_x, FORCE_SCALE, frontal_points
+from cop_balance_msgs_py import FORCE_ARROW_SCALE as FORCE_SCALE
+from cop_balance_tools.scene import frontal_points
 
 
 def _at(t_s: np.ndarray, values: np.ndarray, t: float):
@@ -45,7 +46,7 @@ def animate(bag, path, fps: float = 30.0, speed: float = 1.0, robot_file=None) -
     duration = float(t_q[-1])
     frames = int(np.floor(duration * fps / speed + 1e-9)) + 1
     x_o, x_i = robot.x_f + robot.l_f, robot.x_f - robot.l_f
-    cells = cell_x(robot)                       # corner x in the world, RO, RI, LI, LO
+    cells = np.array(robot.cell_world_x)        # corner x in the world, RO, RI, LI, LO
 
     fig, (ax, tr) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=80,
                                  gridspec_kw={'height_ratios': [3, 1.4]})

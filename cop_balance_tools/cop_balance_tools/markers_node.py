@@ -23,10 +23,10 @@ The robot comes from the ``robot_description`` parameter or, when empty, from th
 import math
 import sys
 
-from cop_balance_msgs_py import (CORNER_NAMES, MODEL_UPRIGHT, NODE_MARKERS, relative,
-                                 TOPIC_COP_DESIRED, TOPIC_EXTERNAL_FORCE, TOPIC_FOOT_FORCES,
-                                 TOPIC_JOINT_STATES, TOPIC_MARKERS, TOPIC_ROBOT_DESCRIPTION,
-                                 WORLD_FRAME)
+from cop_balance_msgs_py import (COMMAND_RATE_HZ, CORNER_NAMES, FORCE_ARROW_SCALE,
+                                 MODEL_UPRIGHT, NODE_MARKERS, relative, TOPIC_COP_DESIRED,
+                                 TOPIC_EXTERNAL_FORCE, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES,
+                                 TOPIC_MARKERS, TOPIC_ROBOT_DESCRIPTION, WORLD_FRAME)
 from cop_balance_msgs_py.description import DescriptionError, load
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import (DESCRIPTION_QOS, EXTERNAL_FORCE_QOS, MARKERS_QOS,
@@ -41,12 +41,12 @@ from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from cop_balance_tools.recorder_node import detach_time_source
-from cop_balance_tools.scene import FORCE_SCALE, scene
+from cop_balance_tools.scene import scene
 
 PARAMS = (
     ParamSpec('rate_hz', 30.0, 'markers per second of the sensor streams\' time', 'Hz',
               (1.0, 500.0), read_only=True),
-    ParamSpec('force_scale', FORCE_SCALE, 'arrow length per newton of a corner or external '
+    ParamSpec('force_scale', FORCE_ARROW_SCALE, 'arrow length per newton of a corner or external '
               'force', 'm/N', (1e-5, 1.0)),
     ParamSpec('robot_description', '', 'the robot\'s URDF text; empty: the latched '
               '/robot_description topic', read_only=True),
@@ -56,7 +56,7 @@ NS = 'cop_balance'
 #: Marker ids (fixed, so each message replaces the previous one's markers).
 ID_LINKS, ID_POLYGON, ID_COP, ID_DESIRED, ID_EXTERNAL = 0, 1, 2, 3, 4
 ID_FEET, ID_FORCES = 10, 20            # + foot / cell index
-TOLERANCE_NS = 500_000                 # half a 1 kHz sample: the four forces of the sample
+TOLERANCE_NS = int(0.5e9 / COMMAND_RATE_HZ)   # half a sample: the four forces of the sample
 
 
 def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:

@@ -16,10 +16,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-Point = Tuple[float, float, float]
+from cop_balance_controller.core import cop_from_corners
 
-#: Arrow length per newton [m/N]: 12 N (a quarter of the shipped robot at rest) is 72 mm.
-FORCE_SCALE = 0.006
+Point = Tuple[float, float, float]
 
 
 def frontal_points(robot, q: Sequence[float]) -> Dict[str, Tuple[float, float]]:
@@ -31,19 +30,13 @@ def frontal_points(robot, q: Sequence[float]) -> Dict[str, Tuple[float, float]]:
             'left_hip': (x_f - L * math.sin(th[3]), L * math.cos(th[3]))}
 
 
-def cell_x(robot) -> np.ndarray:
-    """World x of the four load cells [m], contract order (RO, RI, LI, LO)."""
-    return np.array(robot.cell_world_x)
-
-
 def measured_cop(robot, F: Sequence[float], min_total: float = 1e-6) -> Optional[float]:
-    """Eq. (18): the CoP [m] of the four corner forces F [N] (contract order) at the cells'
-    world x; None when they carry (next to) nothing."""
-    F = np.asarray(F, dtype=float)
-    total = float(F.sum())
+    """Eq. (18) of the controller core: the CoP [m] of the four corner forces F [N] (contract
+    order); None when they carry (next to) nothing."""
+    total = sum(F)
     if not math.isfinite(total) or abs(total) < min_total:
         return None
-    return float(F @ cell_x(robot) / total)
+    return cop_from_corners(*F, robot.x_f, robot.l_f)[0]
 
 
 @dataclass(frozen=True)
@@ -72,7 +65,7 @@ def scene(robot, q: Sequence[float], F: Sequence[float]) -> Scene:
         if box is not None:
             size, origin = box
             feet.append(((ankle_x + origin[0], origin[1], origin[2]), tuple(size)))
-    xs = cell_x(robot)
+    xs = np.array(robot.cell_world_x)
     if feet:
         x0 = min(c[0] - 0.5 * s[0] for c, s in feet)
         x1 = max(c[0] + 0.5 * s[0] for c, s in feet)
