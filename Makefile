@@ -1,12 +1,13 @@
 # cop_balance: `make demo` runs the paper's scenario through the ROS 2 nodes, `make test` runs
-# the whole test suite. Both create .venv/ with the pinned dependencies first.
+# the whole test suite, `make test-fast` its fast tier. All create .venv/ with the pinned
+# dependencies first.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 PACKAGES := cop_balance_msgs_py cop_balance_sim cop_balance_controller cop_balance_tools
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test test-fast bench venv clean
 
 venv: $(STAMP)
 
@@ -30,6 +31,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest tests
+
+# Unit, model and in-process node tests and one end-to-end run (pytest.ini, tests/conftest.py).
+test-fast: $(STAMP)
+	$(PY) -m pytest tests -m "not e2e or smoke"
 
 bench: $(STAMP)
 	$(PY) bench/bench.py

@@ -153,8 +153,8 @@ def run_system(duration, record=True, executor='events', nice=None, profile=None
 def bench_replay(rate):
     """Play bags/paper_fx0 (contract topics) into a recorder; (delivered, sent, p50, p99 ms)."""
     import signal
-    from cop_balance_tools.bag import read_messages
-    from cop_balance_msgs_py import TOPIC_TYPES
+    from cop_balance_tools.bag import read_decoded, read_messages
+    from cop_balance_msgs_py import STATUS_RECORDER, TOPIC_DIAGNOSTICS, TOPIC_TYPES
     root = Path(__file__).resolve().parents[1]
     bag = root / 'bags' / 'paper_fx0'
     topics = sorted(TOPIC_TYPES)
@@ -172,7 +172,10 @@ def bench_replay(rate):
         rec.communicate(timeout=60)
     m = re.search(r'p50 ([\d.]+) ms, p99 ([\d.]+) ms', proc.stdout)
     sent = sum(1 for _ in read_messages(bag, topics))
-    delivered = sum(1 for _ in read_messages(out, topics))
+    # The recorder's own status on /diagnostics is in its bag too, not a replayed message.
+    own = sum(any(st.name == STATUS_RECORDER for st in msg.status)
+              for _, msg in read_decoded(out, [TOPIC_DIAGNOSTICS])[TOPIC_DIAGNOSTICS])
+    delivered = sum(1 for _ in read_messages(out, topics)) - own
     return delivered, sent, float(m.group(1)), float(m.group(2))
 
 

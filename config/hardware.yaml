@@ -7,6 +7,10 @@
 cop_balance_controller:
   ros__parameters:
     use_sim_time: false
+    # The control step as ros2_control_node runs its loop: SCHED_FIFO 50, memory locked (the
+    # node logs what it got and warns where the system does not allow it).
+    thread_priority: 50
+    lock_memory: true
 cop_balance_trajectory:
   ros__parameters:
     use_sim_time: false

@@ -20,14 +20,17 @@
 #   current loop, PWM and gear train of a hobby servo).
 #
 # What the controller needs for it (tests/test_impairments.py runs this file through the
-# nodes; README, "Real sensors and actuators", gives the figures):
-# - velocity_filter_hz 6: the finite-difference velocity is 0.38 rad/s per count; through
-#   K_d it is torque noise, and the CoP answers hip torque at 30-130 Hz (feet on the ground)
-#   about 20 mm per N m. 6 Hz leaves about 0.6 mm rms of CoP jitter.
+# nodes; docs and README, "Real sensors and actuators", give the figures):
+# - observer_pole 15: phi and phi_dot from the sway observer (cop_balance_controller.core.
+#   SwayObserver: the reduced model driven by the commanded tau_phi, corrected by the
+#   encoders' phi) instead of the encoders through a low-pass. The counts (0.38 mrad) and
+#   their finite-difference rate (0.38 rad/s per count at 1 kHz) reach tau_phi through K_p and
+#   K_d, and the CoP answers hip torque at once (about 20 mm per N m): a 6 Hz filter on
+#   phi_dot left the CoP settling in up to 3 s at 0.1 N of cell noise (bench/estimation.py).
 # - cop_filter_hz 6: the CoP the integral and /cop/measured use.
 # - Gains designed for a triple pole at -7 1/s (cop-balance gains --pole 7) instead of -8:
-#   the filters cost phase (margin 30 deg at 21 rad/s, delay margin 25 ms with the delays
-#   and the lag below, cop-balance gains with these settings).
+#   faster gains lose phase margin with the delays and the lag (cop-balance gains with these
+#   settings: phase margin 15 deg, delay margin 23 ms, gain margin 1.8).
 # - ankle_mode free (hips only, as the paper's robot in section 5): the distributed ankle
 #   torques move each foot's CoP towards its edges, and their noise moves it directly; with
 #   the ankles free the smallest edge load stays above 2 N instead of reaching 0.
@@ -52,7 +55,7 @@ cop_balance_controller:
     kf: 527.6                 # [N m/(m s)]
     ankle_mode: free
     cop_filter_hz: 6.0        # [Hz]
-    velocity_filter_hz: 6.0   # [Hz]
+    observer_pole: 15.0       # [1/s] (velocity_filter_hz stays 0)
     # The hardware's delays and lag, for the stability check and the margins it logs.
     sensor_delay: 0.002       # [s]
     command_delay: 0.002      # [s]

@@ -5,3 +5,19 @@
 cop_balance_sim:
   ros__parameters:
     mode: realtime
+    # As ros2_control_node runs its loop: SCHED_FIFO for the thread that steps, memory locked,
+    # and both loops (this and the controller's) on core 1, so the recorder, markers node and
+    # trajectory have core 0 (cop_balance_msgs_py/realtime.py; each node logs what it got, and
+    # warns and goes on where the system does not allow it). On this 2-core machine, 10 s runs
+    # side by side: deadline misses 31.6 % with none of it, 13.7-18.5 % with FIFO on both cores
+    # (the two loops, about 60 % of a core each in Python, then starved the recorder: a bag lost
+    # 200 samples of a stream), 5.1-6.4 % pinned, nothing lost.
+    thread_priority: 50
+    lock_memory: true
+    cpu_affinity: 1
+
+cop_balance_controller:
+  ros__parameters:
+    thread_priority: 50
+    lock_memory: true
+    cpu_affinity: 1

@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'recorder_node = cop_balance_tools.recorder_node:main',
             'markers_node = cop_balance_tools.markers_node:main',
+            'wait_matched = cop_balance_tools.wait_matched:main',
             'cop-balance = cop_balance_tools.cli:main',
         ],
     },

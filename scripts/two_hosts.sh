@@ -51,13 +51,13 @@ export FASTDDS_BUILTIN_TRANSPORTS=UDPv4
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}
 mkdir -p "$OUT"
 cd "$ROOT"
-# The robot computer: the sim, lockstep, waiting for controller and recorder.
+# The robot computer: the sim, lockstep, waiting for controller, recorder and markers node.
 PROFILE=$ROOT/cop_balance_msgs_py/cop_balance_msgs_py/fastdds.xml
 # It runs 1 s longer than the control side (which starts on its first sample), and stops
 # when the script ends.
 ip netns exec "$ROBOT" env FASTRTPS_DEFAULT_PROFILES_FILE="$PROFILE" .venv/bin/sim_node --ros-args \
-    --params-file config/cop_balance.yaml -p max_sim_time:="$(python3 -c "print($SIM_S + 1)")" -p min_subscribers:=2 \
-    -p min_clock_subscribers:=2 > "$OUT/sim.log" 2>&1 &
+    --params-file config/cop_balance.yaml -p max_sim_time:="$(python3 -c "print($SIM_S + 1)")" -p min_subscribers:=3 \
+    -p min_clock_subscribers:=2 -p min_truth_subscribers:=1 > "$OUT/sim.log" 2>&1 &
 SIM_PID=$!
 # The control computer: controller, recorder, then the trajectory (run --no-sim), until the
 # sim's stamps have advanced SIM_SECONDS.

@@ -63,17 +63,35 @@ def read_independently(bag_dir):
     return per_topic, compressions
 
 
-def cop_from_recorded_wrenches(msgs, x_f=ROBOT.x_f, l_f=ROBOT.l_f):
-    """Largest |eq. (18) from the recorded wrenches - recorded /cop/measured| [m]."""
+def cop_from_recorded_wrenches(msgs, x_f=ROBOT.x_f, l_f=ROBOT.l_f, topic=TOPIC_COP_MEASURED):
+    """Largest |eq. (18) from the recorded wrenches - the recorded CoP on ``topic``
+    (/cop/measured, or the sim's /sim/true_cop)| [m], and how many stamps were compared."""
     def stamp(msg):
         return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
     forces = {c: {stamp(w): w.wrench.force.z for w in msgs[TOPIC_FOOT_FORCES[c]]}
               for c in CORNER_NAMES}
     worst = 0.0
-    for cop in msgs[TOPIC_COP_MEASURED]:
+    for cop in msgs[topic]:
         s = stamp(cop)
         F_RO, F_RI, F_LI, F_LO = (forces[c][s] for c in CORNER_NAMES)
         F_all = F_RO + F_RI + F_LI + F_LO
         P = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all  # eq. (18)
         worst = max(worst, abs(P - cop.point.x))
-    return worst
+    return worst, len(msgs[topic])
+
+
+def readme_table(header_start: str):
+    """The rows (dicts of the header's cells) of the README's markdown table whose header row
+    starts with ``header_start``: what the README claims, for a test to hold against what the
+    commands print."""
+    lines = (Path(__file__).resolve().parents[1] / 'README.md').read_text().splitlines()
+    for k, line in enumerate(lines):
+        if line.startswith('| ' + header_start):
+            head = [c.strip() for c in line.strip('|').split('|')]
+            rows = []
+            for row in lines[k + 2:]:
+                if not row.startswith('|'):
+                    break
+                rows.append(dict(zip(head, (c.strip() for c in row.strip('|').split('|')))))
+            return rows
+    raise AssertionError(f'README has no table starting "| {header_start}"')

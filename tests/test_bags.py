@@ -23,7 +23,7 @@ def test_sample_bag_meets_targets_and_reproduces_cop(metrics, name):
     assert_targets(metrics[name])
     msgs, compressions = read_independently(BAGS / name)
     assert compressions == {'zstd'}
-    assert cop_from_recorded_wrenches(msgs) < 1e-12
+    assert cop_from_recorded_wrenches(msgs)[0] < 1e-12
 
 
 def test_sample_bags_show_fig4_bias(metrics):

@@ -19,7 +19,7 @@ from helpers import assert_targets, cop_from_recorded_wrenches, read_independent
 from robots import WEIGHT
 
 from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPIC_COP_MEASURED,
-                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
+                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, TOPIC_TRUE_COP)
 
 M_G = 2.5 * 9.81  # body weight M g [N]
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,9 +83,15 @@ def test_bag_is_complete_and_cop_reproducible(paper):
         assert len(msgs[TOPIC_FOOT_FORCES[c]]) == n
     assert len(msgs[TOPIC_COMMANDS]) == n
     assert len(msgs[TOPIC_COP_MEASURED]) == n
+    assert len(msgs[TOPIC_TRUE_COP]) == n
     assert meta['message_count'] == sum(len(v) for v in msgs.values())
 
-    assert cop_from_recorded_wrenches(msgs) < 1e-12
+    assert cop_from_recorded_wrenches(msgs) == (pytest.approx(0.0, abs=1e-12), n)
+    # An unimpaired sim: its truth is eq. (18) of the very forces it published, sample by
+    # sample (same stamps), and the metrics' true columns equal the cells'.
+    assert cop_from_recorded_wrenches(msgs, topic=TOPIC_TRUE_COP) == (
+        pytest.approx(0.0, abs=1e-12), n)
+    assert m['true']['max_settling_time_s'] == m['max_settling_time_s']
 
     # Every sensor message of one sample carries the same stamp as the joint states.
 
@@ -121,15 +127,15 @@ def test_bag_metadata_is_what_rosbag2_writes(paper):
 
     def offered(topic):
         return topics[topic]['offered_qos_profiles']     # version 9: a list of profiles
-    # One publisher each (the sim; the trajectory); /diagnostics: the controller, and the sim
-    # if it was up when the first message came (it starts last).
+    # One publisher each (the sim; the trajectory); /diagnostics: the controller and the
+    # recorder, and the sim if it was up when the first message came (it starts last).
     assert len(offered(TOPIC_JOINT_STATES)) == 1
     # What discovery tells of a publisher (rosbag2 records the same): its reliability and
     # durability; history and depth are not announced (unknown, 0).
     assert offered(TOPIC_JOINT_STATES)[0]['reliability'] == 'reliable'
     assert offered(TOPIC_JOINT_STATES)[0]['durability'] == 'volatile'
     assert len(offered('/cop/desired')) == 1
-    assert 1 <= len(offered('/diagnostics')) <= 2
+    assert 2 <= len(offered('/diagnostics')) <= 3
 
 
 def test_external_force_biases_phi_against_it(paper, paper_fx):
@@ -171,6 +177,16 @@ def test_realtime_run_starts_at_once_and_meets_targets(tmp_path_factory):
     log = (out / 'logs' / 'cop_balance_sim.log').read_text()
     assert 'holding the initial posture until the first command' in log
     assert 'first command: hold released' in log
+    # The preset's real-time scheduling: what each loop got (as root here), or its warning.
+    import os
+    for node in ('cop_balance_sim', 'cop_balance_controller'):
+        text = (out / 'logs' / f'{node}.log').read_text()
+        if os.geteuid() == 0:
+            assert 'SCHED_FIFO priority 50' in text and 'memory locked' in text, node
+            if os.cpu_count() >= 2:
+                assert 'CPU affinity: core 1' in text, node
+        else:
+            assert 'Could not get SCHED_FIFO priority 50' in text, node
     msgs, _ = read_independently(out / 'bag')
     stamp = [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9
              for c in msgs['/cop_balance_controller/state']]

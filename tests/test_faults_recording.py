@@ -29,10 +29,10 @@ def _report():
     write_report()
 
 
-def recorder(bag, log, *params, preexec_fn=None):
+def recorder(bag, log, *params, preexec_fn=None, topics=TOPIC_COP_DESIRED):
     args = [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
             '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=false',
-            '-p', f'topics:=[{TOPIC_COP_DESIRED}]']
+            '-p', f'topics:=[{topics}]']
     for p in params:
         args += ['-p', p]
     return subprocess.Popen(args, stdout=open(log, 'w'), stderr=subprocess.STDOUT,
@@ -193,6 +193,67 @@ def test_burst_of_ten_times_the_rate_loses_nothing(ros, tmp_path):
     report('recording and bags', 'burst 10x rate for 5 s', 50000,
            'everything stored (or counted as lost)', True, lost=lost,
            achieved_rate_hz=round(50000 / took))
+
+
+def test_losses_in_bursts_are_counted_and_the_recorder_keeps_recording(tmp_path):
+    # A reliable writer with a history of 2 samples (tests/flood_source.py, own process)
+    # sends 2 kB messages at 5 kHz while the recorder is frozen (SIGSTOP) for 0.3 s of every
+    # 0.5 s: 1500 messages a freeze, more than the shared-memory port holds for the frozen
+    # reader, so the writer drops what the recorder has not acknowledged and the middleware
+    # reports the drops to the recorder as lost messages, in bursts. With the executor taking
+    # those events (rmw_fastrtps 8.4.3 and rclpy's EventsExecutor) the recorder deadlocked in
+    # such a run: its receive path stopped and SIGINT no longer ended it (CI: three runs, their
+    # recorders killed). runtime.PolledEvents reads the events instead.
+    bag, log = tmp_path / 'bag', tmp_path / 'rec.log'
+    rec = recorder(bag, log, topics='/flood')
+    src_log = tmp_path / 'src.log'
+    seconds = 10.0
+    src = subprocess.Popen([sys.executable, str(ROOT / 'tests' / 'flood_source.py'), '5000',
+                            str(seconds)], stdout=open(src_log, 'w'),
+                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    cycles = 0
+    try:
+        deadline = time.monotonic() + 30
+        while 'matched' not in src_log.read_text():
+            assert time.monotonic() < deadline and src.poll() is None, src_log.read_text()
+            time.sleep(0.05)
+        time.sleep(0.5)
+        while src.poll() is None and cycles < 2 * seconds:
+            rec.send_signal(signal.SIGSTOP)
+            time.sleep(0.3)
+            rec.send_signal(signal.SIGCONT)
+            time.sleep(0.2)
+            cycles += 1
+        assert src.wait(60) == 0, src_log.read_text()
+    finally:
+        rec.send_signal(signal.SIGCONT)
+        stop(src)
+        t_stop = time.monotonic()
+        code = stop(rec)
+        stopped_s = time.monotonic() - t_stop
+    text = log.read_text()
+    assert code == 0, text               # a wedged recorder ignores SIGINT: killed, -9
+    assert stopped_s < 15.0, text        # the drain's bound is 10 s
+    sent = int(src_log.read_text().split('sent ')[-1].split()[0])
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    got = [int(ts.deserialize_cdr(data, msgtype).data[:8])
+           for _, msgtype, _, data in read_messages(bag, ['/flood'])]
+    reported = [int(x.split()[0]) for x in text.split('middleware reports ')[1:]]
+    lost = sum(reported)
+    assert lost > 0, text                 # the freezes did cost messages, and they were said
+    # ... also in the closing line, which `cop-balance run` reads to warn about them.
+    from cop_balance_tools.commands.run import recorder_lost
+    assert recorder_lost(log) == lost, text
+    assert got == sorted(set(got)) and got[-1] == sent - 1, (got[-5:], sent)
+    missing = sent - len(got)
+    # What the bag lacks is what the middleware said it lost (Fast DDS counts each sample the
+    # writer dropped unacknowledged), but for those sent before the recorder had matched.
+    assert missing > 0 and missing - got[0] - 5 <= lost <= missing, (missing, lost, text)
+    report('recording and bags', 'recorder frozen in bursts under a 5 kHz flood', cycles,
+           'losses counted, recording goes on, clean stop', True, sent=sent,
+           missing=missing, reported_lost=lost, reports=len(reported),
+           stop_s=round(stopped_s, 1))
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])

@@ -119,17 +119,20 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
         stop(ctrl)
         stop(sim)
     reaction = t_zero - t_kill
-    # command_timeout 0.1 s after the last command (which left at most a few ms before the
-    # kill), then one 1 ms step and the /joint_states delivery: never before ~0.09 s; the upper
+    text = sim_log.read_text()
+    # The sim held the last command for command_timeout (0.1 s) from its own arrival (its log
+    # line gives the time since, on its clock), then zeroed. Not bounded below from the kill:
+    # a controller starved on a loaded machine sent its last command earlier (once 0.087 s
+    # from the kill), and this test's process sees commands later than the sim. The upper
     # bound leaves room for a loaded 2-core machine (measured 0.10-0.11 s).
-    assert 0.09 <= reaction <= 0.5
+    hold = float(text.split('watchdog: no command for ')[-1].split()[0])
+    assert hold >= 0.1 and reaction <= 0.5, (hold, reaction)
     # One log line per watchdog episode: each one before the kill (a controller starved for
     # 0.1 s on a loaded machine is one too) ended with 'commands resumed', the last one did not.
-    text = sim_log.read_text()
     assert text.count('watchdog: no command') == text.count('commands resumed') + 1 >= 1, text
     report('simulator and commands', 'controller SIGKILL, realtime', 1,
            'last command held for command_timeout, then zero effort', True,
-           reaction_s=round(reaction, 3))
+           reaction_s=round(reaction, 3), hold_s=round(hold, 3))
 
 
 def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_path):

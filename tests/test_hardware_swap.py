@@ -5,6 +5,7 @@ wrong-length command), driving the pybullet robot in real time. check-driver pas
 and leaves its effort controller active; `cop-balance run --no-sim --params-file
 config/hardware.yaml` balances the robot behind it through the paper's schedule on wall time."""
 
+import json
 from pathlib import Path
 import signal
 import subprocess
@@ -15,11 +16,9 @@ import pytest
 
 from cop_balance_tools.analysis import compute_metrics, load_series
 from cop_balance_tools.bag import bag_info
-from robots import ROBOT
 
 ROOT = Path(__file__).resolve().parents[1]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
-X_F, L_F = ROBOT.x_f, ROBOT.l_f     # the shipped robot's description
 
 
 class Driver:
@@ -79,21 +78,23 @@ def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path):
     topics = {t['topic']: t['count'] for t in bag_info(bag)['topics']}
     assert topics.get('/clock', 0) == 0                  # wall time: nobody publishes /clock
     # The tracking measured from the driver's own forces: eq. (18) of the recorded load cells
-    # (grouped with their joint states as the controller groups them) against the recorded
-    # desired CoP.
+    # while the controller ran (analysis.cell_series), against the recorded desired CoP.
     s = load_series(bag)
-    controlled = (s['t_force'] >= s['t_des'][0]) & (s['t_force'] <= s['t_des'][-1])
-    F = s['F'][controlled]
-    s['t_cop'] = s['t_force'][controlled]
-    s['P_cop'] = ((F[:, 3] - F[:, 0]) * (X_F + L_F) + (F[:, 2] - F[:, 1]) * (X_F - L_F)) \
-        / F.sum(axis=1)
     m = compute_metrics(s)
-    assert m['desired_changes'] == 3
+    assert m['cop_source'].startswith('load cells')
+    # What the run, the driver and the controller said, for a failure's message.
+    log = (tmp_path / 'run' / 'logs' / 'cop_balance_controller.log').read_text()
+    why = '\n'.join([r.stdout, out, log, json.dumps(
+        {k: m.get(k) for k in ('segments', 'fell', 'controller_samples', 'loop')}, default=str)])
+    assert not m['fell'], why
+    assert m['desired_changes'] == 3, why
     changes = [g for g in m['segments'] if g['is_change']]
     assert [round(g['P_d'], 3) for g in changes] == [0.04, -0.04, 0.04]
     for g in changes:
-        assert g['settling_time_s'] <= 1.0, g
-        assert g['tail_mean_abs_error_mm'] <= 0.5, g
-    assert not m['fell']
+        assert g['settling_time_s'] <= 1.0, why
+        assert g['tail_mean_abs_error_mm'] <= 0.5, why
+    # The run counts its 10 s from the schedule's start (config/cop_balance.yaml: the last
+    # change at 6.5 s), less the monitor's 20 ms poll.
+    assert changes[-1]['end'] - changes[-1]['start'] >= 3.45, why
     # The schedule ran on wall time: its changes are 3 s apart in driver stamps.
     assert np.diff([g['start'] for g in changes]) == pytest.approx([3.0, 3.0], abs=0.05)

@@ -126,14 +126,21 @@ def test_a_run_records_markers_that_draw_each_recorded_sample(tmp_path):
     assert not any(m.action == Marker.DELETEALL for a in markers[1:] for m in a.markers)
     chain = UrdfChain(URDF)
     worst = 0.0
-    for a in markers:
+    # The external force is latched once before the sim starts; the markers node's reader of it
+    # is matched by discovery on its own, so the first markers may come before it (drawn as a
+    # DELETE: nothing known yet, seen once in a fresh-clone run). Once it is there, every
+    # marker draws it, from the first 0.5 s on (30 markers a second).
+    ext_from = next(i for i, a in enumerate(markers)
+                    if any(m.id == 4 and m.action == Marker.ADD for m in a.markers))
+    assert ext_from <= 15, ext_from
+    for i, a in enumerate(markers):
         by_id = {m.id: m for m in a.markers if m.action != Marker.DELETEALL}
         stamp = ns(by_id[0].header.stamp)
         assert all(m.header.frame_id == 'world' for m in by_id.values())
         # Every message draws the robot: links, two feet, polygon, four force arrows, the
         # measured CoP and the external force (set for the whole run).
         assert {0, 1, 2, 4, 10, 11, 20, 21, 22, 23} <= set(by_id)
-        assert by_id[2].action == Marker.ADD and by_id[4].action == Marker.ADD
+        assert by_id[2].action == Marker.ADD and (by_id[4].action == Marker.ADD or i < ext_from)
         js = joints[stamp]
         q = [js.position[list(js.name).index(j)] for j in ROBOT.joint_names]
         p = chain.points(ROBOT, q)
@@ -142,6 +149,8 @@ def test_a_run_records_markers_that_draw_each_recorded_sample(tmp_path):
         got = [(pt.x, pt.y, pt.z) for pt in by_id[0].points]
         worst = max(worst, float(np.max(np.abs(np.subtract(got, expected)))))
         assert by_id[2].pose.position.x == pytest.approx(cop[stamp], abs=1e-9)
+        if i < ext_from:
+            continue
         # The external force arrow: 2.4525 N to the left from the body CoG.
         ext = by_id[4].points
         assert ext[1].x - ext[0].x == pytest.approx(0.006 * 2.4525) and ext[1].z == ext[0].z

@@ -1,6 +1,7 @@
 """Node tests: the real nodes in-process with rclpy, talking over DDS to a test node."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -294,13 +295,22 @@ def test_recorder_log_times_are_the_recorded_clock(ros, tmp_path):
 
 def test_recorder_log_times_follow_a_best_effort_clock(ros, tmp_path):
     """A /clock offered best effort (rosbag2's player, other simulators) does not match the
-    contract's reliable recording: the recorder says so and its log times follow it anyway."""
+    contract's reliable recording: the recorder says so and its log times follow it anyway.
+    The incompatible-QoS event comes through the recorder's polled events
+    (runtime.PolledEvents): none of its readers' QoS events is left to the executor, whose way
+    of taking them deadlocks rmw_fastrtps 8.4.3 (tests/test_faults_recording.py)."""
+    from rclpy.event_handler import EventHandler, QoSSubscriptionEventType
     bag = tmp_path / 'bag'
     rec, h, clock, des = _sim_time_recorder(
         ros, bag, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    subs = [sub for sub in rec._subs.values() if sub is not None]
+    assert len(rec._events._handlers) == 2 * len(subs)     # message lost, incompatible QoS
     assert spin_until(ros, lambda: rec._clock_backup is not None
                       and clock.get_subscription_count() >= 1
                       and des.get_subscription_count() >= 1)
+    # Also the best-effort /clock reader (a best-effort reader has no incompatible writer).
+    assert not [w for w in rec.waitables if isinstance(w, EventHandler)
+                and isinstance(w.event_type, QoSSubscriptionEventType)]
     c = Clock()
     c.clock.sec = 7
     # Best effort: publish until one arrives.
@@ -374,3 +384,93 @@ def test_live_kf_change_in_running_sim_shortens_rise_time(ros):
     assert r2 < r1
     assert r1 == pytest.approx(predicted(787.5), rel=0.3)
     assert r2 == pytest.approx(predicted(1.5 * 787.5), rel=0.3)
+
+
+def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controller, ros, tmp_path,
+                                                                       capsys):
+    """The graph shows endpoints, not matches: a sample sent before writer and reader have
+    matched does not reach the bag (a run's first controller samples were missing that way).
+    The controller reports its publishers' matched readers and the recorder its readers'
+    matched publishers on /diagnostics; `run` starts the sim once they reach what the graph
+    shows. Expected counts: the rmw's own matched counts of the same endpoints."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, STATUS_CONTROLLER,
+                                     STATUS_RECORDER, TOPIC_DIAGNOSTICS)
+    from cop_balance_tools.commands.run import _wait_matched
+    node, harness = controller
+
+    def spin():
+        ros.spin_once(timeout_sec=0.01)
+    # Counts alone are not enough: a recorder whose reader of the controller's state the graph
+    # does not show yet (its announcement is late) is not matched by the controller either,
+    # and the counts agree ('2 of 2'). Its status (published here for it) lists the topic; the
+    # wait holds until the graph shows the recorder's reader, here until its timeout.
+    early = Node('test_recorder_status')
+    ros.add_node(early)
+    status = DiagnosticArray(status=[DiagnosticStatus(name=STATUS_RECORDER, values=[
+        KeyValue(key=MATCHED_WRITERS + TOPIC_CONTROLLER_STATE, value='1')])])
+    pub = early.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
+    early.create_timer(0.05, lambda: pub.publish(status))
+    _wait_matched(harness, lambda t: t, [], spin, timeout=2.0)
+    err = capsys.readouterr().err
+    assert f"{TOPIC_CONTROLLER_STATE}: the recorder's reader not in the graph yet" in err, err
+    early.destroy_node()
+    rec = RecorderNode(parameter_overrides=[Parameter('bag_path', value=str(tmp_path / 'bag'))])
+    ros.add_node(rec)
+    last = {}
+    harness.create_subscription(
+        DiagnosticArray, TOPIC_DIAGNOSTICS,
+        lambda m: last.update({st.name: {kv.key: kv.value for kv in st.values}
+                               for st in m.status}), STATUS_QOS)
+    # Both matched in full: the wait ends, no warning.
+    _wait_matched(harness, lambda t: t, [], spin, timeout=15.0)
+    assert 'warning' not in capsys.readouterr().err
+    spin_until(ros, lambda: STATUS_RECORDER in last and STATUS_CONTROLLER in last)
+    cmd = MATCHED_READERS + TOPIC_COMMANDS
+    assert spin_until(ros, lambda: last[STATUS_CONTROLLER].get(cmd) ==
+                      str(node.pub_cmd.get_subscription_count()))
+    assert int(last[STATUS_CONTROLLER][cmd]) >= 2     # the harness and the recorder
+    desired = MATCHED_WRITERS + TOPIC_COP_DESIRED
+    assert spin_until(ros, lambda: last[STATUS_RECORDER].get(desired) == '1')
+    # A change is reported at once (within a few MATCH_PERIODs, not the 1 s period): a second
+    # /cop/desired writer.
+    extra = harness.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+    assert spin_until(ros, lambda: rec._subs[TOPIC_COP_DESIRED].get_publisher_count() == 2)
+    t0 = time.monotonic()
+    assert spin_until(ros, lambda: last[STATUS_RECORDER].get(desired) == '2')
+    assert time.monotonic() - t0 < 0.5
+    harness.destroy_publisher(extra)
+    # A writer the recording cannot match (best-effort /clock against the reliable recording):
+    # the wait gives up after its timeout with a warning naming it.
+    h = Node('test_best_effort_clock')
+    ros.add_node(h)
+    h.create_publisher(Clock, TOPIC_CLOCK, QoSProfile(depth=1,
+                                                      reliability=ReliabilityPolicy.BEST_EFFORT))
+    assert spin_until(ros, lambda: harness.count_publishers(TOPIC_CLOCK) == 1)
+    _wait_matched(harness, lambda t: t, [], spin, timeout=1.0)
+    err = capsys.readouterr().err
+    assert f'{STATUS_RECORDER}: {TOPIC_CLOCK} (0 of 1)' in err, err
+    assert rec.close() == 0
+    rec.destroy_node()
+    h.destroy_node()
+
+
+def test_another_publisher_on_the_command_topic_is_an_error_naming_it(controller, ros):
+    """DDS lets anyone in the domain publish efforts (no DDS-Security in the PyPI Fast DDS): a
+    second node publishing on the command topic - two controllers fighting, or a stray one - is
+    an ERROR on /diagnostics naming that node, and ends when it is gone."""
+    node, _ = controller
+    stray = Node('stray_commander', namespace='/lab')
+    pub = stray.create_publisher(Float64MultiArray, TOPIC_COMMANDS, COMMAND_QOS)
+    ros.add_node(stray)
+    try:
+        assert spin_until(ros, lambda: 'other_commander' in node.episodes.active, timeout=10.0)
+        level, text = node.episodes.active['other_commander']
+        assert level == 2 and '/lab/stray_commander' in text
+        assert '/cop_balance_controller' not in text.split(':', 1)[1]   # not itself
+    finally:
+        ros.remove_node(stray)
+        stray.destroy_publisher(pub)
+        stray.destroy_node()
+    assert spin_until(ros, lambda: 'other_commander' not in node.episodes.active,
+                      timeout=10.0)

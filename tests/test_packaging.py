@@ -18,7 +18,7 @@ PACKAGES = {
     'cop_balance_msgs_py': [],
     'cop_balance_sim': ['sim_node'],
     'cop_balance_controller': ['controller_node', 'trajectory_node'],
-    'cop_balance_tools': ['recorder_node', 'markers_node', 'cop-balance'],
+    'cop_balance_tools': ['recorder_node', 'markers_node', 'wait_matched', 'cop-balance'],
 }
 
 
@@ -59,12 +59,12 @@ def test_launch_file_starts_the_installed_nodes():
     # ros2 launch is not installable here, so the launch file is read instead of run: every
     # Node it starts is an executable its package installs, under the contract's node name.
     import ast
-    from cop_balance_msgs_py import NODE_NAMES
+    from cop_balance_msgs_py import NODE_NAMES, NODE_WAIT_MATCHED
     src = (ROOT / 'cop_balance_tools' / 'launch' / 'cop_balance.launch.py').read_text()
     nodes = [{k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
              for call in ast.walk(ast.parse(src))
              if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node']
-    assert sorted(n['name'] for n in nodes) == sorted(NODE_NAMES)
+    assert sorted(n['name'] for n in nodes) == sorted(NODE_NAMES + (NODE_WAIT_MATCHED,))
     for n in nodes:
         assert n['executable'] in PACKAGES[n['package']], n
 
@@ -222,9 +222,10 @@ def test_readme_lists_every_declared_parameter():
     from cop_balance_sim.sim_node import PARAMS as SIM
     from cop_balance_tools.recorder_node import PARAMS as REC
     from cop_balance_tools.markers_node import PARAMS as MARK
+    from cop_balance_tools.wait_matched import PARAMS as WAIT
     text = (ROOT / 'README.md').read_text()
     section = text[text.index('## Parameters'):text.index('\n## ', text.index('## Parameters'))]
     named = set(re.findall(r'`([a-zA-Z_][a-zA-Z0-9_]*)`', section))
-    missing = [s.name for specs in (CTRL, TRAJ, SIM, REC, MARK) for s in specs
+    missing = [s.name for specs in (CTRL, TRAJ, SIM, REC, MARK, WAIT) for s in specs
                if s.name not in named]
     assert not missing, missing

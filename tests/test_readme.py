@@ -12,8 +12,8 @@ The README's fenced code blocks are of three kinds, by their info string:
 * anything else (output, usage synopses, YAML): not commands; no line in them may look like
   one of this checkout's commands (``.venv/bin/...``, ``make ...``), so none hides there.
 
-``make test`` is the one ``sh`` line not run as such: this suite is its run. It is checked with
-``make -n test`` (what it would run) instead.
+``make test`` and ``make test-fast`` are the ``sh`` lines not run as such: this suite is their run
+(the fast tier a part of it). They are checked with ``make -n`` (what they would run) instead.
 """
 
 from pathlib import Path
@@ -23,6 +23,7 @@ import subprocess
 import tempfile
 
 import pytest
+
 
 ROOT = Path(__file__).resolve().parents[1]
 FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ')
@@ -74,6 +75,9 @@ def _check(line: str, proc) -> None:
         assert bad not in output, f'{line}\n{output[-4000:]}'
 
 
+# Every README command in sequence (compare, studies, section 5, ...): longer than the suite's
+# per-test limit (pytest.ini).
+@pytest.mark.timeout(2700)
 def test_every_command_runs_as_written():
     background = []
     block = None
@@ -83,11 +87,13 @@ def test_every_command_runs_as_written():
                 _stop(background)
                 block = k
             command = _strip_comment(line)
-            if command == 'make test':
-                dry = subprocess.run(['make', '-n', 'test'], cwd=ROOT, capture_output=True,
-                                     text=True, timeout=60)
+            if command in ('make test', 'make test-fast'):
+                dry = subprocess.run(['make', '-n', command.split()[1]], cwd=ROOT,
+                                     capture_output=True, text=True, timeout=60)
                 _check(line, dry)
                 assert '-m pytest tests' in dry.stdout
+                if command == 'make test-fast':
+                    assert '-m "not e2e or smoke"' in dry.stdout
                 continue
             if command.endswith('&'):
                 log = tempfile.TemporaryFile('w+')
@@ -102,6 +108,7 @@ def test_every_command_runs_as_written():
                 assert bg.poll() is None, f'{bg_line} exited early:\n{_read(log)}'
     finally:
         _stop(background)
+    _check_compare_table()
 
 
 def _read(log) -> str:
@@ -128,3 +135,24 @@ def _stop(background) -> None:
     background.clear()
     if failures:
         pytest.fail('\n'.join(failures))
+
+
+def _check_compare_table() -> None:
+    """The README's comparison table against out/compare/comparison.json, which the README's
+    own `cop-balance compare -o out/compare` wrote just before (lockstep and seeded: the same
+    figures up to the trajectory's timing on a loaded machine, a few ms of settling, 0.1 mm
+    where the error is large)."""
+    import json
+    from helpers import readme_table
+    path = ROOT / 'out' / 'compare' / 'comparison.json'
+    assert path.is_file(), 'the README no longer runs cop-balance compare -o out/compare'
+    measured = {(r['law'], r['scenario']): r for r in json.loads(path.read_text())}
+    table = readme_table('law | scenario')
+    assert {(r['law'], r['scenario']) for r in table} == set(measured)
+    for row in table:
+        m = measured[(row['law'], row['scenario'])]
+        for key in ('settle_s', 'settle_true_s'):
+            assert float(row[key]) == pytest.approx(m[key], abs=0.03), (row, key)
+        for key in ('steady_mm', 'steady_true_mm'):
+            assert float(row[key]) == pytest.approx(m[key], abs=0.1, rel=0.05), (row, key)
+        assert (row['fell'] == 'yes') == m['fell'], row

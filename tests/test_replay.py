@@ -59,7 +59,16 @@ def test_replay_check_detects_other_parameters(tmp_path):
 
 def test_play_while_recording_gives_same_messages(tmp_path):
     # Record the replay of the contract topics at 5x speed: per topic the same count and the
-    # same payload bytes in the same order.
+    # same payload bytes in the same order (besides the recorder's own status on
+    # /diagnostics, which it records too).
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    from cop_balance_msgs_py import STATUS_RECORDER, TOPIC_DIAGNOSTICS
+
+    def own_status(topic, data):
+        return topic == TOPIC_DIAGNOSTICS and any(
+            st.name == STATUS_RECORDER
+            for st in deserialize_message(bytes(data), DiagnosticArray).status)
     bag2 = tmp_path / 'rerecorded'
     rec = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
@@ -76,8 +85,13 @@ def test_play_while_recording_gives_same_messages(tmp_path):
     original, again = {}, {}
     for topic, _, _, data in read_messages(BAGS / 'paper_fx0', CONTRACT):
         original.setdefault(topic, []).append(bytes(data))
+    own = 0
     for topic, _, _, data in read_messages(bag2, CONTRACT):
+        if own_status(topic, data):
+            own += 1
+            continue
         again.setdefault(topic, []).append(bytes(data))
+    assert own >= 1      # at least its first status, and one a second
     assert {t: len(v) for t, v in again.items()} == {t: len(v) for t, v in original.items()}
     assert again == original
 
@@ -274,6 +288,34 @@ def test_play_delivers_every_message_to_a_subscriber_that_was_up_before(tmp_path
     assert counts == expected
 
 
+def test_play_says_so_when_a_reader_has_not_acknowledged_everything_at_the_end():
+    # A reliable reader whose process stops 3 s into a 10 s replay of the desired CoPs (about
+    # 100 a second: the rest stays within the writer's history): play waits --ack-timeout at
+    # the end, then names the topic with an error and exit 1 instead of ending as if all had
+    # been delivered. (Stopped before play starts, the reader is never matched: nothing to
+    # wait for.)
+    import time
+    sub = subprocess.Popen([sys.executable, str(ROOT / 'tests' / 'count_subscriber.py'),
+                            '/cop/desired'], stdout=subprocess.PIPE, text=True)
+    try:
+        assert sub.stdout.readline().strip() == 'ready'
+        player = subprocess.Popen([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'play',
+                                   str(BAGS / 'paper_fx0'), '--topics', '/cop/desired',
+                                   '--ack-timeout', '2'], stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)     # play's match wait is at most 2 s
+        sub.send_signal(signal.SIGSTOP)
+        out, err = player.communicate(timeout=120)
+    finally:
+        sub.send_signal(signal.SIGCONT)
+        sub.send_signal(signal.SIGINT)
+        sub.communicate(timeout=30)
+    assert player.returncode == 1, out + err
+    errors = [ln for ln in err.splitlines() if ln.startswith('error:')]
+    assert len(errors) == 1 and '/cop/desired' in errors[0], err
+    assert 'Traceback' not in err
+
+
 def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
     # The first 2 s of the sample bag with one recorded command lost (the 500th): the check
     # pairs each command with the state (stamp) published after it, so only that sample goes
@@ -294,9 +336,13 @@ def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
         writer.add_topic(topic, msgtype)
         writer.write(topic, t, data)
     writer.close()
+    import tempfile
+    scratch = set(Path(tempfile.gettempdir()).glob('cop_balance_replay_*'))
     r = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check', str(out)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
+    # The controller's description file is not left in the temporary directory.
+    assert set(Path(tempfile.gettempdir()).glob('cop_balance_replay_*')) == scratch
     m = re.search(r'replayed (\d+) samples into a fresh controller \((\d+) with a recorded '
                   r'command\)', r.stdout)
     assert m and int(m.group(2)) == int(m.group(1)) - 1, r.stdout
@@ -343,3 +389,30 @@ def test_replay_check_pairs_by_the_command_in_the_state_when_topics_arrive_out_o
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'replayed 2001 samples into a fresh controller (2001 with a recorded command)' \
         in r.stdout and 'OK' in r.stdout, r.stdout
+
+
+def test_replay_check_names_samples_whose_controller_state_the_bag_lacks(tmp_path):
+    # The first 2 s of the sample bag without the controller's states of 10 samples at the
+    # start and of 20 in the middle (a recording that missed them): the fresh controller, fed
+    # only the samples with a state, cannot reproduce the rest (MISMATCH), and the check says
+    # where the states are missing. Expected counts: those dropped here.
+    from cop_balance_tools.bag import BagWriter
+    from cop_balance_tools.replay import header_stamp_ns
+    out = tmp_path / 'lost_states'
+    writer = BagWriter(out)
+    for topic, msgtype, t, data in read_messages(BAGS / 'paper_fx0'):
+        if t > 2_000_000_000:
+            break
+        writer.add_topic(topic, msgtype)
+        if topic == '/cop_balance_controller/state':
+            k = round(header_stamp_ns(data) * 1e-6)    # sample number (1 kHz)
+            if k < 10 or 1000 <= k < 1020:
+                continue
+        writer.write(topic, t, data)
+    writer.close()
+    r = cli('replay-check', str(out))
+    assert r.returncode == 1 and 'MISMATCH' in r.stdout, r.stdout + r.stderr
+    assert '20 complete sensor samples in between have no controller state in the bag (the ' \
+        'first at t = 1.000 s)' in r.stdout, r.stdout
+    assert "the bag's first controller state is at t = 0.010 s, after 10 complete sensor " \
+        'samples' in r.stdout, r.stdout

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cop_balance_controller.model import BipedModel, configuration
-from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+from cop_balance_msgs_py import CORNER_NAMES, JOINT_OFFSET, JOINT_SIGN
 from cop_balance_msgs_py.description import DescriptionError, load, load_file
 from cop_balance_sim.backend import PybulletBackend, SimConfig
 from cop_balance_tools.robot import urdf_from_file
@@ -27,7 +27,9 @@ COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 GENERATED = {ROBOTS / 'cop_biped.yaml': Path(URDF),
              ROBOTS / 'cop_upright.yaml': Path(UPRIGHT_URDF),
              ROBOTS / 'heavy_biped.yaml': ROBOTS / 'heavy_biped.urdf',
-             ROBOTS / 'servo_biped.yaml': ROBOTS / 'servo_biped.urdf'}
+             ROBOTS / 'servo_biped.yaml': ROBOTS / 'servo_biped.urdf',
+             ROBOTS / 'section5_open.yaml': ROBOTS / 'section5_open.urdf',
+             ROBOTS / 'section5_parallel.yaml': ROBOTS / 'section5_parallel.urdf'}
 
 
 @pytest.mark.parametrize('dims', list(GENERATED), ids=lambda p: p.stem)
@@ -145,6 +147,38 @@ def test_controller_does_not_start_on_a_bad_description(tmp_path):
     assert 'error: hips not level' in p.stderr
 
 
+def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros):
+    """The hardware path: the description comes from the driver's /robot_description (latched,
+    as robot_state_publisher offers it), here another robot's, for which the shipped gains are
+    unstable. The node exits with code 2 and one line that says so - no traceback."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+    import rclpy
+    node = rclpy.create_node('fake_robot_state_publisher')
+    pub = node.create_publisher(String, '/robot_description', QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    pub.publish(String(data=(ROBOTS / 'heavy_biped.urdf').read_text()))
+    ros.add_node(node)
+    proc = subprocess.Popen([str(ROOT / '.venv' / 'bin' / 'controller_node'), '--ros-args',
+                             '-p', 'use_sim_time:=false'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        import time
+        deadline = time.monotonic() + 60.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            ros.spin_once(timeout_sec=0.05)
+        out, err = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+    assert proc.returncode == 2, out + err
+    assert 'Traceback' not in err + out, err
+    errors = [line for line in err.splitlines() if line.startswith('error:')]
+    assert len(errors) == 1 and 'make the linearized loop unstable' in errors[0], err
+
+
 def test_no_robot_dimension_outside_the_descriptions():
     # The shipped robots' numbers (x_f, L, l_B, the weights, the upright I and M) may appear
     # only in the URDFs and the dimension files.
@@ -183,7 +217,7 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
     # Two complete runs at once in one ROS domain, different robots and schedules; each bag
     # holds only its namespace's topics, with its own robot's joint states and weight.
     import yaml
-    from cop_balance_tools.bag import bag_info
+    from cop_balance_tools.bag import bag_info, read_decoded
     scheds = {}
     for name, P in (('r1', 0.03), ('r2', -0.03)):
         scheds[name] = tmp_path / f'{name}.yaml'
@@ -195,19 +229,50 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
         '/robot2': ['--robot', str(ROBOTS / 'heavy_biped.urdf'), '--params-file',
                     str(scheds['r2']), '--out', str(tmp_path / 'r2'), '--duration', '4'],
     }
-    procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--namespace', ns, *a], cwd=ROOT,
-                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    import tempfile
+    temp = Path(tempfile.gettempdir())
+    temp_before = set(temp.glob('cop_balance_ns_*'))
+    # Two lockstep loops take both cores; a recorder at nice 10 behind them fell more than the
+    # history depth behind (a CI bag held 3692 of 4001 joint states; with two busy processes
+    # beside the runs, 17 messages reported lost, none at nice 0), so the recorders run at the
+    # loops' priority, as the README's two-robot command does.
+    procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--background-nice', '0', '--namespace',
+                                   ns, *a], cwd=ROOT, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
              for ns, a in runs.items()}
     outs = {ns: p.communicate(timeout=600)[0] for ns, p in procs.items()}
     for ns, p in procs.items():
         assert p.returncode == 0, outs[ns]
+    # The parameter files with their sections moved into the namespace are in the run's
+    # logs, not left in temporary directories.
+    assert set(temp.glob('cop_balance_ns_*')) == temp_before
+    moved = list((tmp_path / 'r1' / 'logs').glob('ns_*_cop_balance.yaml'))
+    assert len(moved) == 1 and '/robot1/cop_balance_controller' in moved[0].read_text()
     for ns, out, robot in (('/robot1', 'r1', ROBOT),
                            ('/robot2', 'r2', load_file(ROBOTS / 'heavy_biped.urdf'))):
         info = bag_info(tmp_path / out / 'bag')
         topics = {t['topic']: t['count'] for t in info['topics']}
         assert all(t.startswith(ns + '/') for t in topics), topics
-        assert topics[f'{ns}/joint_states'] == 4001
+        # 4001 samples; a lockstep sim that waited resend_period for a command sends the
+        # pending sample again (two loops share 2 cores: it happens), which the bag holds too.
+        resent = int(re.search(r'(\d+) samples resent',
+                               (tmp_path / out / 'logs' / 'cop_balance_sim.log').read_text())[1])
+        js = f'{ns}/joint_states'
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                  for _, m in read_decoded(tmp_path / out / 'bag', [js])[js]]
+        recorder_log = (tmp_path / out / 'logs' / 'cop_balance_recorder.log').read_text()
+        assert len(set(stamps)) == 4001 and len(stamps) == 4001 + resent, \
+            (len(stamps), resent, outs[ns], recorder_log)
         assert topics[f'{ns}/robot_description'] == 1
+        # Every sample's controller outputs are in the bag (the controller computes each
+        # sample once and rejects a resent one; replay-check needs all of them): the run's
+        # output and the recorder's log say why not.
+        logs = tmp_path / out / 'logs'
+        why = outs[ns] + (logs / 'cop_balance_recorder.log').read_text()[-3000:]
+        for t in ('cop_balance_controller/state', 'effort_controller/commands', 'cop/measured'):
+            assert topics[f'{ns}/{t}'] == 4001, (t, topics[f'{ns}/{t}'], why)
+        for c in CORNER_NAMES:
+            assert topics[f'{ns}/foot_forces/{c}'] == len(stamps), (c, why)
         m = json.loads((tmp_path / out / 'metrics.json').read_text())
         assert m['robot'] == robot.name and not m['fell']
         assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)

@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import warnings
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,10 +27,15 @@ def test_loop_closes_across_two_network_namespaces(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     m = json.loads((out / 'metrics.json').read_text())
     # Lockstep over the link: the control side ran until the sim's stamps had advanced 6 s
-    # (the sim goes 1 s further, stalled once the controller stops); every sample in the bag
-    # has its four corner forces and a command for it (the controller's state; the sample the
-    # controller was answering when it stopped may have none, nor be among the analysed).
-    assert 6001 <= m['samples'] <= 6100, m['samples']
+    # from the schedule's start (the trajectory's first desired CoP; the sim streams from the
+    # controller's start, a node start-up earlier, and stalls once the controller stops);
+    # every sample in the bag has its four corner forces and a command for it (the
+    # controller's state; the sample the controller was answering when it stopped may have
+    # none, nor be among the analysed).
+    from cop_balance_tools.analysis import load_series
+    s = load_series(out / 'bag')
+    scheduled = int(np.sum(s['t_force'] >= s['t_des'][0]))
+    assert 6000 <= scheduled <= 6100, (scheduled, m['samples'])
     from cop_balance_tools.bag import bag_info
     counts = {t['topic']: t['count'] for t in bag_info(out / 'bag')['topics']}
     n = counts['/joint_states']

@@ -33,7 +33,7 @@ from typing import Sequence, Tuple
 
 import numpy as np
 
-from cop_balance_controller.core import (ControllerParams, cop_from_corners,
+from cop_balance_controller.core import (ControllerParams, cop_from_corners, observer_model,
                                          CopBalanceController, distribute, jacobian, sway)
 from cop_balance_controller.law import clamp, LOW_LOAD, OK, StepResult
 from cop_balance_controller.model import (BipedModel, configuration, cop, generalized_gravity,
@@ -132,7 +132,7 @@ class JointTrajectoryLaw(CopBalanceController):
         self.plan = None           # the phi reference (Quintic), started at plan_t0
         self.plan_t0 = 0.0
         self.target = None         # the P_d the plan goes to [m]
-        super().__init__(params)
+        super().__init__(params, observer_model(model))
 
     @classmethod
     def for_model(cls, params: ControllerParams, model: BipedModel) -> 'JointTrajectoryLaw':

@@ -33,7 +33,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (NODE_CONTROLLER, relative, TOPIC_COMMANDS,
+from cop_balance_msgs_py import (MATCHED_READERS, NODE_CONTROLLER, relative, STATUS_CONTROLLER,
+                                 TOPIC_COMMANDS,
                                  TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
                                  TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION,
                                  WORLD_FRAME)
@@ -42,6 +43,7 @@ from cop_balance_msgs_py.cdr import (CdrError, decode_wrench_force_z, JointState
 from cop_balance_msgs_py.description import load
 from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.qos import COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_msgs_py.realtime import configure as configure_realtime
 from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns, StartupError
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
@@ -58,7 +60,8 @@ from cop_balance_controller.sampling import SampleAssembler
 
 
 #: The parameters the stability check depends on.
-LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'sensor_delay',
+LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'observer_pole',
+               'sensor_delay',
                'command_delay', 'actuator_time_constant', 'law', 'joint_kp', 'joint_kd',
                'zmp_damping', 'zmp_time_constant', 'ankle_mode')
 
@@ -69,6 +72,10 @@ class ControllerNode(Node):
         super().__init__(NODE_CONTROLLER)
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
+        # The executor runs the control step in this (the main) thread.
+        for level, text in configure_realtime(v['thread_priority'], v['lock_memory'],
+                                              v['cpu_affinity']):
+            getattr(self.get_logger(), level)(text)
         self.plant = PLANTS[v['model']]
         self.model = self.plant.name
         self.streams = self.plant.streams
@@ -110,7 +117,11 @@ class ControllerNode(Node):
         v = self.table.values
         n_joints = len(robot.joint_names)
         self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
-        self._apply(v)                  # raises ValueError with the reason on a bad set
+        try:
+            self._apply(v)              # raises ValueError with the reason on a bad set
+        except ValueError:
+            self.robot = None           # not set up: nothing to summarize at shutdown
+            raise
         self.controller = self.plant.make_law(self._params, robot)
         self.get_logger().info(f'law {v["law"]}')
         self.nominal_dt = 1.0 / v['nominal_rate_hz']
@@ -149,6 +160,9 @@ class ControllerNode(Node):
                                                STATUS_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, relative(TOPIC_DIAGNOSTICS),
                                               STATUS_QOS)
+        # Their matched readers are reported on /diagnostics (contract.MATCHED_READERS).
+        self._outputs = (self.pub_cmd, self.pub_cop, self.pub_state, self.pub_diag)
+        self._matched = ()
         # The sensor streams arrive as CDR bytes and the outputs leave as bytes (cdr module:
         # rclpy's message conversion cost more than the whole control step).
         self._sensor_subs = [(self.create_subscription(
@@ -167,6 +181,7 @@ class ControllerNode(Node):
                                                list(robot.joint_names))
         self._zero = [0.0] * n_joints
         self._diag_due = 0.0
+        self._graph_due, self._others = 0.0, []
         self.create_timer(0.02, self._watchdog, clock=self._steady)
 
     def _apply(self, values) -> None:
@@ -228,11 +243,35 @@ class ControllerNode(Node):
                            'nothing commanded', now)
             else:
                 self.episodes.end('clock_stopped')
-        timed = ('sensor_timeout', 'clock_stopped')
+        others = self._other_commanders(wall)
+        if others:
+            self._flag('other_commander', True, 2,
+                       f'another publisher on {self.pub_cmd.topic_name}: {", ".join(others)} '
+                       '(two controllers fighting, or a stray node; DDS lets anyone in the '
+                       'domain publish efforts)', now)
+        else:
+            self.episodes.end('other_commander')
+        timed = ('sensor_timeout', 'clock_stopped', 'other_commander')
         for key in [k for k in self.episodes.active if k not in timed]:
             self.episodes.update(key, False, now, v['episode_hold'])
-        if self.episodes.changed or wall >= self._diag_due:
+        matched = tuple(p.get_subscription_count() for p in self._outputs)
+        if self.episodes.changed or wall >= self._diag_due or matched != self._matched:
+            self._matched = matched
             self._publish_diagnostics(wall)
+
+    GRAPH_PERIOD = 1.0   # [s] the command topic's publishers are looked up this often
+
+    def _other_commanders(self, wall: float):
+        """The nodes other than this one that the ROS graph shows publishing on the command
+        topic (looked up every GRAPH_PERIOD; the last answer in between)."""
+        if wall >= self._graph_due:
+            self._graph_due = wall + self.GRAPH_PERIOD
+            me = (self.get_name(), self.get_namespace())
+            self._others = sorted(
+                f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                for i in self.get_publishers_info_by_topic(self.pub_cmd.topic_name)
+                if (i.node_name, i.node_namespace) != me)
+        return self._others
 
     def _enter_safe_mode(self, silent: float, wall: float) -> None:
         timeout = self.table.values['sensor_timeout']
@@ -254,7 +293,7 @@ class ControllerNode(Node):
         self._diag_due = wall + self.table.values['diagnostics_period']
         level = ep.level()
         st = DiagnosticStatus()
-        st.name = f'{NODE_CONTROLLER}: balance'
+        st.name = STATUS_CONTROLLER
         st.hardware_id = 'cop_balance'
         st.level = bytes([level])
         if ep.active:
@@ -276,7 +315,9 @@ class ControllerNode(Node):
                   'integral': f'{self.controller.integral:.6g} '
                   f'{getattr(self.controller, "integral_unit", self.plant.integral_unit)}',
                   **{f'rejected_{k}': n for k, n in self.rejected.items()},
-                  **{f'episodes_{k}': n for k, n in sorted(ep.count.items())}}
+                  **{f'episodes_{k}': n for k, n in sorted(ep.count.items())},
+                  **{MATCHED_READERS + p.topic_name: n
+                     for p, n in zip(self._outputs, self._matched)}}
         st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]
         msg = DiagnosticArray()
         msg.header.stamp = self._clock.now().to_msg()

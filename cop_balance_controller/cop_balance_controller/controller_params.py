@@ -34,6 +34,10 @@ COMMON = (
               'CoP (0: none; restarts with the law, bumpless)', 'Hz', (0.0, 10000.0)),
     ParamSpec('velocity_filter_hz', 0.0, 'first-order low-pass of the coordinate\'s rate '
               '(phi_dot, theta_dot) for the damping term (0: none)', 'Hz', (0.0, 10000.0)),
+    ParamSpec('observer_pole', 0.0, 'triple pole of the sway observer (reduced model driven '
+              'by the commanded tau_phi, corrected by the encoders\' phi) whose phi and phi_dot '
+              'the law uses (0: none; double support; excludes velocity_filter_hz)', '1/s',
+              (0.0, 600.0)),
     ParamSpec('sensor_delay', 0.0, 'the hardware\'s sensor transport delay, for the stability '
               'check and margins (double support)', 's', (0.0, 1.0)),
     ParamSpec('command_delay', 0.0, 'the hardware\'s delay before a command acts, for the '
@@ -68,7 +72,9 @@ COMMON = (
 
 
 def _all_specs():
-    specs, seen = list(COMMON), {s.name for s in COMMON}
+    from cop_balance_msgs_py.realtime import PARAMS as REALTIME
+    specs = list(COMMON) + list(REALTIME)
+    seen = {s.name for s in specs}
     for plant in PLANTS.values():
         for s in plant.specs:
             if s.name not in seen:

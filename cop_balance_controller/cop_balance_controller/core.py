@@ -22,7 +22,7 @@ from cop_balance_controller.law import (check_numbers, clamp, IntegralLaw, INVAL
 
 __all__ = ['ANKLE_MODES', 'ControllerParams', 'CopBalanceController', 'cop_from_corners',
            'distribute', 'distribute_pinv', 'INVALID_INPUT', 'jacobian', 'LOW_LOAD', 'OK',
-           'StepResult', 'sway']
+           'StepResult', 'sway', 'SwayObserver']
 
 ANKLE_MODES = ('distribute', 'free')
 
@@ -61,6 +61,9 @@ class ControllerParams:
     max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
     cop_filter_hz: float = 0.0        # low-pass of the corner forces [Hz], 0: none
     velocity_filter_hz: float = 0.0   # low-pass of phi_dot [Hz], 0: none
+    #: Triple pole [1/s] of the sway observer (SwayObserver) whose phi and phi_dot the law
+    #: uses instead of the encoders' (0: none, the encoders through velocity_filter_hz).
+    observer_pole: float = 0.0
     law: str = 'cop_feedback'         # which law (plants.DoubleSupport.LAWS)
     # The baseline laws (cop_balance_controller.baselines).
     joint_kp: float = 31.97           # joint PD stiffness [N m/rad]
@@ -75,13 +78,17 @@ class ControllerParams:
             self, ('kp', 'kd', 'kf', 'ankle_margin', 'hip_effort_limit', 'ankle_effort_limit',
                    'integral_limit', 'min_total_force', 'cop_margin', 'x_f', 'l_f', 'L', 'l_B',
                    'phi_desired', 'max_corner_force', 'max_joint_speed', 'max_joint_angle',
-                   'cop_filter_hz', 'velocity_filter_hz', 'min_corner_force', 'joint_kp',
+                   'cop_filter_hz', 'velocity_filter_hz', 'observer_pole', 'min_corner_force',
+                   'joint_kp',
                    'joint_kd', 'move_time', 'zmp_damping', 'zmp_time_constant',
                    'max_correction'),
             signed=('phi_desired', 'min_corner_force'))
         for name in ('move_time', 'zmp_damping', 'zmp_time_constant'):
             if not problems and getattr(self, name) <= 0.0:
                 problems.append(f'{name} must be > 0, got {getattr(self, name)!r}')
+        if not problems and self.observer_pole > 0.0 and self.velocity_filter_hz > 0.0:
+            problems.append('observer_pole and velocity_filter_hz exclude each other (the '
+                            'observer gives phi_dot): set one of them to 0')
         if not problems and self.min_corner_force > 0.0:
             problems.append(f'min_corner_force must be <= 0, got {self.min_corner_force!r}')
         if self.ankle_mode not in ANKLE_MODES:
@@ -184,6 +191,59 @@ def distribute_pinv(tau_phi: float, J: Sequence[float], ankle_mode: str, ankle_l
     return tau + N @ p, True
 
 
+def observer_model(model) -> Tuple[float, float]:
+    """(M, dG) of the reduced model linearized at phi = 0 (model.linearize): what
+    SwayObserver needs."""
+    from cop_balance_controller.model import linearize
+    lin = linearize(model, 0.0)
+    return lin['M'], lin['dG']
+
+
+class SwayObserver:
+    """Observer of the sway on the reduced model (eq. 42 linearized at phi = 0):
+    M phi_dd + dG phi = tau_phi + d, with d an unknown, slowly varying generalized force [N m]
+    (an external force, the model's nonlinearity and errors). State (phi, phi_dot, d); input the
+    tau_phi the law commanded; measurement phi from the encoders (eq. 25). Its error dynamics
+    have a triple pole at -``pole`` [1/s]: with L = (l1, l2, l3) the characteristic polynomial
+    of A - L C is s^3 + l1 s^2 + (dG / M + l2) s + l3 / M = (s + pole)^3.
+
+    Why: the encoders' counts (0.38 mrad at 14 bit) and their finite-difference rate (0.38 rad/s
+    per count at 1 kHz) reach tau_phi through K_p and K_d, and the CoP answers tau_phi at once
+    (c / M of the linear model, about 20 mm per N m): a low-pass on phi_dot trades that noise
+    for phase. The observer's rate comes from the model driven by the known tau_phi and is
+    corrected by phi alone, so the count noise is filtered by the observer's poles while the
+    response to tau_phi has no lag. Integrated with the step's dt (explicit Euler: stable for
+    pole * dt < 2/3)."""
+
+    def __init__(self, M: float, dG: float, pole: float) -> None:
+        if not (M > 0.0 and pole > 0.0 and math.isfinite(dG)):
+            raise ValueError(f'observer needs M > 0 and pole > 0, got M={M}, pole={pole}')
+        self.M, self.dG, self.pole = M, dG, pole
+        self.l1 = 3.0 * pole
+        self.l2 = 3.0 * pole ** 2 - dG / M
+        self.l3 = M * pole ** 3
+        self.phi = self.phi_dot = self.d = 0.0
+        self.started = False
+
+    def reset(self, phi: float, phi_dot: float, tau_phi: float) -> None:
+        """Start at rest under ``tau_phi`` [N m]: d balances it (phi_dd = 0)."""
+        self.phi, self.phi_dot = phi, phi_dot
+        self.d = self.dG * phi - tau_phi
+        self.started = True
+
+    def update(self, dt: float, phi_measured: float, tau_phi: float) -> Tuple[float, float]:
+        """One step of dt [s] under the last commanded tau_phi [N m], corrected by the measured
+        phi [rad]; returns the estimated (phi, phi_dot) [rad, rad/s]."""
+        if not self.started:
+            self.reset(phi_measured, 0.0, tau_phi)
+        e = phi_measured - self.phi
+        acc = (tau_phi - self.dG * self.phi + self.d) / self.M
+        self.phi += dt * (self.phi_dot + self.l1 * e)
+        self.phi_dot += dt * (acc + self.l2 * e)
+        self.d += dt * self.l3 * e
+        return self.phi, self.phi_dot
+
+
 class CopBalanceController(IntegralLaw):
     """Stateful controller: holds the CoP-error integral of eq. (26).
 
@@ -194,10 +254,17 @@ class CopBalanceController(IntegralLaw):
     not jump when the load returns.
     """
 
+    def __init__(self, params: ControllerParams, linear=None) -> None:
+        #: (M, dG) of the reduced model at phi = 0, for the observer (None: no observer).
+        self._linear = linear
+        self.observer = None
+        self._tau_phi = 0.0          # the last commanded tau_phi, the observer's input
+        super().__init__(params)
+
     @classmethod
     def for_model(cls, params: ControllerParams, model) -> 'CopBalanceController':
-        """The law for a robot's reduced model (law 26 needs only the parameters)."""
-        return cls(params)
+        """The law for a robot's reduced model (its linearization, for the observer)."""
+        return cls(params, observer_model(model))
 
     @staticmethod
     def loop_gains(values, model, at: float) -> Tuple[float, float, float, float]:
@@ -210,6 +277,18 @@ class CopBalanceController(IntegralLaw):
 
     def _configure(self, params: ControllerParams) -> None:
         self._cop_limit = params.cop_limit()
+        if params.observer_pole <= 0.0:
+            self.observer = None
+        elif self.observer is None or self.observer.pole != params.observer_pole:
+            if self._linear is None:
+                raise ValueError('observer_pole needs the reduced model: build the law with '
+                                 'for_model')
+            old = self.observer
+            self.observer = SwayObserver(*self._linear, params.observer_pole)
+            if old is not None and old.started:   # a new pole goes on from the estimate
+                self.observer.phi, self.observer.phi_dot, self.observer.d = \
+                    old.phi, old.phi_dot, old.d
+                self.observer.started = True
 
     def cop(self, F: Sequence[float]) -> float:
         """P_CoP of eq. (18) for F = (F_RO, F_RI, F_LI, F_LO), or 0 below min_total_force."""
@@ -239,6 +318,12 @@ class CopBalanceController(IntegralLaw):
             phi, phi_dot = sway(theta, [s[i] * q_dot[i] for i in range(4)])
             J = jacobian(theta, p.L, p.l_B)
             tau_phi = sum(J[i] * s[i] * tau_measured[i] for i in range(4))
+            if self.observer is not None:
+                # The observer starts at rest under the measured tau_phi (its rate at 0: a
+                # finite-difference rate is mostly count noise).
+                self.observer.reset(phi, 0.0, tau_phi)
+                phi_dot = 0.0
+            self._tau_phi = tau_phi
             value = (tau_phi + p.kd * phi_dot - p.kp * (p.phi_desired - phi)) / p.kf
         except (TypeError, ValueError, IndexError, ZeroDivisionError):
             value = math.nan
@@ -255,10 +340,13 @@ class CopBalanceController(IntegralLaw):
         if p.cop_filter_hz > 0.0 or p.velocity_filter_hz > 0.0:
             F = self.force_filter(F, dt)
             phi_dot = self.rate_filter((phi_dot,), dt)[0]
+        if self.observer is not None:
+            phi, phi_dot = self.observer.update(dt, phi, self._tau_phi)
         return theta, theta_dot, phi, phi_dot, F
 
     def _invalid(self, P_d: float) -> StepResult:
         """The answer to invalid input: zero effort, the integral untouched."""
+        self._tau_phi = 0.0
         return StepResult((0.0, 0.0, 0.0, 0.0), math.nan, P_d, math.nan, math.nan, math.nan,
                           0.0, self.integral, INVALID_INPUT, False)
 
@@ -319,7 +407,8 @@ class CopBalanceController(IntegralLaw):
         p = self.params
         limits = (p.ankle_effort_limit, p.hip_effort_limit, p.hip_effort_limit,
                   p.ankle_effort_limit)
-        clipped = tuple(clamp(t, m) for t, m in zip(tau, limits))
+        clipped = (clamp(tau[0], limits[0]), clamp(tau[1], limits[1]),
+                   clamp(tau[2], limits[2]), clamp(tau[3], limits[3]))
         return clipped, clipped != tuple(tau)
 
     def _result(self, tau, P_cop, P_d, F_all, phi, phi_dot, status, saturated, J,
@@ -327,5 +416,7 @@ class CopBalanceController(IntegralLaw):
         """The step's outputs; tau_phi is what the clipped torques produce (eq. 34)."""
         s = self.params.joint_sign
         tau_phi = J[0] * tau[0] + J[1] * tau[1] + J[2] * tau[2] + J[3] * tau[3]
-        return StepResult(tuple(s[i] * tau[i] for i in range(4)), P_cop, P_d, F_all, phi,
-                          phi_dot, tau_phi, self.integral, status, saturated, clipped)
+        self._tau_phi = tau_phi
+        return StepResult((s[0] * tau[0], s[1] * tau[1], s[2] * tau[2], s[3] * tau[3]), P_cop,
+                          P_d, F_all, phi, phi_dot, tau_phi, self.integral, status, saturated,
+                          clipped)

@@ -343,6 +343,8 @@ class LoopDynamics:
     actuator_time_constant: float = 0.0  # [s]
     cop_filter_hz: float = 0.0           # [Hz]
     velocity_filter_hz: float = 0.0      # [Hz]
+    #: Triple pole of the law's sway observer [1/s] (core.SwayObserver; 0: none).
+    observer_pole: float = 0.0
     dt: float = 0.0                      # [s]
     #: The law's integral leaks at this rate [1/s] (0: a pure integral; a damping control's
     #: 1 / T, cop_balance_controller.baselines).
@@ -374,11 +376,55 @@ def _pade(T: float, order: int = 4):
     return num, den
 
 
+def _transfer(A: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """Numerator of c^T (sI - A)^-1 b over det(sI - A) (highest power first), by
+    det(sI - A + b c^T) = det(sI - A) (1 + c^T (sI - A)^-1 b)."""
+    return np.polysub(np.poly(A - np.outer(b, c)), np.poly(A))[1:]
+
+
+def observer_law_parts(lin: Dict[str, float], kp: float, kd: float, kf: float,
+                       dyn: LoopDynamics):
+    """C(s) = (num, den) of law (26) on the sway observer's estimate (core.SwayObserver, its
+    gains from the model at phi = 0: ``lin['M0']``, ``lin['dG0']``, else the operating point's
+    ``lin``): u = -C(s) phi
+    with the observer fed the measured phi and the law's own u, and the integral of -P where
+    P = (a + c s^2) phi (through the CoP filter)."""
+    M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    w = dyn.observer_pole
+    M0, dG0 = lin.get('M0', M), lin.get('dG0', dG)
+    L = np.array([3.0 * w, 3.0 * w ** 2 - dG0 / M0, M0 * w ** 3])
+    A = np.array([[0.0, 1.0, 0.0], [-dG0 / M0, 0.0, 1.0 / M0], [0.0, 0.0, 0.0]])
+    B = np.array([0.0, 1.0 / M0, 0.0])
+    K = np.array([-kp, -kd, 0.0])
+    # State (phi_hat, phi_dot_hat, d_hat, z): observer with u = K x_hat + K_f z, z' = -leak z - P
+    # (a law without a CoP term has no z).
+    n = 4 if kf != 0.0 else 3
+    Ac = np.zeros((n, n))
+    Ac[:3, :3] = A - np.outer(L, [1.0, 0.0, 0.0]) + np.outer(B, K)
+    out = np.array([-kp, -kd, 0.0, kf][:n])
+    n_P = np.zeros(1)
+    if n == 4:
+        Ac[:3, 3] = B * kf
+        Ac[3, 3] = -dyn.integral_leak
+        n_P = _transfer(Ac, np.array([0.0, 0.0, 0.0, -1.0]), out)  # measured P -> u
+    n_y = _transfer(Ac, np.concatenate([L, np.zeros(n - 3)]), out)  # measured phi -> u
+    nc, dc = _lowpass(dyn.cop_filter_hz)
+    den = np.polymul(np.poly(Ac), dc)
+    num = -np.polyadd(np.polymul(n_y, dc), np.polymul(np.polymul(n_P, [c, 0.0, a]), nc))
+    return num, den
+
+
 def loop_parts(lin: Dict[str, float], kp: float, kd: float, kf: float, dyn: LoopDynamics):
     """The loop gain L(s) = C(s) A(s) P(s) (delay apart) as polynomials (highest power first):
     C(s) = K_d s F_v(s) + K_p + K_f (a + c s^2) F_c(s) / (s + leak), the law (26) on the measured
-    sway and CoP; A(s) = 1 / (T_a s + 1); P(s) = 1 / (M s^2 + dG). Returns (num, den)."""
+    sway and CoP (with an observer: :func:`observer_law_parts`); A(s) = 1 / (T_a s + 1);
+    P(s) = 1 / (M s^2 + dG). Returns (num, den)."""
     M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']
+    a_den = np.array([dyn.actuator_time_constant, 1.0]) if dyn.actuator_time_constant > 0 \
+        else np.array([1.0])
+    if dyn.observer_pole > 0.0:
+        c_num, c_den = observer_law_parts(lin, kp, kd, kf, dyn)
+        return c_num, np.polymul(np.polymul(c_den, a_den), [M, 0.0, dG])
     nv, dv = _lowpass(dyn.velocity_filter_hz)
     nc, dc = _lowpass(dyn.cop_filter_hz)
     # The integrator (1 / (s + leak)); a law without a CoP term (K_f = 0) has none.
@@ -390,8 +436,6 @@ def loop_parts(lin: Dict[str, float], kp: float, kd: float, kf: float, dyn: Loop
         np.polymul(np.polymul([kp], integ), np.polymul(dv, dc))),
         np.polymul(kf * np.array([c, 0.0, a]), np.polymul(nc, dv)))
     c_den = np.polymul(integ, np.polymul(dv, dc))
-    a_den = np.array([dyn.actuator_time_constant, 1.0]) if dyn.actuator_time_constant > 0 \
-        else np.array([1.0])
     num = c_num
     den = np.polymul(np.polymul(c_den, a_den), [M, 0.0, dG])
     return num, den

@@ -113,8 +113,8 @@ class DoubleSupport:
     FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
               'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
               'min_corner_force', 'max_joint_speed', 'max_joint_angle', 'cop_filter_hz',
-              'velocity_filter_hz', 'law', 'joint_kp', 'joint_kd', 'move_time', 'zmp_damping',
-              'zmp_time_constant', 'max_correction')
+              'velocity_filter_hz', 'observer_pole', 'law', 'joint_kp', 'joint_kd',
+              'move_time', 'zmp_damping', 'zmp_time_constant', 'max_correction')
 
     @staticmethod
     def derived(robot) -> Dict[str, float]:
@@ -156,12 +156,19 @@ class DoubleSupport:
         return self.LAWS[values.get('law', 'cop_feedback')]
 
     @staticmethod
+    def loop_model(model: BipedModel, at: float) -> Dict[str, float]:
+        """The linear model at sway ``at`` [rad], with M0 and dG0 of phi = 0: the model the
+        law's observer runs (model.observer_law_parts)."""
+        lin, lin0 = linearize(model, at), linearize(model, 0.0)
+        return {**lin, 'M0': lin0['M'], 'dG0': lin0['dG']}
+
+    @staticmethod
     def loop_dynamics(values: Mapping) -> LoopDynamics:
         """The delays, lag and filters the parameter values give (absent keys: none)."""
         rate = values.get('nominal_rate_hz', 0.0)
         return LoopDynamics(**{k: float(values.get(k, 0.0)) for k in (
             'sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_filter_hz',
-            'velocity_filter_hz')}, dt=1.0 / rate if rate else 0.0)
+            'velocity_filter_hz', 'observer_pole')}, dt=1.0 / rate if rate else 0.0)
 
     def stability(self, values: Mapping, robot, at: float) -> Stability:
         """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway ``at`` [rad]
@@ -170,7 +177,7 @@ class DoubleSupport:
         dt/2 too: the poles leave it out, so a loop without delays has its 3 poles)."""
         from dataclasses import replace
         model = self.reduced_model(robot)
-        lin = linearize(model, at)
+        lin = self.loop_model(model, at)
         *gains, leak = self.law(values).loop_gains(values, model, at)
         dyn = replace(self.loop_dynamics(values), integral_leak=leak)
         poles = loop_poles(lin, *gains, replace(dyn, dt=0.0))
@@ -185,7 +192,7 @@ class DoubleSupport:
         hold) turns unstable: the sensor delay [s] and the actuator time constant [s]."""
         from dataclasses import replace
         model = self.reduced_model(robot)
-        lin = linearize(model, 0.0)
+        lin = self.loop_model(model, 0.0)
         *gains, leak = self.law(values).loop_gains(values, model, 0.0)
         dyn = replace(self.loop_dynamics(values), integral_leak=leak)
         return {f: stability_limit(lin, *gains, dyn, f)

@@ -16,7 +16,7 @@ import math
 
 __all__ = [
     'NODE_SIM', 'NODE_CONTROLLER', 'NODE_TRAJECTORY', 'NODE_RECORDER', 'NODE_MARKERS',
-    'NODE_NAMES', 'TOPIC_MARKERS', 'TOPIC_EXTERNAL_FORCE',
+    'NODE_NAMES', 'NODE_WAIT_MATCHED', 'TOPIC_MARKERS', 'TOPIC_EXTERNAL_FORCE', 'TOPIC_TRUE_COP',
     'TOPIC_JOINT_STATES', 'TOPIC_FOOT_FORCES', 'TOPIC_COMMANDS', 'TOPIC_COP_DESIRED',
     'TOPIC_COP_MEASURED', 'TOPIC_CONTROLLER_STATE', 'TOPIC_CLOCK', 'TOPIC_DIAGNOSTICS',
     'TOPIC_TYPES',
@@ -27,6 +27,7 @@ __all__ = [
     'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
     'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
+    'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS',
 
 ]
 
@@ -36,6 +37,8 @@ NODE_TRAJECTORY = 'cop_balance_trajectory'
 NODE_RECORDER = 'cop_balance_recorder'
 NODE_MARKERS = 'cop_balance_markers'
 NODE_NAMES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER, NODE_MARKERS)
+#: The launch file's gate before the sim (cop_balance_tools.wait_matched), not a scenario node.
+NODE_WAIT_MATCHED = 'cop_balance_wait_matched'
 
 #: Joint order of /effort_controller/commands (ros2_control JointGroupEffortController order).
 #: /joint_states is matched by name, never by position.
@@ -72,12 +75,27 @@ TOPIC_CLOCK = '/clock'
 TOPIC_ROBOT_DESCRIPTION = '/robot_description'
 #: diagnostic_msgs/DiagnosticArray of the nodes (faults, safe modes, counts), as on any ROS robot.
 TOPIC_DIAGNOSTICS = '/diagnostics'
+#: Names of the controller's and the recorder's DiagnosticStatus on TOPIC_DIAGNOSTICS.
+STATUS_CONTROLLER = NODE_CONTROLLER + ': balance'
+STATUS_RECORDER = NODE_RECORDER + ': recording'
+#: Key prefixes (then the full topic name) of those statuses' values: the readers each of the
+#: controller's publishers has matched, the publishers each of the recorder's readers has
+#: matched. The graph shows that endpoints exist, not that they have matched: a sample sent
+#: before its writer and reader have matched is not delivered, so a launcher starts the sim
+#: once these counts reach what the graph shows (cop-balance run).
+MATCHED_READERS = 'matched readers of '
+MATCHED_WRITERS = 'matched writers of '
 #: visualization_msgs/MarkerArray in WORLD_FRAME drawn from the sensor streams (RViz, Foxglove).
 TOPIC_MARKERS = '/cop_balance/markers'
 #: geometry_msgs/WrenchStamped: the external force the sim applies to the body CoG (force.x
 #: lateral, force.z vertical [N], WORLD_FRAME); transient local, sent when set and on each
 #: change. Simulator truth, which a hardware driver does not have.
 TOPIC_EXTERNAL_FORCE = '/sim/external_force'
+#: geometry_msgs/PointStamped: the CoP of the simulator's true (unimpaired) corner forces,
+#: point.x [m] in WORLD_FRAME (eq. 18 with the description's cell positions; NaN with no load),
+#: one per sensor sample, stamped like the sample. Simulator truth, which a hardware driver
+#: does not have: metrics give their "true" figures from it.
+TOPIC_TRUE_COP = '/sim/true_cop'
 
 #: Names of the joints in the controller's state message (sensor_msgs/JointState):
 #: 'phi' carries position phi [rad], velocity phi_dot [rad/s], effort tau_phi [N m];
@@ -115,6 +133,7 @@ TOPIC_TYPES = {
     TOPIC_ROBOT_DESCRIPTION: 'std_msgs/msg/String',
     TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
     TOPIC_EXTERNAL_FORCE: 'geometry_msgs/msg/WrenchStamped',
+    TOPIC_TRUE_COP: 'geometry_msgs/msg/PointStamped',
 }
 
 #: The five streams of one sensor sample; all carry the same header.stamp.

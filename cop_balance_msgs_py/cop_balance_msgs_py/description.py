@@ -29,7 +29,7 @@ by p + s q about +y, and the paper's angles (contract.py) follow from the link g
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 import xml.etree.ElementTree as ET
 
 from cop_balance_msgs_py.contract import (CORNER_NAMES, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
@@ -164,6 +164,11 @@ class UprightDescription:
     @property
     def height(self) -> float:
         return self.L
+
+    @property
+    def cell_world_x(self) -> Tuple[float, float]:
+        """Sagittal positions of the heel and toe cells from the ankle [m]: the x of eq. (14)."""
+        return self.cell_x
 
     def summary(self) -> str:
         return (f'{self.name}: M = {self.M:g} kg, m = {self.m:g} kg, L = {self.L:g} m, '
@@ -329,6 +334,16 @@ def _cells(control, links, foot: str, corners, first_sign: float) -> Tuple[float
 def _rot(a: float, x: float, z: float) -> Tuple[float, float]:
     """A rotation by a about +y applied to (x, z) (x' = x cos a + z sin a)."""
     return x * math.cos(a) + z * math.sin(a), -x * math.sin(a) + z * math.cos(a)
+
+
+def cell_cop(F: Sequence[float], cell_world_x: Sequence[float]) -> float:
+    """P_CoP [m] of vertical cell forces F [N] at lateral positions ``cell_world_x`` [m]: the
+    point about which their moment vanishes - eq. (18) for the four foot edges, eq. (14) for heel
+    and toe. NaN when they carry no load (sum <= 0)."""
+    total = sum(F)
+    if not total > 0.0:
+        return math.nan
+    return sum(f * x for f, x in zip(F, cell_world_x)) / total
 
 
 def load(text: str, model: Optional[str] = None):

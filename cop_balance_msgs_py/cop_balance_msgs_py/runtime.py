@@ -51,6 +51,67 @@ def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
                   flush=True)
 
 
+class PolledEvents:
+    """QoS events of subscriptions, read when :meth:`poll` is called (e.g. from a timer)
+    instead of by the executor.
+
+    rmw_fastrtps_cpp 8.4.3 (Jazzy) deadlocks when an event is taken while Fast DDS reports the
+    next one (ros2/rmw_fastrtps#890): Fast DDS's receive thread holds the DataReader's mutex
+    and waits for rmw's event mutex, while ``take_event`` holds the event mutex and asks the
+    DataReader for its status. rclpy's EventsExecutor registers a callback per event (so rmw
+    listens for it) and takes the event once per notification, also after an earlier take has
+    emptied it: a burst of lost messages wedged a recorder for good (its bag stopped, the node
+    had to be killed). Events read here get no callback, so rmw does not listen for them and
+    the receive thread never takes the event mutex; a poll takes an event only when the wait
+    set says it is ready, as the wait-set executors do.
+
+    :meth:`add` takes a subscription and a map from rclpy's ``QoSSubscriptionEventType`` to the
+    function that gets the event's info (e.g. ``QoSMessageLostInfo``). Create the subscription
+    with ``SubscriptionEventCallbacks(use_default_callbacks=False)`` so rclpy does not register
+    its own incompatible-QoS handler with the executor. Uses rclpy's wait set
+    (``_rclpy.WaitSet``, rclpy 7.1.6) as its executors do; a poll of 20 subscriptions' two
+    events takes about 0.2 ms (one wait set for all: one per subscription took 1.2 ms).
+    """
+
+    def __init__(self, context) -> None:
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+        self._context = context
+        self._group = MutuallyExclusiveCallbackGroup()   # no node's: no executor sees it
+        self._handlers = []
+        self._wait_set = None
+
+    def add(self, subscription, callbacks: dict) -> None:
+        from rclpy.event_handler import EventHandler
+        self._handlers += [EventHandler(callback_group=self._group, callback=cb,
+                                        event_type=kind, parent_impl=subscription.handle)
+                           for kind, cb in callbacks.items()]
+        self._wait_set = None
+
+    def poll(self) -> None:
+        """Hand each ready event to its callback (returns at once when none is ready)."""
+        if not self._handlers:
+            return
+        if self._wait_set is None:
+            from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+            self._wait_set = _rclpy.WaitSet(0, 0, 0, 0, 0, len(self._handlers),
+                                            self._context.handle)
+        ws = self._wait_set
+        ws.clear_entities()
+        for h in self._handlers:
+            h.add_to_wait_set(ws)
+        ws.wait(0)
+        for h in self._handlers:
+            if h.is_ready(ws):
+                info = h.take_data()
+                if info is not None:
+                    h.callback(info)
+
+    def destroy(self) -> None:
+        for h in self._handlers:
+            h.destroy()
+        self._handlers, self._wait_set = [], None
+
+
 def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
@@ -142,7 +203,8 @@ def run_node(factory: Callable[[], Node], args=None,
             return 2
         executor.add_node(node)
         try:
-            spin(executor, until=lambda: bool(stop))
+            # A node whose ``done`` turns true ends as on SIGINT (e.g. the sim's exit_at_end).
+            spin(executor, until=lambda: bool(stop) or getattr(node, 'done', False))
         except StartupError as exc:
             print(f'error: {exc}', file=sys.stderr, flush=True)
             node.get_logger().error(str(exc))

@@ -18,7 +18,7 @@ torque.
 """
 
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 import random
 from typing import Sequence, Tuple
@@ -116,12 +116,12 @@ class Sensors:
         """The observation as reported: impaired and ``delay_steps`` old (the first one
         repeated until the delay line is full)."""
         q, q_dot = self.joints(obs.q, obs.q_dot)
-        now = replace(obs, q=q, q_dot=q_dot, F=self.forces(obs.F))
+        now = obs._replace(q=q, q_dot=q_dot, F=self.forces(obs.F))
         if not self.delay_steps:
             return now
         self._queue.append(now)
         out = self._queue.popleft() if len(self._queue) > self.delay_steps else self._queue[0]
-        return replace(out, t=obs.t)     # stamped when read, as a driver stamps
+        return out._replace(t=obs.t)     # stamped when read, as a driver stamps
 
 
 class Actuators:

@@ -3,10 +3,13 @@
 The robot description (URDF) is imported with ``MjSpec`` (its collision boxes: the feet); the
 pelvis gets a free joint, the world a ground plane with the same friction; nothing is welded,
 the chain closes through the contacts. Joint torques go to ``qfrc_applied``. The load cells
-come from the contact forces (``mj_contactForce``): per foot the normal forces and their
-lateral moment about the ankle, split onto the two edge cells by the lever rule as the pybullet
-backend does (:func:`cop_balance_sim.backend.lever`). A lateral slope rotates gravity, as
-there; the external force acts at the body's centre of mass (``xfrc_applied``).
+come from the contact forces: per foot the normal force and the lateral moment of the normal
+forces about the ankle, split onto the two edge cells by the lever rule as the pybullet backend
+does (:func:`cop_balance_sim.backend.lever`). MuJoCo sums each foot's contact forces
+(``mj_contactForce`` of each contact) into ``cfrc_ext`` in ``mj_rnePostConstraint``; a
+Python loop over the contacts cost a sixth of the headless loop's step. A lateral slope
+rotates gravity, as there; the external force acts at the body's centre of mass
+(``xfrc_applied``).
 
 Until the first command the posture is held by a joint PD limited to ``HOLD_FORCE`` (MuJoCo
 has no position motors outside the model: a robot on its brakes, as in the pybullet backend).
@@ -14,6 +17,7 @@ has no position motors outside the model: a robot on its brakes, as in the pybul
 
 from dataclasses import dataclass
 import math
+from operator import itemgetter
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -88,11 +92,19 @@ class MujocoBackend(Disturbances):
         self._qadr = [int(m.jnt_qposadr[m.joint(n).id]) for n in self.joint_names]
         self._dadr = [int(m.jnt_dofadr[m.joint(n).id]) for n in self.joint_names]
         self._feet = [m.body(n).id for n in self.robot.foot_links]
-        # Per geom: 0 / 1 for the right / left foot's, -1 for the others (the plane).
-        self._foot_of_geom = [self._feet.index(b) if b in self._feet else -1
-                              for b in m.geom_bodyid.tolist()]
-        if m.opt.cone != mj.mjtCone.mjCONE_PYRAMIDAL:
-            raise ValueError('the load cells read pyramidal-cone contact forces')
+        # The rows read each step (an MjData attribute access builds a new array object and a
+        # fancy index copies: together about as much as the step's physics).
+        d = self.data
+        self._qpos, self._qvel, self._tau = d.qpos, d.qvel, d.qfrc_applied
+        self._joint_q, self._joint_v = itemgetter(*self._qadr), itemgetter(*self._dadr)
+        self._foot_wrench = [d.cfrc_ext[b] for b in self._feet]
+        self._foot_xpos = [d.xpos[b] for b in self._feet]
+        self._base_xpos, self._base_xquat = d.xpos[self._base], d.xquat[self._base]
+        self._base_force = d.xfrc_applied[self._base]
+        # cfrc_ext is about the subtree centre of mass of the feet's root body (the pelvis).
+        self._wrench_origin = d.subtree_com[m.body_rootid[self._feet[0]]]
+        if len({int(m.body_rootid[b]) for b in self._feet}) != 1:
+            raise ValueError('the feet must hang from one root body')
 
     # -- interface ---------------------------------------------------------------------------
     def reset(self) -> Observation:
@@ -131,14 +143,12 @@ class MujocoBackend(Disturbances):
         return self.observe()
 
     def observe(self) -> Observation:
-        d = self.data
-        qpos, qvel, xpos = d.qpos.tolist(), d.qvel.tolist(), d.xpos.tolist()
-        foot_pos = tuple(tuple(xpos[b]) for b in self._feet)
-        w, x, y, z = d.xquat[self._base].tolist()
-        return Observation(self._t, tuple(qpos[a] for a in self._qadr),
-                           tuple(qvel[a] for a in self._dadr), self._effort,
-                           self._edge_forces(foot_pos), tuple(xpos[self._base]), (x, y, z, w),
-                           foot_pos)
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
+        foot_pos = tuple(tuple(p.tolist()) for p in self._foot_xpos)
+        w, x, y, z = self._base_xquat.tolist()
+        return Observation(self._t, self._joint_q(qpos), self._joint_v(qvel), self._effort,
+                           self._edge_forces(foot_pos), tuple(self._base_xpos.tolist()),
+                           (x, y, z, w), foot_pos)
 
     def close(self) -> None:
         self.data = None
@@ -153,12 +163,12 @@ class MujocoBackend(Disturbances):
         self.model.opt.gravity[:] = [-g * math.sin(s), 0.0, -g * math.cos(s)]
 
     def _apply(self, tau: Sequence[float]) -> None:
-        d = self.data
-        d.qfrc_applied[self._dadr] = tau
+        for a, v in zip(self._dadr, tau):
+            self._tau[a] = v
         F_x, F_y = self.external_force
-        d.xfrc_applied[self._base, 0] = F_x
-        d.xfrc_applied[self._base, 2] = F_y
-        self._mj.mj_step(self.model, d)
+        self._base_force[0] = F_x
+        self._base_force[2] = F_y
+        self._mj.mj_step(self.model, self.data)
 
     def _hold_step(self) -> Tuple[float, ...]:
         d = self.data
@@ -168,24 +178,21 @@ class MujocoBackend(Disturbances):
         return tuple(tau.tolist())
 
     def _edge_forces(self, foot_pos) -> Tuple[float, float, float, float]:
-        d = self.data
-        n = d.ncon
-        sums = [[0.0, 0.0], [0.0, 0.0]]  # per foot: normal force, moment about the ankle
-        if n:
-            con = d.contact
-            feet = self._foot_of_geom
-            f = d.efc_force.tolist()
-            # Condim-3 pyramidal cone (MuJoCo's default): the normal force of a contact is the
-            # sum of its 4 pyramid-edge forces (what mj_contactForce computes, one by one).
-            for a, g1, g2, x in zip(con.efc_address[:n].tolist(), con.geom1[:n].tolist(),
-                                    con.geom2[:n].tolist(), con.pos[:n, 0].tolist()):
-                k = feet[g1] if feet[g1] >= 0 else feet[g2]
-                if k < 0:
-                    continue
-                normal = f[a] + f[a + 1] + f[a + 2] + f[a + 3]
-                sums[k][0] += normal
-                sums[k][1] += normal * (x - foot_pos[k][0])
+        """The four edge-cell forces [N] from each foot's contact wrench (module docstring).
+
+        cfrc_ext = (torque, force) of the contacts on the foot, world axes, about the point c.
+        About the ankle p: tau_p = tau_c + (c - p) x f. Its y component is
+        sum (z_i - p_z) f_x,i - sum (x_i - p_x) f_z,i over the contact points i; they lie on
+        the ground plane z = 0 (within the contact's penetration, a tenth of a mm), so the
+        moment of the normal forces is sum f_z,i (x_i - p_x) = -p_z f_x - tau_p,y."""
+        self._mj.mj_rnePostConstraint(self.model, self.data)
+        c_x, _, c_z = self._wrench_origin.tolist()
+        feet = []
+        for wrench, (p_x, _, p_z) in zip(self._foot_wrench, foot_pos):
+            _, tau_y, _, f_x, _, f_z = wrench.tolist()
+            tau_p_y = tau_y + (c_z - p_z) * f_x - (c_x - p_x) * f_z
+            feet.append((f_z, -p_z * f_x - tau_p_y))
         x_RO, x_RI, x_LI, x_LO = self.robot.cell_x
         (F_RO, F_RI), (F_LO, F_LI) = (lever(F, mom, x_o, x_i) for (F, mom), (x_o, x_i) in
-                                      zip(sums, ((x_RO, x_RI), (x_LO, x_LI))))
+                                      zip(feet, ((x_RO, x_RI), (x_LO, x_LI))))
         return (F_RO, F_RI, F_LI, F_LO)

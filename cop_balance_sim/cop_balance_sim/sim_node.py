@@ -2,7 +2,9 @@
 topic contract.
 
 Publishes /clock, /joint_states and the four /foot_forces/* wrenches (one sample, one stamp) and
-applies /effort_controller/commands. Two timing modes:
+applies /effort_controller/commands. With each sample it publishes the truth a robot's sensors do
+not give: /sim/true_cop, the CoP of the unimpaired corner forces at the sample's time, stamped
+like the sample (the metrics' "true" figures). Two timing modes:
 
 * ``lockstep`` (default): one physics step per received command, then the next sample - as fast
   as the loop allows and deterministic. The first sample goes out once the command publisher and
@@ -42,15 +44,18 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, MODELS, model_streams,
                                  NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
                                  TOPIC_DIAGNOSTICS, TOPIC_EXTERNAL_FORCE, TOPIC_JOINT_STATES,
-                                 TOPIC_ROBOT_DESCRIPTION, WORLD_FRAME)
+                                 TOPIC_ROBOT_DESCRIPTION, TOPIC_TRUE_COP, WORLD_FRAME)
 from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
-                                     JointStateEncoder, WrenchStampedEncoder)
+                                     JointStateEncoder, PointStampedEncoder,
+                                     WrenchStampedEncoder)
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
-from cop_balance_msgs_py.description import load, load_file
+from cop_balance_msgs_py.description import cell_cop, load, load_file
 from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS,
                                      EXTERNAL_FORCE_QOS, SENSOR_QOS, STATUS_QOS)
+from cop_balance_msgs_py.realtime import configure as configure_realtime
+from cop_balance_msgs_py.realtime import PARAMS as REALTIME_PARAMS
 from cop_balance_msgs_py.runtime import decode_raw, ns_to_stamp, run_node
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
 from rclpy.node import Node
@@ -123,6 +128,11 @@ PARAMS = (
               (-0.3, 0.3)),
     ParamSpec('max_sim_time', 0.0, 'stop stepping at this sim time (0: never)', 's',
               (0.0, 1.0e6)),
+    ParamSpec('min_truth_subscribers', 0, 'subscribers /sim/true_cop needs before the first '
+              'sample (a recorder: 1, so the bag has the truth from t = 0)', '', (0, 100)),
+    ParamSpec('exit_at_end', False, 'at max_sim_time exit (code 0) once the readers have '
+              'acknowledged the last sample, instead of holding (a launch file ends with it)',
+              read_only=True),
     ParamSpec('min_subscribers', 1, 'subscribers each sensor topic needs before the first '
               'sample (both modes; 0 in realtime: stream at once, as hardware does)', '',
               (0, 100), read_only=True),
@@ -161,7 +171,7 @@ PARAMS = (
               'torque (0: instant)', 's', (0.0, 10.0), read_only=True),
     ParamSpec('noise_seed', 0, 'seed of the load-cell noise (a run with noise is '
               'reproducible)', '', (0, 2 ** 31 - 1), read_only=True),
-)
+) + REALTIME_PARAMS   # applied in realtime mode, where the sim stands in for a driver
 
 IMPAIRMENTS = ('load_cell_noise_std', 'load_cell_bias', 'load_cell_scale_error',
                'load_cell_bandwidth_hz', 'load_cell_resolution', 'encoder_resolution',
@@ -186,6 +196,10 @@ class SimNode(Node):
         super().__init__(NODE_SIM)
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
+        if v['mode'] == 'realtime':      # the steady timer steps in this (the main) thread
+            for level, text in configure_realtime(v['thread_priority'], v['lock_memory'],
+                                                  v['cpu_affinity']):
+                getattr(self.get_logger(), level)(text)
         self.dt = 1.0 / v['rate_hz']
         self.streams = model_streams(v['model'])
         self.robot = robot_of(v)
@@ -215,6 +229,9 @@ class SimNode(Node):
                                                 SENSOR_QOS)
         self.pub_corner = [self.create_publisher(WrenchStamped, relative(t), SENSOR_QOS)
                            for t in self.streams.corner_topics]
+        self.pub_true_cop = self.create_publisher(PointStamped, relative(TOPIC_TRUE_COP),
+                                                  STATUS_QOS)
+        self._encode_true_cop = PointStampedEncoder(WORLD_FRAME)
         # Commands arrive as CDR bytes and the sample leaves as bytes (cop_balance_msgs_py.cdr:
         # rclpy's message conversion cost more per step than the physics).
         self.create_subscription(Float64MultiArray, relative(TOPIC_COMMANDS), self._on_command,
@@ -225,9 +242,11 @@ class SimNode(Node):
         self._encode_joints = JointStateEncoder(self.joints)
         self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
         self._commands_topic = self.resolve_topic_name(relative(TOPIC_COMMANDS))
-        self.obs = self._measured(self.backend.observe())
+        self.truth = self.backend.observe()     # the unimpaired sample (/sim/true_cop)
+        self.obs = self._measured(self.truth)
         self.awaiting_command = False
         self.finished = False
+        self.done = False       # run_node ends the node (exit_at_end)
         self.steps = 0
         self.refused = 0
         self.extra_commands = 0
@@ -278,13 +297,12 @@ class SimNode(Node):
     def _try_start(self) -> None:
         v = self.table.values
         need = v['min_subscribers']
-        ready = self.count_publishers(self._commands_topic) >= 1 and all(
-            p.get_subscription_count() >= need for p in [self.pub_joints] + self.pub_corner) \
-            and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
-        if v['mode'] == 'realtime':
-            ready = all(p.get_subscription_count() >= need
-                        for p in [self.pub_joints] + self.pub_corner) \
-                and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers']
+        readers = all(p.get_subscription_count() >= need
+                      for p in [self.pub_joints] + self.pub_corner) \
+            and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers'] \
+            and self.pub_true_cop.get_subscription_count() >= v['min_truth_subscribers']
+        ready = readers and (v['mode'] == 'realtime'
+                             or self.count_publishers(self._commands_topic) >= 1)
         if not ready:
             return
         self._start_timer.cancel()
@@ -413,6 +431,7 @@ class SimNode(Node):
             self.actuators.reset(obs.effort)    # a released hold starts from its torque
         else:
             obs = self.backend.step(self.actuators.torque(cmd) if self._impaired else cmd)
+        self.truth = obs
         self.obs = self._measured(obs)
         t1 = time.perf_counter()
         self.physics_time += t1 - t0
@@ -427,8 +446,10 @@ class SimNode(Node):
         self.publish_time += self._t_published - t1
         if self.max_sim_time > 0.0 and self.obs.t >= self.max_sim_time - 0.5 * self.dt:
             self.finished = True
+            self.done = self.table.values['exit_at_end']
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
-                                   f'{self.steps} steps; holding')
+                                   f'{self.steps} steps; ' + ('exiting' if self.done
+                                                              else 'holding'))
 
     def _measured(self, obs):
         """What the sensors report of the true state ``obs`` (the impairments)."""
@@ -469,6 +490,8 @@ class SimNode(Node):
         self.pub_joints.publish(self._encode_joints(sec, nsec, obs.q, obs.q_dot, obs.effort))
         for encode, pub, f in zip(self._encode_wrench, self.pub_corner, obs.F):
             pub.publish(encode(sec, nsec, f))
+        self.pub_true_cop.publish(self._encode_true_cop(
+            sec, nsec, cell_cop(self.truth.F, self.robot.cell_world_x)))
         # /clock goes last: the controller needs only the five sensor messages, so delivering
         # the clock (to every use_sim_time node) overlaps with its computation.
         self.pub_clock.publish(self._encode_clock(sec, nsec))

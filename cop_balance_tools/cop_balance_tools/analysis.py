@@ -4,9 +4,21 @@ Times are header stamps relative to the first sensor sample (a sim starts at 0; 
 driver stamps with its wall clock). The load-cell readings of a sample are those stamped within
 STAMP_TOLERANCE of a period of its joint-state stamp, as the controller groups them.
 
+What is graded is what the robot did, never the controller's estimate: the CoP of the recorded
+load-cell forces, eq. (18) (eq. (14) upright) at the description's cell positions, per complete
+sample while the controller ran, smoothed by a trailing moving mean over ``smoothing`` s
+(SMOOTHING, 20 ms: stated in the metrics as ``cop_smoothing_s``). Where the bag has the sim's
+/sim/true_cop (the CoP of the unimpaired forces), the same metrics of it are under ``true``.
+The controller's own view (/cop/measured, after its filters) is given under
+``controller_view`` for comparison only.
+
 Segments are the intervals between changes of the recorded desired CoP. For each change the
 settling time is the last instant at which |P_CoP - P_d| exceeded the tolerance (2 mm), relative
 to the change; the stationary error is the mean |P_CoP - P_d| over the last 0.5 s of the segment.
+The delay of a change is the time from its stamp to the controller's first step with the new
+value (the P_d in its state): one sample when the message comes in time; more when it reaches
+the controller late (in lockstep the trajectory node runs outside the loop). Settling times count
+from the stamp, so they include it.
 """
 
 import json
@@ -16,9 +28,10 @@ from typing import Dict
 
 import numpy as np
 
-from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_SIM, qualified, TOPIC_CONTROLLER_STATE,
-                                 TOPIC_COP_DESIRED, TOPIC_COP_MEASURED, TOPIC_DIAGNOSTICS,
-                                 TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION)
+from cop_balance_msgs_py import (NODE_SIM, qualified, STATE_JOINT_DESIRED, STATUS_CONTROLLER,
+                                 TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
+                                 TOPIC_DIAGNOSTICS, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES,
+                                 TOPIC_ROBOT_DESCRIPTION, TOPIC_TRUE_COP)
 from cop_balance_msgs_py.description import load, load_file
 
 from cop_balance_tools.bag import BagError, bag_info, read_decoded
@@ -27,6 +40,7 @@ from cop_balance_controller.plants import plant_of_state
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
+SMOOTHING = 0.02         # trailing moving mean of the cells' CoP [s] (0: none)
 STAMP_TOLERANCE = 0.3    # fraction of the sample period (the controller's stamp_tolerance)
 #: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
 #: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
@@ -60,6 +74,35 @@ def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERA
         picks.append(order[j])
     idx = np.nonzero(keep)[0]
     return idx, [pk[idx] for pk in picks]
+
+
+def cells_cop(F: np.ndarray, cell_world_x) -> np.ndarray:
+    """description.cell_cop of each row of F (samples x cells) [m]; NaN where a row carries
+    no load."""
+    F = np.asarray(F, dtype=float).reshape(-1, len(cell_world_x))
+    total = F.sum(axis=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        P = F @ np.asarray(cell_world_x, dtype=float) / total
+    P[~(total > 0.0)] = math.nan
+    return P
+
+
+def smooth(t: np.ndarray, P: np.ndarray, window: float) -> np.ndarray:
+    """Trailing moving mean of P over ``window`` s: at each sample the mean of the finite
+    samples stamped in (t - window, t] (NaN where there are none); ``window`` 0: P. Causal, as
+    an averaging instrument reads: a centred mean would look across a change of P_d into the
+    CoP's swing after it."""
+    t, P = np.asarray(t, dtype=float), np.asarray(P, dtype=float)
+    if window <= 0.0 or len(P) == 0:
+        return P.copy()
+    ok = np.isfinite(P)
+    csum = np.concatenate(([0.0], np.cumsum(np.where(ok, P, 0.0))))
+    ccount = np.concatenate(([0], np.cumsum(ok)))
+    lo = np.searchsorted(t, t - window + 1e-9, side='left')
+    hi = np.searchsorted(t, t + 1e-9, side='right')
+    n = ccount[hi] - ccount[lo]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(n > 0, (csum[hi] - csum[lo]) / n, math.nan)
 
 
 def bag_namespace(bag) -> str:
@@ -97,7 +140,7 @@ def bag_robot(bag, robot_file=None):
 def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     """Time series of the contract topics, on header stamps [s], and the bag's robot."""
     topics = [TOPIC_COP_MEASURED, TOPIC_COP_DESIRED, TOPIC_CONTROLLER_STATE, TOPIC_JOINT_STATES,
-              TOPIC_DIAGNOSTICS, *TOPIC_FOOT_FORCES.values()]
+              TOPIC_DIAGNOSTICS, TOPIC_TRUE_COP, *TOPIC_FOOT_FORCES.values()]
     data = read_contract(bag, topics)
     out: Dict[str, np.ndarray] = {}
     out['robot'] = bag_robot(bag, robot_file)
@@ -124,6 +167,9 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     out['t_state'] = np.array([_stamp(m) for _, m in st])
     out['coordinate'] = np.array([m.position[i] for (_, m), i in zip(st, index)])
     out['generalized_force'] = np.array([m.effort[i] for (_, m), i in zip(st, index)])
+    # The P_d each step used (NaN in states without it).
+    out['P_used'] = np.array([m.position[list(m.name).index(STATE_JOINT_DESIRED)]
+                              if STATE_JOINT_DESIRED in m.name else math.nan for _, m in st])
     names = plant.streams.corners
     corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
     joints = data.get(TOPIC_JOINT_STATES, [])
@@ -133,6 +179,11 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
         else np.array([])
     out['F'] = np.array([[corners[k][j][1].wrench.force.z for k, j in enumerate(row)]
                          for row in zip(*picks)]).reshape(-1, len(names))
+    # The sim's truth, one per stamp (a lockstep sim offers a pending sample again).
+    true = {_stamp_ns(m): m.point.x for _, m in data.get(TOPIC_TRUE_COP, [])}
+    stamps = sorted(true)
+    out['t_true'] = (np.array(stamps, dtype=np.int64) - t0) * 1e-9 if stamps else np.array([])
+    out['P_true'] = np.array([true[k] for k in stamps], dtype=float)
     out['n_joint_states'] = np.array(len(joints))
     out['t_joints'] = np.array([_stamp(m) for _, m in joints])
     out['effort'] = np.array([list(m.effort) for _, m in joints]).reshape(len(joints), -1)
@@ -166,14 +217,32 @@ def _effort_rms(s: Dict[str, np.ndarray], t_end: float):
     return float(np.sqrt(np.mean(effort[s['t_joints'] <= t_end + 1e-9] ** 2)))
 
 
-def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> Dict:
-    t, P = s['t_cop'], s['P_cop']
-    if len(t) == 0 or len(s['t_des']) == 0:
-        raise ValueError('bag has no /cop/measured or /cop/desired messages')
+def _desired_delay(s: Dict[str, np.ndarray], a: float):
+    """From a change of P_d stamped ``a`` [s] to the controller's first step with a P_d other
+    than the one before it [s] (module docstring); None when no state shows the change."""
+    t, used = s['t_state'], s['P_used']
+    before = used[t < a - 1e-9]
+    if not len(before):
+        return None
+    after = np.nonzero((t >= a - 1e-9) & (np.abs(used - before[-1]) > 1e-12))[0]
+    return round(float(t[after[0]] - a), 9) if len(after) else None
+
+
+#: The keys of a CoP's tracking metrics (compute_metrics; also under 'true', 'controller_view').
+TRACKING_KEYS = ('samples', 'duration_s', 'segments', 'max_settling_time_s',
+                 'all_settled_within_1s', 'max_tail_mean_abs_error_mm',
+                 'max_abs_error_after_settling_mm', 'max_excursion_mm')
+
+
+def tracking(t: np.ndarray, P: np.ndarray, s: Dict[str, np.ndarray],
+             tolerance: float = TOLERANCE) -> Dict:
+    """How a CoP series P [m] at stamps t [s] tracked the recorded desired CoP: per segment
+    (module docstring) and over all changes (TRACKING_KEYS). NaN samples (no load) count as
+    outside the band."""
     P_d = desired_at(t, s['t_des'], s['P_des'])
     change_idx = np.nonzero(np.abs(np.diff(s['P_des'])) > 1e-12)[0] + 1
     changes = [float(s['t_des'][i]) for i in change_idx]
-    bounds = [float(t[0])] + changes + [float(t[-1]) + 1e-9]
+    bounds = [float(t[0])] + [c for c in changes if c > t[0]] + [float(t[-1]) + 1e-9]
     segments = []
     for k in range(len(bounds) - 1):
         a, b = bounds[k], bounds[k + 1]
@@ -181,6 +250,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         if not np.any(m):
             continue
         err = np.abs(P[m] - P_d[m])
+        err[~np.isfinite(err)] = math.inf
         tt = t[m]
         outside = np.nonzero(err > tolerance)[0]
         settle = float(tt[outside[-1]] - a + (tt[1] - tt[0] if len(tt) > 1 else 0.0)) \
@@ -192,11 +262,14 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
         if k > 0 and np.any(t < a - 1e-9):
             prev = float(P_d[t < a - 1e-9][-1])
             lo, hi = min(prev, float(P_d[m][-1])), max(prev, float(P_d[m][-1]))
-            excursion = float(np.max(np.maximum(lo - P[m], P[m] - hi).clip(min=0.0)))
+            out = np.maximum(lo - P[m], P[m] - hi)
+            excursion = float(np.nanmax(out.clip(min=0.0))) if np.any(np.isfinite(out)) \
+                else math.inf
         else:
             excursion = None
         segments.append({
             'start': round(a, 6), 'end': round(min(b, float(t[-1])), 6),
+            'desired_delay_s': _desired_delay(s, a) if k > 0 else None,
             'P_d': float(P_d[m][-1]),
             'max_excursion_mm': None if excursion is None else excursion * 1e3,
             'is_change': k > 0,
@@ -208,6 +281,83 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
             'phi_tail_mean': float(np.mean(s['coordinate'][phi_m])) if np.any(phi_m)
             else None,
         })
+    changed = [g for g in segments if g['is_change']]
+    return {
+        'samples': int(len(t)),
+        'duration_s': float(t[-1] - t[0]),
+        'segments': segments,
+        'max_settling_time_s': max((g['settling_time_s'] for g in changed), default=0.0),
+        'all_settled_within_1s': all(g['settled_within_1s'] for g in segments),
+        'max_tail_mean_abs_error_mm': max((g['tail_mean_abs_error_mm'] or 0.0
+                                           for g in changed), default=0.0),
+        'max_abs_error_after_settling_mm': max((g['max_abs_error_after_1s_mm'] or 0.0
+                                                for g in changed), default=0.0),
+        'max_excursion_mm': max((g['max_excursion_mm'] or 0.0 for g in changed),
+                                default=0.0),
+    }
+
+
+def _while_controller_ran(s: Dict[str, np.ndarray], t: np.ndarray) -> np.ndarray:
+    """Mask of the stamps t [s] within the controller's first and last state (all of them in a
+    bag without states)."""
+    if not len(s['t_state']):
+        return np.ones(len(t), dtype=bool)
+    return (t >= s['t_state'][0] - 1e-9) & (t <= s['t_state'][-1] + 1e-9)
+
+
+def cell_series(s: Dict[str, np.ndarray], smoothing: float = SMOOTHING):
+    """(t, P): the CoP of the recorded load cells (eq. 18) while the controller ran, smoothed
+    (module docstring)."""
+    ran = _while_controller_ran(s, s['t_force'])
+    t, F = s['t_force'][ran], s['F'][ran]
+    P = cells_cop(F, s['robot'].cell_world_x) if len(F) else np.array([])
+    return t, smooth(t, P, smoothing)
+
+
+def true_series(s: Dict[str, np.ndarray], smoothing: float = SMOOTHING):
+    """(t, P): the sim's true CoP (/sim/true_cop) over the cells' samples, smoothed alike;
+    None when the bag has none."""
+    t, P = s.get('t_true', np.array([])), s.get('P_true', np.array([]))
+    if not len(t):
+        return None
+    ran = _while_controller_ran(s, t)
+    t, P = t[ran], P[ran]
+    return (t, smooth(t, P, smoothing)) if len(t) else None
+
+
+def bias_implied_offset(s: Dict[str, np.ndarray], segments, bias, scale) -> float:
+    """The largest stationary offset [mm] of the true CoP from P_d that cells with this
+    ``bias`` [N] and ``scale`` error (fraction, 0.02 = 2 % high) imply, over the change
+    segments: with the cells' CoP held at P_d, the true forces are (F - bias) / (1 + scale) of
+    the cells' mean forces F over each segment's tail, and their CoP lies that far off. What a
+    controller that sees only these cells cannot do better than."""
+    x = s['robot'].cell_world_x
+    bias, scale = np.asarray(bias, dtype=float), np.asarray(scale, dtype=float)
+    worst = 0.0
+    for g in segments:
+        if not g['is_change']:
+            continue
+        tail = (s['t_force'] >= g['end'] - TAIL) & (s['t_force'] <= g['end'])
+        if not np.any(tail):
+            continue
+        F = s['F'][tail].mean(axis=0)
+        offset = cells_cop(F[None], x)[0] - cells_cop(((F - bias) / (1.0 + scale))[None], x)[0]
+        worst = max(worst, abs(offset) * 1e3)
+    return worst
+
+
+def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE,
+                    smoothing: float = SMOOTHING, cell_errors=None) -> Dict:
+    """The metrics of a run (module docstring): tracking of the cells' CoP, the truth's where
+    there is one, the forces, phi, and what the nodes reported. ``cell_errors``: the cells'
+    (bias [N], scale error) where known (a sim's parameters): the true figures then give the
+    offset they imply (:func:`bias_implied_offset`; for as many cells as the plant has)."""
+    t, P = cell_series(s, smoothing)
+    if len(t) == 0 or len(s['t_des']) == 0:
+        raise ValueError('bag has no complete load-cell samples or no /cop/desired messages')
+    track = tracking(t, P, s, tolerance)
+    segments = track['segments']
+    changes = [g['start'] for g in segments if g['is_change']]
     lefts = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] > 0]
     rights = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] < 0]
     symmetry = None
@@ -230,30 +380,32 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     edge = np.unravel_index(int(np.argmin(F)), F.shape) if len(F) else None
     min_edge = float(F[edge]) if edge is not None else math.nan
     extra = plant.extra_metrics(s, F, F_all, t_force, s['t_state'])
+    truth = true_series(s, smoothing)
+    if truth is not None:
+        extra['true'] = {k: v for k, v in tracking(*truth, s, tolerance).items()
+                         if k in TRACKING_KEYS}
+        if cell_errors is not None and all(len(e) == len(names) for e in cell_errors):
+            extra['true']['bias_implied_offset_mm'] = bias_implied_offset(s, segments,
+                                                                          *cell_errors)
+    if len(s['t_cop']):
+        view = tracking(s['t_cop'], s['P_cop'], s, tolerance)
+        extra['controller_view'] = {k: v for k, v in view.items()
+                                    if k in TRACKING_KEYS and k != 'segments'}
     timing = s.get('diagnostics', {}).get(f'{NODE_SIM}: timing')
     if timing:
         extra['realtime'] = {k: float(timing[k]) for k in (
             'commanded_steps', 'deadline_misses', 'miss_rate', 'latency_p50_ms',
             'latency_p99_ms', 'latency_max_ms') if k in timing}
-    ctrl = s.get('diagnostics', {}).get(f'{NODE_CONTROLLER}: balance')
+    ctrl = s.get('diagnostics', {}).get(STATUS_CONTROLLER)
     if ctrl:
         extra['controller_samples'] = {k: int(ctrl[k]) for k in (
             'samples', 'dropped_incomplete', 'skipped_stale_samples', 'rejected_stale_stamps')
             if k in ctrl}
-    change_segments = [g for g in segments if g['is_change']]
     return {
-        'samples': int(len(t)),
-        'duration_s': float(t[-1] - t[0]),
+        'cop_source': 'load cells: eq. (18) of the recorded corner forces',
+        'cop_smoothing_s': smoothing,
+        **track,
         'desired_changes': len(changes),
-        'segments': segments,
-        'max_settling_time_s': max((g['settling_time_s'] for g in change_segments), default=0.0),
-        'all_settled_within_1s': all(g['settled_within_1s'] for g in segments),
-        'max_tail_mean_abs_error_mm': max((g['tail_mean_abs_error_mm'] or 0.0
-                                           for g in change_segments), default=0.0),
-        'max_abs_error_after_settling_mm': max((g['max_abs_error_after_1s_mm'] or 0.0
-                                                for g in change_segments), default=0.0),
-        'max_excursion_mm': max((g['max_excursion_mm'] or 0.0 for g in change_segments),
-                                default=0.0),
         # RMS of the applied joint efforts (/joint_states) while the controller ran [N m].
         'effort_rms_Nm': _effort_rms(s, float(t[-1])),
         'phi_left_plateau': float(np.mean(lefts)) if lefts else None,
@@ -274,16 +426,24 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE) -> D
     }
 
 
-def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
-    """Desired vs measured CoP (Figs. 2-3) and phi (Fig. 4)."""
+def plot(s: Dict[str, np.ndarray], path, title: str = '', smoothing: float = SMOOTHING) -> None:
+    """Desired CoP vs the CoP of the load cells (Figs. 2-3; the truth and the controller's view
+    where recorded), phi (Fig. 4) and the edge forces."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 8), sharex=True,
                                         gridspec_kw={'height_ratios': (3, 2, 2)})
-    P_d = desired_at(s['t_cop'], s['t_des'], s['P_des'])
-    ax1.plot(s['t_cop'], P_d * 100, 'k--', label='desired $P_d$')
-    ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C0', label='measured $P_{CoP}$')
+    t, P = cell_series(s, smoothing)
+    ax1.plot(t, desired_at(t, s['t_des'], s['P_des']) * 100, 'k--', label='desired $P_d$')
+    ax1.plot(t, P * 100, 'C0', label=f'$P_{{CoP}}$ of the load cells ({smoothing * 1e3:g} ms '
+             'mean)')
+    truth = true_series(s, smoothing)
+    if truth is not None:
+        ax1.plot(truth[0], truth[1] * 100, 'C2', lw=0.8, label='true $P_{CoP}$ (sim)')
+    if len(s['t_cop']):
+        ax1.plot(s['t_cop'], s['P_cop'] * 100, 'C3', lw=0.6, alpha=0.7,
+                 label="controller's estimate")
     plant = s['plant']
     ax1.set_ylabel(plant.cop_axis)
     ax1.legend(loc='lower right')
@@ -312,14 +472,15 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '') -> None:
     plt.close(fig)
 
 
-def write_report(bag, out_dir, title: str = '', extra=None, robot_file=None) -> Dict:
+def write_report(bag, out_dir, title: str = '', extra=None, robot_file=None,
+                 smoothing: float = SMOOTHING, cell_errors=None) -> Dict:
     """metrics.json and cop.png for a bag, into out_dir; returns the metrics."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     s = load_series(bag, robot_file)
-    metrics = compute_metrics(s)
+    metrics = compute_metrics(s, smoothing=smoothing, cell_errors=cell_errors)
     metrics['bag'] = str(bag)
     metrics.update(extra or {})
     (out_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
-    plot(s, out_dir / 'cop.png', title)
+    plot(s, out_dir / 'cop.png', title, smoothing)
     return metrics

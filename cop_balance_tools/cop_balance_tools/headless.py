@@ -9,25 +9,12 @@ that shows: a new desired CoP, published on the /clock tick of its time, reaches
 controller after that tick's sample, so it acts from the next one (as in a recorded run).
 """
 
-from pathlib import Path
 import time
 from typing import Dict, Sequence
 
 import numpy as np
-import yaml
 
 from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
-
-
-def node_values(specs, node: str, files: Sequence) -> dict:
-    """A node's parameter values: the declared defaults, then each file's section for it
-    (``/**`` too), later files winning."""
-    values = {s.name: s.default for s in specs}
-    for f in files:
-        doc = yaml.safe_load(Path(f).read_text()) or {}
-        for key in ('/**', node, '/' + node):
-            values.update((doc.get(key) or {}).get('ros__parameters') or {})
-    return values
 
 
 def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = None) -> dict:
@@ -36,7 +23,7 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
     from cop_balance_sim.sim_node import PARAMS as SIM
-    from cop_balance_tools.launcher import config_dir
+    from cop_balance_tools.launcher import config_dir, node_values
     files = [config_dir() / 'cop_balance.yaml', *params_files]
     out = {NODE_SIM: node_values(SIM, NODE_SIM, files),
            NODE_CONTROLLER: node_values(CTRL, NODE_CONTROLLER, files),
@@ -51,6 +38,7 @@ def run(values: dict, duration: float) -> dict:
     (stamps from t = 0) and 'wall_s', the loop's wall time."""
     from cop_balance_controller.plants import PLANTS
     from cop_balance_controller.trajectory import Schedule
+    from cop_balance_msgs_py.description import cell_cop
     from cop_balance_sim.impairments import Actuators, Sensors
     from cop_balance_sim.sim_node import backend_class, impairments_of, robot_of
     sim, ctrl, traj = values[NODE_SIM], values[NODE_CONTROLLER], values[NODE_TRAJECTORY]
@@ -73,13 +61,11 @@ def run(values: dict, duration: float) -> dict:
         schedule = Schedule(traj['schedule_times'], traj['schedule_positions'],
                             traj['ramp_time'])
         n = int(round(duration / dt)) + 1
-        t = np.empty(n)
-        P_cop = np.full(n, np.nan)
-        coord = np.empty(n)
-        gforce = np.empty(n)
-        F = np.empty((n, n_cells))
-        effort = np.empty((n, len(robot.joint_names)))
-        obs = backend.observe()
+        # Per sample: (t, F, effort, P_cop, coordinate, generalized force, the P_d it used,
+        # the CoP of the true forces as /sim/true_cop), arrays at the end.
+        rows = []
+        cells = robot.cell_world_x
+        truth = obs = backend.observe()
         if not ideal:
             obs = sensors.measure(obs)
         law.restart_from(obs.q, obs.q_dot, obs.effort)
@@ -87,32 +73,36 @@ def run(values: dict, duration: float) -> dict:
         t0 = time.perf_counter()
         for k in range(n):
             r = law.step(dt, obs.q, obs.q_dot, obs.F, P_d)
-            t[k], F[k], effort[k] = obs.t, obs.F, obs.effort
-            P_cop[k], coord[k], gforce[k] = r.P_cop, r.coordinate, r.generalized_force
+            rows.append((obs.t, obs.F, obs.effort, r.P_cop, r.coordinate, r.generalized_force,
+                         P_d, cell_cop(truth.F, cells)))
             if k == n - 1:
                 break
             # The desired CoP of this tick acts from the next sample (module docstring).
             P_d = schedule(obs.t)
-            obs = backend.step(actuators.torque(r.tau) if not ideal else r.tau)
+            truth = obs = backend.step(actuators.torque(r.tau) if not ideal else r.tau)
             if not ideal:
                 obs = sensors.measure(obs)
         wall = time.perf_counter() - t0
     finally:
         backend.close()
+    t, F, effort, P_cop, coord, gforce, P_used, P_true = (np.array(c, dtype=float)
+                                                          for c in zip(*rows))
     ok = np.isfinite(P_cop)
     return {'robot': robot, 'plant': plant, 'model': plant.name, 't0_ns': np.array(0),
             't_cop': t[ok], 'P_cop': P_cop[ok],
             't_des': t, 'P_des': np.array([schedule(x) for x in t]),
-            't_state': t, 'coordinate': coord, 'generalized_force': gforce,
+            't_state': t, 'coordinate': coord, 'generalized_force': gforce, 'P_used': P_used,
             't_force': t, 'F': F, 'n_joint_states': np.array(n), 't_joints': t,
-            'effort': effort, 'diagnostics': {}, 'wall_s': wall}
+            'effort': effort, 't_true': t, 'P_true': P_true, 'diagnostics': {}, 'wall_s': wall}
 
 
 def run_metrics(params_files: Sequence = (), duration: float = 10.0,
                 overrides: Dict[str, dict] = None) -> dict:
     """The report's metrics of a headless run, and its real-time factor."""
     from cop_balance_tools.analysis import compute_metrics
-    s = run(parameter_values(params_files, overrides), duration)
-    m = compute_metrics(s)
+    values = parameter_values(params_files, overrides)
+    s = run(values, duration)
+    sim = values[NODE_SIM]
+    m = compute_metrics(s, cell_errors=(sim['load_cell_bias'], sim['load_cell_scale_error']))
     m['real_time_factor'] = duration / s['wall_s'] if s['wall_s'] > 0 else None
     return m

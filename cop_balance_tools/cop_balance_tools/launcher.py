@@ -120,37 +120,59 @@ def description_params(directory, text: str) -> Path:
     return path
 
 
-def in_namespace(params_file, ns: str) -> Path:
+def file_params(files: Sequence, node: str) -> dict:
+    """The parameters these ROS parameter files give ``node``, as rcl applies them: file after
+    file, in each the ``/**`` section, then the node's (``NODE`` or ``/NODE``); later wins."""
+    import yaml
+    values = {}
+    for f in files:
+        doc = yaml.safe_load(Path(f).read_text()) or {}
+        for section in ('/**', node, '/' + node):
+            values.update((doc.get(section) or {}).get('ros__parameters') or {})
+    return values
+
+
+def node_values(specs, node: str, files: Sequence) -> dict:
+    """A node's parameter values: its declared defaults (``specs``, ParamSpec), then what the
+    files give it (:func:`file_params`)."""
+    return {**{s.name: s.default for s in specs}, **file_params(files, node)}
+
+
+def in_namespace(params_file, ns: str, directory) -> Path:
     """``params_file`` with its node sections moved into namespace ``ns`` (rcl matches a section
     ``cop_balance_controller`` only to the node of that name in the root namespace; ``/**`` and
-    sections that name a namespace already stay). The file itself in the root namespace."""
+    sections that name a namespace already stay), written into ``directory``. The file itself
+    in the root namespace."""
     if ns == '/':
         return Path(params_file)
-    import tempfile
+    import hashlib
     import yaml
     doc = yaml.safe_load(Path(params_file).read_text()) or {}
     moved = {k if k.startswith('/**') or '/' in k.strip('/') else f'{ns}/{k.lstrip("/")}': v
              for k, v in doc.items()}
-    out = Path(tempfile.mkdtemp(prefix='cop_balance_ns_')) / Path(params_file).name
+    # One file per source file (two files may share a name).
+    tag = hashlib.sha1(str(Path(params_file).resolve()).encode()).hexdigest()[:8]
+    out = Path(directory) / f'ns_{tag}_{Path(params_file).name}'
     out.write_text(yaml.safe_dump(moved))
     return out
 
 
 def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str],
-              namespace: str = '/') -> List[str]:
+              namespace: str, directory: Path) -> List[str]:
     """--ros-args for a node: parameter files, then overrides (``__params:=FILE`` entries are
     parameter files too); in a namespace other than '/', the node and its topics move there,
-    /clock with them (rclpy's time source subscribes the absolute /clock)."""
+    /clock with them (rclpy's time source subscribes the absolute /clock), and the files
+    with their sections moved go into ``directory`` (:func:`in_namespace`)."""
     from cop_balance_msgs_py import normalize_namespace
     args = ['--ros-args']
     ns = normalize_namespace(namespace)
     if ns != '/':
         args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
     for f in params_files:
-        args += ['--params-file', str(in_namespace(f, ns))]
+        args += ['--params-file', str(in_namespace(f, ns, directory))]
     for o in overrides:
         if o.startswith('__params:='):
-            args += ['--params-file', str(in_namespace(o.split(':=', 1)[1], ns))]
+            args += ['--params-file', str(in_namespace(o.split(':=', 1)[1], ns, directory))]
         else:
             args += ['-p', o]
     return args

@@ -86,7 +86,11 @@ class MarkersNode(Node):
         # The sensor readers belong to a second, hidden node that no executor spins: their
         # messages wait in the depth-1 readers until the poll takes the newest (_take).
         latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self._unspun = Node(f'_{NODE_MARKERS}_readers', context=self.context)
+        # Not the process's global arguments: a launch file's name=... (-r __node:=NAME) would
+        # rename it to this node's name too (two nodes of one name); its namespace is this
+        # node's.
+        self._unspun = Node(f'_{NODE_MARKERS}_readers', context=self.context,
+                            namespace=self.get_namespace(), use_global_arguments=False)
         self._readers = [(self._unspun.create_subscription(
             JointState, relative(TOPIC_JOINT_STATES), lambda _: None, latest), JointState)]
         self._readers += [(self._unspun.create_subscription(

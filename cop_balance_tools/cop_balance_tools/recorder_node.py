@@ -19,7 +19,13 @@ time), so SIGKILL loses at most that much plus what is still queued; ``cop-balan
 then rebuilds the summary and metadata.yaml. A write error (full disk, file size limit) stops
 writing, is logged once with the number of messages that could not be stored, and makes the
 node exit non-zero; what was flushed before stays recoverable. Messages the middleware reports
-lost (QoS message-lost events) are counted per topic and logged.
+lost (QoS message-lost events, read every EVENTS_PERIOD: runtime.PolledEvents) are counted
+per topic and logged.
+
+Status: a DiagnosticStatus (contract.STATUS_RECORDER) on /diagnostics once a second and
+whenever the publishers its readers have matched change: the bag, messages received and lost,
+and per topic the matched publishers (contract.MATCHED_WRITERS), so a launcher can tell when
+every sample from now on will reach the bag.
 """
 
 import importlib
@@ -28,13 +34,15 @@ import sys
 import threading
 import time
 
-from cop_balance_msgs_py import NODE_RECORDER, relative, TOPIC_CLOCK, TOPIC_TYPES
+from cop_balance_msgs_py import (MATCHED_WRITERS, NODE_RECORDER, relative, STATUS_RECORDER,
+                                 TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_TYPES)
 from cop_balance_msgs_py.cdr import CdrError, decode_clock
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
-from cop_balance_msgs_py.qos import qos_for_topic
-from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns
+from cop_balance_msgs_py.qos import qos_for_topic, STATUS_QOS
+from cop_balance_msgs_py.runtime import decode_raw, PolledEvents, run_node, stamp_to_ns
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kind, QoSProfile,
                        ReliabilityPolicy)
@@ -57,6 +65,9 @@ PARAMS = (
 
 
 BATCH_PERIOD = 0.005  # [s] the writer thread takes the queue's messages this often
+MATCH_PERIOD = 0.05   # [s] the readers' matched publishers are looked at this often
+STATUS_PERIOD = 1.0   # [s] the status goes out at least this often
+EVENTS_PERIOD = 0.2   # [s] the readers' QoS events (lost messages) are read this often
 
 
 def message_class(msgtype: str):
@@ -93,6 +104,7 @@ class RecorderNode(Node):
         self.unwritten = 0    # messages received but not stored (write error)
         self.flush_period = v['flush_period']
         self._subs = {}
+        self._events = PolledEvents(self.context)   # message lost, incompatible QoS
         self._types = {}      # topic -> message type of the subscribed topics
         # Log times from the recorded /clock (module docstring); the node clock follows it.
         self._clock_ns = 0
@@ -109,8 +121,14 @@ class RecorderNode(Node):
             name = self.resolve_topic_name(relative(topic))
             if not self.only or name in self.only:
                 self._subscribe(name, msgtype, qos_for_topic(topic), contract=True)
-        self.create_timer(v['discovery_period'], self._discover,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(v['discovery_period'], self._discover, clock=steady)
+        self._pub_diag = self.create_publisher(DiagnosticArray, relative(TOPIC_DIAGNOSTICS),
+                                               STATUS_QOS)
+        self._matched = None
+        self._status_due = 0.0
+        self.create_timer(MATCH_PERIOD, self._report, clock=steady)
+        self.create_timer(EVENTS_PERIOD, self._events.poll, clock=steady)
         self.get_logger().info(f'recording to {v["bag_path"]}')
 
     def _fixed_time_base(self, params) -> SetParametersResult:
@@ -192,11 +210,18 @@ class RecorderNode(Node):
                                           'best-effort reader')
                 self._clock_backup = self.create_subscription(
                     ClockMsg, self._clock_topic, self._on_clock,
-                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
-        events = SubscriptionEventCallbacks(message_lost=on_lost,
-                                            incompatible_qos=on_incompatible)
-        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True,
-                                                     event_callbacks=events)
+                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True,
+                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        # The QoS events are polled (runtime.PolledEvents: the executor's way of taking them
+        # deadlocks rmw_fastrtps 8.4.3 under a burst of lost messages).
+        sub = self.create_subscription(
+            cls, topic, callback, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        self._subs[topic] = sub
+        self._events.add(sub, {
+            QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST: on_lost,
+            QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS:
+                on_incompatible})
 
     def _announce(self, topic: str) -> None:
         """The bag's entry for ``topic``: its type and each publisher's offered QoS."""
@@ -221,6 +246,35 @@ class RecorderNode(Node):
             if all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered):
                 qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
             self._subscribe(topic, types[0], qos)
+
+    def _report(self) -> None:
+        """The status (module docstring), when the matched publishers changed or it is due."""
+        matched = {t: s.get_publisher_count() for t, s in self._subs.items() if s is not None}
+        now = time.monotonic()
+        if matched == self._matched and now < self._status_due:
+            return
+        self._matched = matched
+        self._status_due = now + STATUS_PERIOD
+        lost = sum(self.lost.values())
+        st = DiagnosticStatus()
+        st.name = STATUS_RECORDER
+        st.hardware_id = 'cop_balance'
+        if self.write_error is not None:
+            st.level = DiagnosticStatus.ERROR
+            st.message = f'writing failed: {self.write_error}'
+        elif lost:
+            st.level = DiagnosticStatus.WARN
+            st.message = f'the middleware reports {lost} messages lost'
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = f'recording {len(matched)} topics'
+        values = {'bag': self.bag.path, 'received': sum(self.received.values()), 'lost': lost,
+                  **{MATCHED_WRITERS + t: n for t, n in sorted(matched.items())}}
+        st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [st]
+        self._pub_diag.publish(msg)
 
     def _write_loop(self) -> None:
         period = self.flush_period
@@ -273,6 +327,8 @@ class RecorderNode(Node):
         for topic, n in self.received.items():
             if not n:          # subscribed, nothing came: still listed, as rosbag2 does
                 self._announce(topic)
+        self._events.poll()      # losses reported since the last poll
+        self._events.destroy()
         self.queue.put(None)
         self._thread.join()
         total = sum(self.bag.counts.values())

@@ -84,15 +84,21 @@ def wait_for_graph_subscribers(node, pubs, timeout: float = 2.0, settle: float =
     A new participant learns the graph and matches the existing readers in the same discovery
     exchange, which takes a moment after start-up (measured: the first ~70 ms of a 1 kHz
     replay were lost to subscribers up 3 s before). So the wait ends when every publisher has
-    matched what the graph shows and the graph (node names, subscriber counts) has not changed
-    for ``settle`` s; after ``timeout`` s it ends anyway. Returns the topics whose graph
-    subscribers were not all matched then (the caller warns)."""
+    matched what the graph shows and neither the graph (node names, subscriber counts) nor the
+    publishers' matched counts have changed for ``settle`` s; after ``timeout`` s it ends
+    anyway. The matched counts are the writers' side; the reader matches the writer in its own
+    step of the exchange and drops what a writer it has not matched sends, so the replay starts
+    ``settle`` s after the last match as well (counted from the graph's change alone, a match
+    late in that window left the reader side a few milliseconds at most; a fresh-clone suite
+    once delivered 10000 of 10001 joint states, cause not established). Returns the topics
+    whose graph subscribers were not all matched then (the caller warns)."""
     start = time.monotonic()
     last, changed = None, start
     while True:
         now = time.monotonic()
         graph = (tuple(sorted(node.get_node_names_and_namespaces())),
-                 tuple(node.count_subscribers(t) for t in pubs))
+                 tuple(node.count_subscribers(t) for t in pubs),
+                 tuple(p.get_subscription_count() for p in pubs.values()))
         if graph != last:
             last, changed = graph, now
         short = [t for (t, p), n in zip(pubs.items(), graph[1]) if p.get_subscription_count() < n]
@@ -105,8 +111,13 @@ def wait_for_graph_subscribers(node, pubs, timeout: float = 2.0, settle: float =
 
 def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
          start: float = 0.0, clock: bool = False, wait_subscribers: int = 0,
-         quiet: bool = False, namespace: Optional[str] = None) -> Dict:
-    """Publish the bag; returns counts and the timing error statistics [s]. ``namespace``:
+         quiet: bool = False, namespace: Optional[str] = None,
+         ack_timeout: float = 60.0) -> Dict:
+    """Publish the bag; returns counts and the timing error statistics [s]; at the end, waits
+    up to ``ack_timeout`` s until every reliable reader has acknowledged everything (a writer's
+    unacknowledged messages die with it: a reader taking 2000 messages a second lacked the
+    last 3749 of 10001 joint states after a wait of 10 s) and lists in ``unacknowledged`` the
+    topics whose readers had not. ``namespace``:
     publish the robot's topics in this namespace instead of the one they were recorded in
     (topics outside the bag's namespace keep their names); ``topics`` are bag names."""
     import rclpy
@@ -139,7 +150,7 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
         classes.pop(TOPIC_CLOCK, None)
     rclpy.init(args=['cop_balance_play'], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('cop_balance_player')
-    stats = {'published': {}, 'lateness': []}
+    stats = {'published': {}, 'lateness': [], 'unacknowledged': []}
     try:
         pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
                 for t, cls in classes.items()}
@@ -178,8 +189,14 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
                 stats['published'][topic] = stats['published'].get(topic, 0) + 1
             if not loop:
                 break
-        for p in pubs.values():
-            p.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+        pending = list(pubs)
+        deadline = time.monotonic() + ack_timeout
+        while pending:
+            pending = [t for t in pending if not pubs[t].wait_for_all_acked(
+                rclpy.duration.Duration(seconds=min(0.5, max(deadline - time.monotonic(), 0))))]
+            if time.monotonic() >= deadline:
+                break
+        stats['unacknowledged'] = pending
     except KeyboardInterrupt:
         if not quiet:
             print('interrupted', file=sys.stderr)
@@ -214,6 +231,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     from cop_balance_msgs_py import qualified
     from cop_balance_tools.analysis import bag_namespace, bag_robot, group_by_stamp
     from cop_balance_tools.launcher import config_dir, description_params, ros_environment
+    import shutil
     import tempfile
 
     robot = bag_robot(bag, robot_file)
@@ -264,9 +282,15 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     if not stamps or not recorded:
         raise BagError(f'{bag}: no complete sensor samples or no commands to compare')
     n = len(stamps)
+    # Complete samples between the first and the last computed one without a state: the
+    # recorded controller skipped them (it fell behind: newer samples were waiting) or the bag
+    # lacks their state; in the second case the fresh controller cannot reproduce the rest.
+    between = [t for t in samples if stamps[0] < t < stamps[-1] and t not in used_desired]
+    before = sum(t < stamps[0] for t in samples)
 
-    description = description_params(tempfile.mkdtemp(prefix='cop_balance_replay_'),
-                                     robot.text)
+    # The description's parameter file lives as long as the check (removed in the finally).
+    scratch = tempfile.mkdtemp(prefix='cop_balance_replay_')
+    description = description_params(scratch, robot.text)
     files = [config_dir() / 'cop_balance.yaml'] + list(params_files) + [description]
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
@@ -322,6 +346,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
         rclpy.try_shutdown()
         proc.terminate()
         proc.wait(timeout=30)
+        shutil.rmtree(scratch, ignore_errors=True)
     worst, worst_k = 0.0, 0
     compared = [k for k, stamp in enumerate(stamps) if stamp in recorded]
     for k in compared:
@@ -330,4 +355,6 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
             worst, worst_k = d, k
     return {'samples': n, 'compared': len(compared), 'max_abs_difference': worst,
             'worst_sample': worst_k, 'worst_stamp_s': stamps[worst_k] * 1e-9,
-            'tolerance': tolerance, 'ok': worst <= tolerance}
+            'tolerance': tolerance, 'ok': worst <= tolerance, 'without_state': len(between),
+            'first_without_state_s': min(between) * 1e-9 if between else None,
+            'before_first_state': before, 'first_state_s': stamps[0] * 1e-9}

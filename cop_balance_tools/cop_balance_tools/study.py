@@ -27,9 +27,11 @@ import yaml
 
 from cop_balance_tools.progress import Progress
 
-#: The report's metrics in a study row (analysis.compute_metrics), then the run's speed.
+#: The report's metrics in a study row (analysis.compute_metrics: of the load cells' CoP, the
+#: true_ ones of the sim's true CoP), then the run's speed.
 METRICS = ('max_settling_time_s', 'max_tail_mean_abs_error_mm',
-           'max_abs_error_after_settling_mm', 'max_excursion_mm', 'fell', 'edge_lifted',
+           'max_abs_error_after_settling_mm', 'max_excursion_mm', 'true_max_settling_time_s',
+           'true_max_tail_mean_abs_error_mm', 'fell', 'edge_lifted',
            'min_edge_force_N', 'effort_rms_Nm', 'phi_left_plateau', 'phi_right_plateau',
            'total_force_at_rest_N', 'real_time_factor')
 
@@ -90,6 +92,7 @@ def run_task(task: dict) -> dict:
     row = {'index': task['index'], **task['values']}
     try:
         m = run_metrics(task['params_files'], task['duration'], overrides_of(task))
+        m.update({'true_' + k: v for k, v in m.get('true', {}).items()})
         row.update({k: m.get(k) for k in METRICS}, error='')
     except Exception as exc:                      # the run's own error, as data
         row.update({k: None for k in METRICS}, error=f'{type(exc).__name__}: {exc}')

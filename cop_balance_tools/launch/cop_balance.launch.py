@@ -1,49 +1,55 @@
 """ros2 launch cop_balance_tools cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
-    [robot:=ROBOT.urdf]
+    [robot:=ROBOT.urdf] [duration:=S]
 
 The five nodes of the paper scenario on a full ROS 2 install (the same processes that
-`cop-balance run` starts where ros2 launch is not available). The sim runs for max_sim_time.
-Like `cop-balance run`, it gives the nodes the project's Fast DDS profile unless the
-environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's URDF goes to the
-sim as its file and to the controller as its robot_description text, as launch files hand it
-to ros2_control (default: the shipped biped).
+`cop-balance run` starts where ros2 launch is not available). The sim runs for ``duration`` s of
+sim time and exits (``exit_at_end``), and the launch shuts down with it: the other nodes get
+SIGINT, the recorder closes the bag and writes its metadata. ``duration:=0`` runs until Ctrl-C.
+The sim starts when the wait_matched node has seen controller and recorder match (the bag holds
+every sample from the first, as with `cop-balance run`).
+Every node gets config/cop_balance.yaml, then ``params_file`` if one is given, as `cop-balance
+run` hands them its files. Like `cop-balance run`, it gives the nodes the project's Fast DDS
+profile unless the environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's
+URDF goes to the sim as its file and to the controller and markers node as their
+robot_description text, as launch files hand it to ros2_control (default: the shipped biped).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
-from launch.substitutions import Command, LaunchConfiguration
+from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction,
+                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
 
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 
 
-def generate_launch_description():
+def _nodes(context):
     config = os.path.join(get_package_share_directory('cop_balance_tools'), 'config',
                           'cop_balance.yaml')
-    params_file = LaunchConfiguration('params_file')
-    files = [config, params_file]
-    robot = LaunchConfiguration('robot')
-    urdf = os.path.join(get_package_share_directory('cop_balance_sim'), 'urdf', 'cop_biped.urdf')
-    description = ParameterValue(Command(['cat ', robot]), value_type=str)
-    profile = [] if any(os.environ.get(v) for v in PROFILE_VARIABLES) else [
-        SetEnvironmentVariable(PROFILE_VARIABLES[0], str(FASTDDS_PROFILE))]
-    return LaunchDescription(profile + [
-        DeclareLaunchArgument('params_file', default_value=config,
-                              description='parameter YAML layered over the defaults'),
-        DeclareLaunchArgument('bag', default_value='cop_balance_bag',
-                              description='bag directory the recorder creates'),
-        DeclareLaunchArgument('duration', default_value='10.0',
-                              description='sim time to run [s]'),
-        DeclareLaunchArgument('robot', default_value=urdf,
-                              description='the robot\'s URDF (its model must match the '
-                                          'parameters\' model)'),
+    extra = LaunchConfiguration('params_file').perform(context)
+    files = [config] + ([extra] if extra else [])
+    robot = LaunchConfiguration('robot').perform(context)
+    with open(robot) as f:
+        description = f.read()
+    sim = Node(package='cop_balance_sim', executable='sim_node', name='cop_balance_sim',
+               output='screen',
+               parameters=files + [{'robot_description_file': robot,
+                                    'max_sim_time': float(
+                                        LaunchConfiguration('duration').perform(context)),
+                                    'exit_at_end': True,
+                                    'min_subscribers': 3, 'min_clock_subscribers': 3,
+                                    'min_truth_subscribers': 1}])
+    waiter = Node(package='cop_balance_tools', executable='wait_matched',
+                  name='cop_balance_wait_matched', output='screen', parameters=files)
+    return [
         Node(package='cop_balance_tools', executable='recorder_node',
              name='cop_balance_recorder', output='screen',
-             parameters=files + [{'bag_path': LaunchConfiguration('bag')}]),
+             parameters=files + [{'bag_path': LaunchConfiguration('bag').perform(context)}]),
         Node(package='cop_balance_tools', executable='markers_node',
              name='cop_balance_markers', output='screen',
              parameters=files + [{'robot_description': description}]),
@@ -52,9 +58,29 @@ def generate_launch_description():
              parameters=files + [{'robot_description': description}]),
         Node(package='cop_balance_controller', executable='trajectory_node',
              name='cop_balance_trajectory', output='screen', parameters=files),
-        Node(package='cop_balance_sim', executable='sim_node', name='cop_balance_sim',
-             output='screen',
-             parameters=files + [{'robot_description_file': robot,
-                                  'max_sim_time': LaunchConfiguration('duration'),
-                                  'min_subscribers': 3, 'min_clock_subscribers': 3}]),
+        # The sim starts once the recorder will record every sample from the first
+        # (cop_balance_tools.wait_matched; as `cop-balance run` waits).
+        waiter,
+        RegisterEventHandler(OnProcessExit(target_action=waiter, on_exit=[sim])),
+        # The scenario's end is the sim's: then every other node is stopped (SIGINT).
+        RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[EmitEvent(
+            event=Shutdown(reason='the sim reached max_sim_time'))])),
+    ]
+
+
+def generate_launch_description():
+    urdf = os.path.join(get_package_share_directory('cop_balance_sim'), 'urdf', 'cop_biped.urdf')
+    profile = [] if any(os.environ.get(v) for v in PROFILE_VARIABLES) else [
+        SetEnvironmentVariable(PROFILE_VARIABLES[0], str(FASTDDS_PROFILE))]
+    return LaunchDescription(profile + [
+        DeclareLaunchArgument('params_file', default_value='',
+                              description='parameter YAML layered over config/cop_balance.yaml'),
+        DeclareLaunchArgument('bag', default_value='cop_balance_bag',
+                              description='bag directory the recorder creates'),
+        DeclareLaunchArgument('duration', default_value='10.0',
+                              description='sim time to run [s]; 0: until Ctrl-C'),
+        DeclareLaunchArgument('robot', default_value=urdf,
+                              description='the robot\'s URDF (its model must match the '
+                                          'parameters\' model)'),
+        OpaqueFunction(function=_nodes),
     ])

@@ -1,6 +1,7 @@
 """Bag commands: ``info``, ``plot``, ``play``, ``replay-check``, ``bag recover``."""
 
 from pathlib import Path
+import sys
 
 
 def cmd_info(args) -> int:
@@ -30,9 +31,14 @@ def cmd_play(args) -> int:
     from cop_balance_tools.replay import play
     stats = play(args.bag, rate=args.rate, topics=args.topics, loop=args.loop, start=args.start,
                  clock=args.clock, wait_subscribers=args.wait_subscribers,
-                 namespace=args.namespace)
+                 namespace=args.namespace, ack_timeout=args.ack_timeout)
     print(f"published {stats['messages']} messages; timing error p50 "
           f"{stats['lateness_p50_s'] * 1e3:.3f} ms, p99 {stats['lateness_p99_s'] * 1e3:.3f} ms")
+    if stats['unacknowledged']:
+        print(f"error: readers of {', '.join(stats['unacknowledged'])} had not acknowledged "
+              f'every message {args.ack_timeout:g} s after the last one was published; they may '
+              'lack the last messages (--ack-timeout S waits longer)', file=sys.stderr)
+        return 1
     return 0
 
 
@@ -45,6 +51,15 @@ def cmd_replay_check(args) -> int:
           f"difference {r['max_abs_difference']:.3g} N m (sample {r['worst_sample']}, "
           f"t = {r['worst_stamp_s']:.3f} s); tolerance {r['tolerance']:g}: "
           f"{'OK' if r['ok'] else 'MISMATCH'}")
+    if r['without_state']:
+        print(f"  {r['without_state']} complete sensor samples in between have no controller "
+              f"state in the bag (the first at t = {r['first_without_state_s']:.3f} s): the "
+              'recorded controller skipped them (it fell behind) or the bag lacks their state '
+              '(then the fresh controller cannot reproduce the commands after them)')
+    if r['before_first_state']:
+        print(f"  the bag's first controller state is at t = {r['first_state_s']:.3f} s, after "
+              f"{r['before_first_state']} complete sensor samples (a controller started late, a "
+              'driver streaming before it, or a recording that lacks its first states)')
     return 0 if r['ok'] else 1
 
 
@@ -84,6 +99,9 @@ def add_parser(sub) -> None:
     play.add_argument('--namespace', default=None,
                       help='publish the robot\'s topics in this namespace (default: the one '
                            'they were recorded in)')
+    play.add_argument('--ack-timeout', type=float, default=60.0,
+                      help='at the end, how long to wait for the reliable readers to '
+                           'acknowledge everything [s] (then: an error naming the topics)')
     play.set_defaults(func=cmd_play)
     rc = sub.add_parser('replay-check',
                         help='feed a bag into a fresh controller; compare the commands')

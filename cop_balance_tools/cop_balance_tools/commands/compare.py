@@ -25,8 +25,10 @@ SCENARIOS = {
     # 2 N on the right outer cell: 8 % of a foot's load at rest.
     'cell_bias': lambda robot: {'load_cell_bias': [2.0, 0.0, 0.0, 0.0]},
 }
-COLUMNS = ('law', 'scenario', 'settle_s', 'steady_mm', 'steady_true_mm', 'max_excursion_mm',
-           'fell', 'min_edge_force_N', 'effort_rms_Nm')
+#: settle_s, steady_mm: of the load cells' CoP; the _true columns of the sim's true CoP
+#: (analysis.compute_metrics).
+COLUMNS = ('law', 'scenario', 'settle_s', 'steady_mm', 'settle_true_s', 'steady_true_mm',
+           'max_excursion_mm', 'fell', 'min_edge_force_N', 'effort_rms_Nm')
 
 
 def laws():
@@ -34,22 +36,9 @@ def laws():
     return tuple(PLANTS['double_support'].LAWS)
 
 
-def true_steady_error(series, bias) -> float:
-    """The stationary error [mm] of the CoP of the true forces (the recorded ones less the
-    scenario's known cell bias) against P_d: what the robot did, not what its cells said."""
-    import numpy as np
-    from cop_balance_controller.core import cop_from_corners
-    from cop_balance_tools.analysis import compute_metrics
-    robot = series['robot']
-    F = series['F'] - np.asarray(bias, float)
-    P = np.array([cop_from_corners(*f, robot.x_f, robot.l_f)[0] for f in F])
-    return compute_metrics({**series, 't_cop': series['t_force'], 'P_cop': P})[
-        'max_tail_mean_abs_error_mm']
-
-
 def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_files) -> dict:
     """One law on one scenario through the nodes: its row and CoP series."""
-    from cop_balance_tools.analysis import load_series, write_report
+    from cop_balance_tools.analysis import cell_series, load_series, write_report
     from cop_balance_tools.commands.run import run_scenario
     d = out / law / scenario
     if d.exists():
@@ -67,11 +56,13 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
     except (RuntimeError, TimeoutError) as exc:   # a run that did not finish (a node left)
         row.update({k: None for k in COLUMNS[2:]}, fell=True, error=str(exc)[-300:])
         return row, None
+    true = m.get('true', {})
     row.update(settle_s=m['max_settling_time_s'], steady_mm=m['max_tail_mean_abs_error_mm'],
-               steady_true_mm=true_steady_error(s, sim.get('load_cell_bias', [0.0] * 4)),
+               settle_true_s=true.get('max_settling_time_s'),
+               steady_true_mm=true.get('max_tail_mean_abs_error_mm'),
                max_excursion_mm=m['max_excursion_mm'], fell=m['fell'],
                min_edge_force_N=m['min_edge_force_N'], effort_rms_Nm=m['effort_rms_Nm'])
-    return row, (s['t_cop'], s['P_cop'], s['t_des'], s['P_des'])
+    return row, (*cell_series(s), s['t_des'], s['P_des'])
 
 
 def table(rows) -> str:

@@ -5,7 +5,6 @@ rounding (the shipped 81.89 / 14.59 / 787.5 of the triple pole at -8 give -8.41 
 -7.16), so what the YAML below gives is what is reported."""
 
 import math
-from pathlib import Path
 
 from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.plants import format_pole, PLANTS
@@ -13,19 +12,13 @@ from cop_balance_msgs_py import NODE_CONTROLLER
 
 #: Options that put real sensors, actuators and filters into the linear loop.
 LOOP_OPTIONS = ('sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_filter_hz',
-                'velocity_filter_hz')
+                'velocity_filter_hz', 'observer_pole')
 
 
 def controller_values(files=()) -> dict:
-    """The controller's parameter values: the declared defaults, then each params file's
-    ``cop_balance_controller`` (or ``/**``) section."""
-    import yaml
-    values = {s.name: s.default for s in PARAMS}
-    for f in files:
-        doc = yaml.safe_load(Path(f).read_text()) or {}
-        for key in ('/**', NODE_CONTROLLER, '/' + NODE_CONTROLLER):
-            values.update(((doc.get(key) or {}).get('ros__parameters') or {}))
-    return values
+    """The controller's parameter values: the declared defaults, then the params files."""
+    from cop_balance_tools.launcher import node_values
+    return node_values(PARAMS, NODE_CONTROLLER, files)
 
 
 def cmd_gains(args) -> int:
@@ -108,7 +101,7 @@ def add_parser(sub) -> None:
     gains.add_argument('--r', type=float, default=None, help='LQR input weight')
     for key, unit in (('sensor_delay', 's'), ('command_delay', 's'),
                       ('actuator_time_constant', 's'), ('cop_filter_hz', 'Hz'),
-                      ('velocity_filter_hz', 'Hz')):
+                      ('velocity_filter_hz', 'Hz'), ('observer_pole', '1/s')):
         gains.add_argument('--' + key.replace('_', '-'), dest=key, type=float, default=None,
                            help=f'[{unit}] in the loop of the stability check and margins '
                                 '(default: the params files\')')

@@ -2,12 +2,14 @@
 figure and metrics."""
 
 import json
+import re
 from pathlib import Path
 import struct
 import sys
 import time
 
-from cop_balance_tools.launcher import config_dir, node_args, Process, ros_environment, wait_until
+from cop_balance_tools.launcher import (config_dir, file_params, node_args, Process,
+                                        ros_environment, wait_until)
 
 
 def _round(value, digits):
@@ -15,7 +17,8 @@ def _round(value, digits):
 
 
 def _print_metrics(m) -> None:
-    print(f"samples {m['samples']}, duration {m['duration_s']:.3f} s, "
+    print(f"CoP of the load cells (eq. 18, {m['cop_smoothing_s'] * 1e3:g} ms mean): "
+          f"samples {m['samples']}, duration {m['duration_s']:.3f} s, "
           f"{m['desired_changes']} changes of P_d")
     for g in m['segments']:
         tail = g['tail_mean_abs_error_mm']
@@ -27,6 +30,15 @@ def _print_metrics(m) -> None:
               f"phi {_round(g['phi_tail_mean'], 5)} rad")
     print(f"max settling time {m['max_settling_time_s']:.3f} s (target <= 1.0), "
           f"max tail mean error {m['max_tail_mean_abs_error_mm']:.4f} mm (target <= 0.5)")
+    for key, what in (('true', 'true CoP (sim)'), ('controller_view', "controller's estimate")):
+        if key in m:
+            v = m[key]
+            implied = v.get('bias_implied_offset_mm')
+            print(f"{what}: max settling time {v['max_settling_time_s']:.3f} s, max tail mean "
+                  f"error {v['max_tail_mean_abs_error_mm']:.4f} mm, max |e| after settling "
+                  f"{v['max_abs_error_after_settling_mm']:.3f} mm" +
+                  ('' if implied is None else
+                   f"; the cells' bias and scale imply {implied:.3f} mm"))
     if m['phi_asymmetry'] is not None:
         print(f"phi plateaus left {m['phi_left_plateau']:+.5f} / right "
               f"{m['phi_right_plateau']:+.5f} rad, asymmetry {m['phi_asymmetry'] * 100:.2f} %")
@@ -55,18 +67,18 @@ def _print_metrics(m) -> None:
               f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")
 
 
+def sim_cell_errors(params_files):
+    """(bias, scale error) of the sim's load cells these parameter files (over
+    config/cop_balance.yaml) give."""
+    from cop_balance_msgs_py import NODE_SIM
+    from cop_balance_tools.headless import parameter_values
+    v = parameter_values(params_files)[NODE_SIM]
+    return v['load_cell_bias'], v['load_cell_scale_error']
+
+
 def param_of(files, node: str, key: str, default=None):
-    """The value of parameter ``key`` a node gets from these parameter files (last wins;
-    ``/**`` sections count for every node), or ``default``."""
-    import yaml
-    value = default
-    for f in files:
-        doc = yaml.safe_load(Path(f).read_text()) or {}
-        for section in ('/**', node, '/' + node):
-            params = (doc.get(section) or {}).get('ros__parameters') or {}
-            if key in params:
-                value = params[key]
-    return value
+    """The value of parameter ``key`` a node gets from these parameter files, or ``default``."""
+    return file_params(files, node).get(key, default)
 
 
 def robot_setup(robot_file, user_files, log=print):
@@ -196,7 +208,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     env = ros_environment()
 
     def args_of(name, extra=()):
-        return node_args(name, files, over[name] + list(extra), namespace=ns)
+        return node_args(name, files, over[name] + list(extra), namespace=ns,
+                         directory=log_dir)
 
     def q(topic):
         return qualified(topic, ns)
@@ -240,15 +253,27 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         if record:
             procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
                                  log_dir, env, nice=background_nice))
-        if markers:
+
+        def start_markers():
             procs.append(Process(NODE_MARKERS, args_of(NODE_MARKERS), log_dir, env,
                                  nice=background_nice))
+        if markers and sim:
+            start_markers()
         readers = 2 if record else 1
         # /clock readers: the time sources of controller and trajectory, and the recorder's
         # subscription (its log times come from the /clock it records).
         clock_readers = 2 + record
         procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
         if not sim:
+            if record:
+                # A driver that is a lockstep sim (on another host) starts once all its
+                # readers are there, the markers node among them: the recorder has matched
+                # the driver's and the controller's writers before, so the bag holds the first
+                # sample (scripts/two_hosts.sh; 5495 of 6001 samples when the recorder's
+                # readers matched 0.5 s after the sim's writers had matched them).
+                _wait_matched(node, q, procs, spin, namespace=ns)
+            if markers:
+                start_markers()
             stats = _run_against_driver(node, procs, streams, readers, duration, args_of,
                                         log_dir, env, background_nice, spin, final, quiet, q,
                                         timeout_factor)
@@ -273,8 +298,12 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
                         and node.count_subscribers(q(TOPIC_CLOCK)) >= clock_readers)
             wait_until(graph_ready, 60.0, procs, 'controller, trajectory, recorder and markers',
                        spin)
-            sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers}',
-                        f'min_clock_subscribers:={clock_readers}']
+            if record:
+                _wait_matched(node, q, procs, spin, namespace=ns)
+            # The sim's readers: controller, recorder, markers node.
+            sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers + markers}',
+                        f'min_clock_subscribers:={clock_readers}',
+                        f'min_truth_subscribers:={int(record)}']
             if gui:
                 sim_over.append('gui:=true')
             procs.append(Process(NODE_SIM, args_of(NODE_SIM, sim_over), log_dir, env))
@@ -313,7 +342,96 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         rclpy.try_shutdown()
     bad = {k: v for k, v in codes.items() if v not in (0, -2)}
     _check_stopped(procs, bad, record, bag)
+    if record:
+        stats['recorder_lost'] = recorder_lost(log_dir / f'{NODE_RECORDER}.log')
+        if stats['recorder_lost']:
+            print(f"warning: the middleware dropped {stats['recorder_lost']} messages before "
+                  f'the recorder took them (it fell more than the history depth behind; its '
+                  f'log names the topics: {log_dir / (NODE_RECORDER + ".log")}); on a shared '
+                  'machine --background-nice 0 gives it the loop\'s priority', file=sys.stderr)
     return bag, stats
+
+
+def recorder_lost(log: Path) -> int:
+    """The messages the recorder's closing line in its ``log`` says the middleware reported
+    lost (0 without that line)."""
+    found = re.findall(r'(\d+) reported lost by the middleware', log.read_text(errors='replace'))
+    return int(found[-1]) if found else 0
+
+
+MATCH_TIMEOUT = 10.0   # [s] how long the sim waits for the recorder to match (then: a warning)
+
+
+def _wait_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
+                  namespace: str = '/') -> None:
+    """Until the controller's publishers have matched every reader and the recorder's readers
+    every publisher the graph shows (their /diagnostics, contract.MATCHED_READERS and
+    MATCHED_WRITERS), and the graph shows the recorder's reader and the controller's writer of
+    each output of the controller the recorder records: a sample written before its writer
+    has matched the recorder's reader does not reach the bag (a volatile writer sends a newly
+    matched reader only what it writes from then on), and the graph shows endpoints, not
+    matches. Counts alone are not enough: a reader whose announcement has not reached this
+    node yet is neither counted by the graph nor matched by the controller ('2 of 2'). Bounded:
+    after ``timeout`` s a warning names what has not matched (an incompatible QoS, say), and
+    the run goes on."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+    from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, NODE_CONTROLLER,
+                                     NODE_RECORDER, STATUS_CONTROLLER, STATUS_RECORDER,
+                                     TOPIC_DIAGNOSTICS)
+    from cop_balance_msgs_py.qos import STATUS_QOS
+    sub = node.create_subscription(DiagnosticArray, q(TOPIC_DIAGNOSTICS), lambda _: None,
+                                   QoSProfile(depth=100, reliability=STATUS_QOS.reliability))
+    reports = {}
+    pending = ['no status yet']
+
+    def counts(name, prefix):
+        return {k[len(prefix):]: int(v) for k, v in reports[name].items()
+                if k.startswith(prefix)}
+
+    def unmatched(name, prefix, count):
+        if name not in reports:
+            return [f'{name}: no status yet']
+        return [f'{name}: {t} ({n} of {count(t)})' for t, n in counts(name, prefix).items()
+                if n < count(t)]
+
+    def in_graph(endpoints, node_name):
+        return any(i.node_name == node_name and i.node_namespace == namespace
+                   for i in endpoints)
+
+    def undiscovered():
+        if STATUS_CONTROLLER not in reports or STATUS_RECORDER not in reports:
+            return []
+        recorded = counts(STATUS_RECORDER, MATCHED_WRITERS)
+        missing = []
+        for t in counts(STATUS_CONTROLLER, MATCHED_READERS):
+            if t not in recorded:
+                continue
+            if not in_graph(node.get_subscriptions_info_by_topic(t), NODE_RECORDER):
+                missing.append(f'{t}: the recorder\'s reader not in the graph yet')
+            if not in_graph(node.get_publishers_info_by_topic(t), NODE_CONTROLLER):
+                missing.append(f'{t}: the controller\'s writer not in the graph yet')
+        return missing
+
+    def matched():
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(DiagnosticArray, False)
+            if taken is None:
+                break
+            for st in taken[0].status:
+                reports[st.name] = {kv.key: kv.value for kv in st.values}
+        pending[:] = (undiscovered() +
+                      unmatched(STATUS_CONTROLLER, MATCHED_READERS, node.count_subscribers) +
+                      unmatched(STATUS_RECORDER, MATCHED_WRITERS, node.count_publishers))
+        return not pending
+    try:
+        wait_until(matched, timeout, procs, 'the recorder to match', spin)
+    except TimeoutError:
+        print(f'warning: after {timeout:.0f} s not matched: {"; ".join(pending)}; the '
+              'bag may lack the first samples of those topics', file=sys.stderr)
+    finally:
+        node.destroy_subscription(sub)
 
 
 def _hung_after_closing(p, bag) -> bool:
@@ -408,7 +526,11 @@ def log_dir_of(out: Path) -> Path:
 def _run_against_driver(node, procs, streams, readers, duration, args_of, log_dir, env,
                         background_nice, spin, final, quiet, q, timeout_factor):
     """run --no-sim, after recorder and controller are started: see run_scenario."""
-    from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COMMANDS
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile
+
+    from cop_balance_msgs_py import NODE_TRAJECTORY, TOPIC_COMMANDS, TOPIC_COP_DESIRED
+    from cop_balance_msgs_py.qos import STATUS_QOS
     wait_until(lambda: all(node.count_publishers(q(t)) >= 1
                            and node.count_subscribers(q(t)) >= readers
                            for t in streams.sensor_topics)
@@ -418,20 +540,32 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
     # The controller's first state: it has matched the streams and commands.
     wait_until(lambda: final['first'] is not None, 30.0, procs,
                'the controller\'s first command (are the five streams complete?)', spin)
+    # The schedule starts with the trajectory's first desired CoP: ``duration`` counts from
+    # there, not from the controller's first state (recorder match and markers start-up can
+    # come between the two: a 10 s run then held only 6.5 s of the schedule).
+    desired = node.create_subscription(PointStamped, q(TOPIC_COP_DESIRED), lambda _: None,
+                                       QoSProfile(depth=1, reliability=STATUS_QOS.reliability),
+                                       raw=True)
+
+    def schedule_started() -> bool:
+        with desired.handle:
+            return desired.handle.take_message(PointStamped, True) is not None
     procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                          nice=background_nice))
+    wait_until(schedule_started, 60.0, procs, 'the trajectory\'s first desired CoP', spin)
     # ``duration`` in the driver's time (the stamps of the controller's states, which are its
     # joint states'): wall time for a robot, sim time for a sim in lockstep on another host.
-    t_start, t0 = time.monotonic(), final['first'][0]
+    # The newest state at the first desired CoP (within the monitor's 20 ms poll) marks the
+    # schedule's start in that time; the trajectory's own stamps are another host's clock.
+    t_start, t0 = time.monotonic(), final['state']
     end_ns = t0 + int(round(duration * 1e9))
     wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
                f'the driver\'s stamps to advance {duration} s (a stalled driver?)', spin)
     wall = time.monotonic() - t_start
-    (t0, _), (t1, _) = final['first'], final['last']
+    span = (final['last'][0] - t0) * 1e-9
     if not quiet:
-        print(f'ran {(t1 - t0) * 1e-9:.3f} s of driver stamps against the driver in {wall:.1f} s '
-              'of wall time')
-    return {'wall_time_s': wall, 'driver_span_s': (t1 - t0) * 1e-9}
+        print(f'ran the schedule for {span:.3f} s of driver stamps in {wall:.1f} s of wall time')
+    return {'wall_time_s': wall, 'driver_span_s': span}
 
 
 def cmd_run(args) -> int:
@@ -447,7 +581,9 @@ def cmd_run(args) -> int:
         print(json.dumps(stats))
         return 0
     from cop_balance_tools.analysis import write_report
-    metrics = write_report(bag, out, title=args.title, extra={'loop': stats})
+    metrics = write_report(bag, out, title=args.title, extra={'loop': stats},
+                           smoothing=args.smoothing, cell_errors=None if args.no_sim
+                           else sim_cell_errors(args.params_file))
     _print_metrics(metrics)
     print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
     return 0
@@ -459,7 +595,7 @@ def cmd_report(args) -> int:
     if not (bag / 'metadata.yaml').exists():
         raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
     metrics = write_report(bag, Path(args.output or bag.parent / (bag.name + '_report')),
-                           robot_file=args.robot)
+                           robot_file=args.robot, smoothing=args.smoothing)
     _print_metrics(metrics)
     return 0
 
@@ -490,6 +626,7 @@ def add_parser(sub) -> None:
     run.add_argument('--no-markers', action='store_true',
                      help='no markers node (no /cop_balance/markers in the bag)')
     run.add_argument('--title', default='', help='figure title')
+    _smoothing_argument(run)
     run.add_argument('--quiet', action='store_true',
                      help='no live status line (sim time, rate, CoP error, diagnostics)')
     run.set_defaults(func=cmd_run)
@@ -498,4 +635,13 @@ def add_parser(sub) -> None:
     rep.add_argument('-o', '--output', default=None, help='output directory')
     rep.add_argument('--robot', default=None, metavar='URDF',
                      help='the robot (default: the bag\'s /robot_description)')
+    _smoothing_argument(rep)
     rep.set_defaults(func=cmd_report)
+
+
+def _smoothing_argument(parser) -> None:
+    from cop_balance_tools.analysis import SMOOTHING
+    parser.add_argument('--smoothing', type=float, default=SMOOTHING, metavar='S',
+                        help='the metrics grade the CoP of the recorded load cells after a '
+                             f'trailing moving mean over S seconds (default {SMOOTHING:g}; 0: '
+                             'none)')

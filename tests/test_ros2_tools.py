@@ -1,0 +1,209 @@
+"""The genuine ROS 2 tools (upstream jazzy ros2cli and launch) against the nodes: what a user
+of a full ROS 2 install runs. Where ``ros2`` is not on PATH they are installed into this venv
+from ../shared/ros2-tools (its install.sh, about 75 s the first time); where neither exists the
+tests skip and say that the tools were NOT tested. The packages are built with colcon and used
+through ``. install/setup.sh``, as the README's full-ROS blocks do."""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+import warnings
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+TOOLS = ROOT.parent / 'shared' / 'ros2-tools'
+VENV_BIN = Path(sys.executable).parent
+
+
+def _have_ros2() -> bool:
+    return shutil.which('ros2', path=f'{VENV_BIN}{os.pathsep}{os.environ.get("PATH", "")}') \
+        is not None
+
+
+@pytest.fixture(scope='module')
+def workspace(tmp_path_factory):
+    """A colcon install of the four packages, with the genuine ros2 tools in the venv."""
+    if not _have_ros2():
+        if not (TOOLS / 'install.sh').is_file():
+            warnings.warn('the genuine ros2 CLI and launch were NOT tested: no ros2 on PATH '
+                          'and no ../shared/ros2-tools')
+            pytest.skip('no ros2 on PATH and no ../shared/ros2-tools to install it from')
+        p = subprocess.run([str(TOOLS / 'install.sh'), str(VENV_BIN.parent)], cwd=ROOT,
+                           capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    ws = tmp_path_factory.mktemp('ws')
+    p = subprocess.run([sys.executable, '-m', 'colcon', 'build', '--base-paths', str(ROOT),
+                        '--build-base', str(ws / 'build'), '--install-base',
+                        str(ws / 'install')], cwd=ws, capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    yield ws
+    # ros2 param starts the ros2cli daemon (its own process, left running as it is for a
+    # user); the suite stops the one it started.
+    in_workspace(ws, 'ros2 daemon stop', timeout=60)
+
+
+def in_workspace(ws: Path, command: str, timeout: float, **kw):
+    """``command`` in bash after the venv's and the workspace's set-up, as a user runs it."""
+    script = f'. {VENV_BIN}/activate && . {ws}/install/setup.sh && {command}'
+    return subprocess.run(['bash', '-c', script], cwd=ws, capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+def test_ros2_launch_runs_the_scenario_to_its_end(workspace, tmp_path):
+    """The shipped launch file ends when the scenario does (the sim exits at max_sim_time and
+    the launch shuts down with it), and the recorder closes a complete bag."""
+    bag = tmp_path / 'bag'
+    p = in_workspace(workspace, f'ros2 launch cop_balance_tools cop_balance.launch.py '
+                     f'bag:={bag} duration:=3.0', timeout=240)
+    out = p.stdout + p.stderr
+    assert p.returncode == 0, out[-4000:]
+    assert 'Publisher already registered' not in out       # no two nodes of one name
+    assert 'reached max_sim_time 3.0 s' in out and 'exiting' in out
+    # The sim started behind the wait_matched gate (without it: 2769 of 3001 commands).
+    assert 'controller and recorder matched after' in out
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    # Lockstep 3 s at 1 kHz: samples at 0, 1 ms, ..., 3 s, each with its four forces, the
+    # truth and one command (the controller answers every sample).
+    n = 3001
+    corners = ('right_outer', 'right_inner', 'left_inner', 'left_outer')
+    streams = ['/joint_states', '/sim/true_cop', '/effort_controller/commands',
+               *(f'/foot_forces/{c}' for c in corners)]
+    assert {t: counts[t] for t in streams} == {t: n for t in streams}, out[-3000:]
+    assert counts['/robot_description'] == 1
+
+
+def _node_cmdlines(marker: str) -> dict:
+    """{node name: argv} of the running processes whose command line contains ``marker`` and
+    a node-name remap (what ros2 launch executed)."""
+    found = {}
+    for pid in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            argv = Path(f'/proc/{pid}/cmdline').read_bytes().decode().split('\0')
+        except OSError:
+            continue
+        names = [a.split(':=', 1)[1] for a in argv if a.startswith('__node:=')]
+        if names and any(marker in a for a in argv):
+            found[names[0]] = argv
+    return found
+
+
+def test_ros2_launch_until_ctrl_c_hands_each_node_its_files_once(workspace, tmp_path):
+    """duration:=0 runs until Ctrl-C; every node is started with config/cop_balance.yaml once
+    (then the params_file, as cop-balance run layers its files); Ctrl-C ends the launch and the
+    recorder closes its bag with metadata."""
+    import signal
+    import time
+    bag = tmp_path / 'bag'
+    extra = tmp_path / 'extra.yaml'
+    extra.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'kf': 700.0}}}))
+    script = (f'. {VENV_BIN}/activate && . {workspace}/install/setup.sh && exec ros2 launch '
+              f'cop_balance_tools cop_balance.launch.py bag:={bag} duration:=0 '
+              f'params_file:={extra}')
+    proc = subprocess.Popen(['bash', '-c', script], cwd=workspace, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90.0
+        nodes = {}
+        # The five of the scenario (the sim once the wait_matched gate has exited; the gate
+        # gets the files too where it is still seen).
+        scenario = {'cop_balance_recorder', 'cop_balance_markers', 'cop_balance_controller',
+                    'cop_balance_trajectory', 'cop_balance_sim'}
+        while not scenario <= set(nodes) and time.monotonic() < deadline and \
+                proc.poll() is None:
+            time.sleep(0.5)
+            nodes = _node_cmdlines(str(workspace))
+        assert scenario <= set(nodes), (nodes, proc.poll())
+        for name, argv in nodes.items():
+            files = [argv[k + 1] for k, a in enumerate(argv) if a == '--params-file']
+            defaults = [f for f in files if f.endswith('/cop_balance.yaml')]
+            assert len(defaults) == 1, (name, files)
+            assert files.index(defaults[0]) < files.index(str(extra)), (name, files)
+        time.sleep(3.0)                     # it runs: no end of its own with duration 0
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)     # Ctrl-C
+        out, _ = proc.communicate(timeout=90)
+        left = _node_cmdlines(str(workspace))
+        assert not left, (sorted(left), out[-4000:])   # every node ended with the launch
+    finally:
+        # A failed check leaves no node behind: the launch's whole group goes.
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 0, out[-4000:]
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    assert counts['/joint_states'] > 100           # it ran (lockstep: as fast as the load allows)
+
+
+def test_ros2_run_param_node_and_topic_against_the_controller(workspace, tmp_path):
+    """ros2 run starts the controller; ros2 param refuses what its spec refuses (a gain out of
+    range, a read-only parameter) with the reason, applies a valid value, describes, dumps and
+    loads; ros2 node and ros2 topic see its name and the contract topics."""
+    import time
+    from cop_balance_tools.launcher import description_params
+    desc = description_params(tmp_path, (ROOT / 'cop_balance_sim' / 'cop_balance_sim' / 'urdf'
+                                         / 'cop_biped.urdf').read_text())
+    script = (f'. {VENV_BIN}/activate && . {workspace}/install/setup.sh && exec ros2 run '
+              f'cop_balance_controller controller_node --ros-args -p use_sim_time:=false '
+              f'--params-file {desc}')
+    node = subprocess.Popen(['bash', '-c', script], cwd=workspace, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def ros2(args, timeout=60):
+        return in_workspace(workspace, f'ros2 {args}', timeout=timeout)
+    try:
+        # Each --no-daemon call is a new participant that discovers the graph anew: wait for
+        # what each query needs (the node's name, then its endpoints), not only the first.
+        def until(args, text):
+            deadline = time.monotonic() + 60
+            while True:
+                p = ros2(args)
+                if text in p.stdout or time.monotonic() > deadline:
+                    return p
+                time.sleep(0.5)
+        p = until('node list --no-daemon', '/cop_balance_controller')
+        assert '/cop_balance_controller' in p.stdout, p.stdout + p.stderr
+        info = until('node info /cop_balance_controller --no-daemon',
+                     '/effort_controller/commands')
+        assert '/effort_controller/commands' in info.stdout, info.stdout + info.stderr
+        topics = ros2('topic list --no-daemon').stdout
+        for t in ('/effort_controller/commands', '/cop/measured',
+                  '/cop_balance_controller/state', '/diagnostics'):
+            assert t in topics, topics
+        bad = ros2('param set /cop_balance_controller kf -1.0')
+        assert 'Setting parameter failed' in bad.stdout + bad.stderr, bad.stdout + bad.stderr
+        ro = ros2('param set /cop_balance_controller law joint_trajectory')
+        assert 'read-only' in (ro.stdout + ro.stderr).lower(), ro.stdout + ro.stderr
+        ok = ros2('param set /cop_balance_controller kf 600.0')
+        assert 'Set parameter successful' in ok.stdout, ok.stdout + ok.stderr
+        assert '600.0' in ros2('param get /cop_balance_controller kf').stdout
+        described = ros2('param describe /cop_balance_controller kf').stdout
+        assert 'N m/(m s)' in described and '20000' in described, described
+        dumped = ros2('param dump /cop_balance_controller').stdout
+        assert yaml.safe_load(dumped)['/cop_balance_controller']['ros__parameters']['kf'] \
+            == 600.0
+        mine = tmp_path / 'mine.yaml'
+        mine.write_text(yaml.safe_dump({'/cop_balance_controller': {'ros__parameters': {
+            'kf': 650.0}}}))
+        loaded = ros2(f'param load /cop_balance_controller {mine}')
+        assert 'Set parameter kf successful' in loaded.stdout, loaded.stdout + loaded.stderr
+        assert '650.0' in ros2('param get /cop_balance_controller kf').stdout
+    finally:
+        import signal
+        os.killpg(node.pid, signal.SIGINT)     # Ctrl-C reaches the terminal's process group
+        try:
+            out, _ = node.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(node.pid, signal.SIGKILL)
+            out, _ = node.communicate()
+    assert node.returncode == 0, out[-3000:]
