@@ -5,6 +5,11 @@
 cop_balance_sim:
   ros__parameters:
     mode: realtime
+    # The MuJoCo engine: a step costs about a tenth of pybullet's (30 against 300 us, measured
+    # side by side in one process on a slow spell of this machine), which a 1 ms cycle that
+    # also publishes seven messages needs; with pybullet the loop fell behind real time
+    # whenever the machine slowed (the sim's stamps advanced 0.75-0.9 s per s).
+    engine: mujoco
     # As ros2_control_node runs its loop: SCHED_FIFO for the thread that steps, memory locked,
     # and both loops (this and the controller's) on core 1, so the recorder, markers node and
     # trajectory have core 0 (cop_balance_msgs_py/realtime.py; each node logs what it got, and

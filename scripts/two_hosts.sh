@@ -11,7 +11,6 @@
 set -euo pipefail
 OUT=${1:?usage: scripts/two_hosts.sh OUT_DIR [SIM_SECONDS]}
 SIM_S=${2:-10}
-case "$SIM_S" in *.*) ;; *) SIM_S="$SIM_S.0" ;; esac    # a double parameter
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 if [ "$(id -u)" != 0 ] || ! command -v ip >/dev/null; then
     echo "two_hosts: needs root and iproute2 (ip netns); nothing was run" >&2
@@ -53,10 +52,11 @@ mkdir -p "$OUT"
 cd "$ROOT"
 # The robot computer: the sim, lockstep, waiting for controller, recorder and markers node.
 PROFILE=$ROOT/cop_balance_msgs_py/cop_balance_msgs_py/fastdds.xml
-# It runs 1 s longer than the control side (which starts on its first sample), and stops
-# when the script ends.
+# No max_sim_time: the control side counts SIM_SECONDS from its first desired CoP, which
+# comes at whatever sim time the trajectory's start-up took (lockstep: the loop runs from the
+# first sample); the sim stands still once the controller stops and ends with the script.
 ip netns exec "$ROBOT" env FASTRTPS_DEFAULT_PROFILES_FILE="$PROFILE" .venv/bin/sim_node --ros-args \
-    --params-file config/cop_balance.yaml -p max_sim_time:="$(python3 -c "print($SIM_S + 1)")" -p min_subscribers:=3 \
+    --params-file config/cop_balance.yaml -p min_subscribers:=3 \
     -p min_clock_subscribers:=2 -p min_truth_subscribers:=1 > "$OUT/sim.log" 2>&1 &
 SIM_PID=$!
 # The control computer: controller, recorder, then the trajectory (run --no-sim), until the

@@ -1,5 +1,5 @@
 """A hardware driver shaped after a ros2_control stack on Jazzy, for the hardware-swap tests: the
-pybullet robot in real time behind a controller manager running a joint_state_broadcaster, four
+MuJoCo robot in real time behind a controller manager running a joint_state_broadcaster, four
 force_torque_sensor_broadcasters and a JointGroupEffortController.
 
 What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do it:
@@ -18,7 +18,12 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
   ``on_deactivate`` writes zero effort and commands are ignored from then on. The std_srvs
   Trigger service ``/effort_controller/activate`` stands in for ``ros2 control
   switch_controllers --activate effort_controller``;
-* no ``/clock``: stamps are the system clock.
+* no ``/clock``: stamps are the system clock;
+* ros2_control_node: the control loop runs SCHED_FIFO at ``thread_priority`` 50 (a warning
+  and normal scheduling where that is refused), memory locked on a real-time kernel; a cycle
+  that overran is skipped ("Overrun detected! ... (missed cycles : N)", throttled to 1 s here).
+  The MuJoCo "hardware" steps once per cycle all the same: making up the skipped cycles would
+  cost this process the CPU that a real robot's motion does not.
 
     python tests/ros2_control_driver.py [--rate 1000] [--skip 0.015] [--seed 1]
 """
@@ -26,21 +31,26 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
 import argparse
 import math
 import random
+import struct
 import sys
+import time
 
 from geometry_msgs.msg import WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from cop_balance_msgs_py.cdr import JointStateEncoder
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, TOPIC_COMMANDS,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
-from cop_balance_msgs_py.runtime import make_executor, spin
-from cop_balance_sim.backend import PybulletBackend, SimConfig
+from cop_balance_msgs_py.realtime import configure, has_realtime_kernel
+from cop_balance_msgs_py.runtime import make_executor, spin, Throttle
+from cop_balance_sim.mujoco_backend import MujocoBackend, MujocoConfig
 from robots import publish_description
 
 #: rclcpp::SystemDefaultsQoS as the broadcasters and the effort controller use it: reliable,
@@ -50,11 +60,35 @@ SYSTEM_DEFAULTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              durability=DurabilityPolicy.VOLATILE)
 
 
+class NanWrenchEncoder:
+    """CDR of the broadcaster's WrenchStamped: the axes not configured NaN, force.z and the
+    stamp filled in (offsets found by serializing the message itself)."""
+
+    def __init__(self, frame: str) -> None:
+        w = WrenchStamped()
+        w.header.frame_id = frame
+        w.wrench.force.x = w.wrench.force.y = math.nan
+        w.wrench.torque.x = w.wrench.torque.y = w.wrench.torque.z = math.nan
+        a = serialize_message(w)
+        w.wrench.force.z = 1.0
+        b = serialize_message(w)
+        first = next(i for i in range(len(a)) if a[i] != b[i])
+        self.z_at = 4 + (first - 4) // 8 * 8       # doubles align to 8 after the 4-byte header
+        assert struct.unpack_from('<d', b, self.z_at)[0] == 1.0, 'force.z not found'
+        self.template = bytes(a)
+
+    def __call__(self, sec: int, nsec: int, force_z: float) -> bytes:
+        buf = bytearray(self.template)
+        struct.pack_into('<iI', buf, 4, sec, nsec)
+        struct.pack_into('<d', buf, self.z_at, force_z)
+        return bytes(buf)
+
+
 class Ros2ControlDriver(Node):
 
     def __init__(self, rate: float, skip: float, seed: int) -> None:
         super().__init__('controller_manager')
-        self.backend = PybulletBackend(SimConfig(time_step=1.0 / rate))
+        self.backend = MujocoBackend(MujocoConfig(time_step=1.0 / rate))
         self.skip = skip
         self.random = random.Random(seed)
         self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, SYSTEM_DEFAULTS)
@@ -70,6 +104,12 @@ class Ros2ControlDriver(Node):
         self.skipped = [0] * 5
         self.updates = 0
         self.obs = self.backend.observe()
+        self.encode_js = JointStateEncoder(JOINT_NAMES)
+        self.encode_ft = [NanWrenchEncoder(frame) for frame in CORNER_FRAMES]
+        self.rate = rate
+        self.next_due = None         # steady time the next cycle is due [s]
+        self.overrun_log = Throttle(1.0)
+        self.written = None          # what the last write() gave the hardware (None: held)
         self.create_timer(1.0 / rate, self._update,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -78,41 +118,43 @@ class Ros2ControlDriver(Node):
             self.command = list(msg.data)
 
     def _activate(self, request, response):
-        self.active, self.command = True, None
+        self.active, self.command, self.written = True, None, None
         response.success, response.message = True, 'effort_controller active'
         return response
 
     def _update(self) -> None:
         """One controller-manager cycle: read (observe), update the controllers in turn, write
         (step the robot)."""
+        # ros2_control_node's overrun: the cycles this one came late by are skipped.
+        now = time.monotonic()
+        self.next_due = now if self.next_due is None else self.next_due
+        late = now - self.next_due
+        missed = int(late * self.rate) if late * self.rate >= 1.0 else 0
+        self.next_due += (missed + 1) / self.rate
+        if missed and self.overrun_log.ready():
+            self.get_logger().warning(
+                f'Overrun detected! The controller manager missed its desired rate of '
+                f'{self.rate:.0f} Hz. The loop took {late * 1e3 + 1e3 / self.rate:f} ms '
+                f'(missed cycles : {missed + 1}).')
         self.updates += 1
         obs = self.obs
         # The controller manager updates the five controllers one after the other, each with
         # its own now(): microseconds apart in C++, so the stamps are taken first here (this
         # Python process needs tens of microseconds per publish).
         clock = self.get_clock()
-        stamps = [clock.now().to_msg() for _ in range(5)]
-        # joint_state_broadcaster
+        stamps = [divmod(clock.now().nanoseconds, 1_000_000_000) for _ in range(5)]
+        # joint_state_broadcaster (the messages go out serialized: the bytes a C++ broadcaster
+        # sends, for a fraction of this process's time per cycle)
         if self.random.random() >= self.skip:
-            js = JointState()
-            js.header.stamp = stamps[0]
-            js.name = list(JOINT_NAMES)
-            js.position, js.velocity, js.effort = list(obs.q), list(obs.q_dot), list(obs.effort)
-            self.pub_js.publish(js)
+            self.pub_js.publish(self.encode_js(*stamps[0], obs.q, obs.q_dot, obs.effort))
         else:
             self.skipped[0] += 1
         # force_torque_sensor_broadcasters, force.z only configured
-        for k, (pub, frame, F) in enumerate(zip(self.pub_ft, CORNER_FRAMES, obs.F)):
+        for k, (pub, encode, F) in enumerate(zip(self.pub_ft, self.encode_ft, obs.F)):
             if self.random.random() < self.skip:
                 self.skipped[1 + k] += 1
                 continue
-            w = WrenchStamped()
-            w.header.stamp = stamps[1 + k]
-            w.header.frame_id = frame
-            w.wrench.force.x = w.wrench.force.y = math.nan
-            w.wrench.torque.x = w.wrench.torque.y = w.wrench.torque.z = math.nan
-            w.wrench.force.z = F
-            pub.publish(w)
+            pub.publish(encode(*stamps[1 + k], F))
         # effort_controller
         command = self.command
         if self.active and command is not None and len(command) != len(JOINT_NAMES):
@@ -122,11 +164,14 @@ class Ros2ControlDriver(Node):
             self.active, self.command = False, None
             self.deactivations += 1
         if not self.active:                       # on_deactivate wrote zero effort
-            self.obs = self.backend.step([0.0] * len(JOINT_NAMES))
-        elif command is None:
-            self.obs = self.backend.hold()       # nothing written yet: the robot is held
-        else:
-            self.obs = self.backend.step(command)
+            self.written = [0.0] * len(JOINT_NAMES)
+        elif command is not None:                 # (None: nothing written yet, held)
+            self.written = command
+        self.obs = self._write(self.written)
+
+    def _write(self, effort):
+        """The hardware for one period under ``effort`` (None: held on its brakes)."""
+        return self.backend.hold() if effort is None else self.backend.step(effort)
 
 
 def main() -> int:
@@ -137,6 +182,9 @@ def main() -> int:
     args = ap.parse_args()
     rclpy.init()
     node = Ros2ControlDriver(args.rate, args.skip, args.seed)
+    # ros2_control_node: thread_priority 50, lock_memory on a real-time kernel.
+    for level, text in configure(50, has_realtime_kernel(), -1):
+        getattr(node.get_logger(), level)(text)
     executor = make_executor()
     executor.add_node(node)
     print('ready', flush=True)

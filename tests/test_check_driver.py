@@ -9,6 +9,7 @@ import time
 import pytest
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 
 
 def check(rate, *extra):
@@ -32,8 +33,11 @@ def stop(proc):
 
 
 def test_sim_in_realtime_mode_passes():
-    sim = start([sys.executable, '-m', 'cop_balance_sim.sim_node', '--ros-args',
-                 '-p', 'mode:=realtime'])
+    # As the README runs it: the real-time preset (SCHED_FIFO on core 1, as ros2_control_node
+    # schedules its loop), the sim's executable.
+    sim = start([str(ROOT / '.venv' / 'bin' / 'sim_node'), '--ros-args', '--params-file',
+                 str(ROOT / 'config' / 'cop_balance.yaml'), '--params-file',
+                 str(ROOT / 'config' / 'realtime.yaml')])
     try:
         r = check(1000)
     finally:

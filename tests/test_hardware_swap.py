@@ -1,7 +1,7 @@
 """The hardware swap end to end: a driver that behaves as a ros2_control stack does
 (tests/ros2_control_driver.py: per-stream stamps microseconds apart, independent skipped
 messages, NaN in unused wrench axes, no /clock, an effort controller that deactivates on a
-wrong-length command), driving the pybullet robot in real time. check-driver passes against it
+wrong-length command), driving the MuJoCo robot in real time. check-driver passes against it
 and leaves its effort controller active; `cop-balance run --no-sim --params-file
 config/hardware.yaml` balances the robot behind it through the paper's schedule on wall time."""
 
@@ -26,7 +26,7 @@ class Driver:
         self.proc = subprocess.Popen(
             [sys.executable, str(ROOT / 'tests' / 'ros2_control_driver.py'), *args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for line in self.proc.stdout:       # pybullet's banner, then 'ready'
+        for line in self.proc.stdout:       # then "ready"
             if line.strip() == 'ready':
                 break
         else:

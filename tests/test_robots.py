@@ -311,10 +311,12 @@ print(json.dumps(n[0]), flush=True)
 def test_namespaced_names_for_check_driver_param_and_play(tmp_path):
     # A sim in /r3 (real time, streaming at once, as hardware): check-driver and param find it
     # by its namespaced names. play republishes the sample bag's robot topics into /r4.
-    from cop_balance_tools.launcher import ros_environment
+    # The real-time preset's sections moved into /r3 (as run --namespace moves them).
+    from cop_balance_tools.launcher import in_namespace, ros_environment
     env = ros_environment()
+    preset = in_namespace(ROOT / 'config' / 'realtime.yaml', '/r3', tmp_path)
     sim = subprocess.Popen([sys.executable, '-m', 'cop_balance_sim.sim_node', '--ros-args',
-                            '-r', '__ns:=/r3', '-p', 'mode:=realtime', '-p',
+                            '-r', '__ns:=/r3', '--params-file', str(preset), '-p',
                             'min_subscribers:=0'], env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.STDOUT)
     try:

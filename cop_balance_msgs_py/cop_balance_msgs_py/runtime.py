@@ -1,11 +1,33 @@
 """Small rclpy helpers shared by the nodes: spinning with the fast executor, stamps."""
 
+import math
 import os
 import sys
+import time
 from typing import Any, Callable, Optional
 
 import rclpy
 from rclpy.node import Node
+
+
+class Throttle:
+    """At most one ``ready()`` a ``period`` [s] of monotonic time, for log lines in a loop.
+
+    rclpy 7.1.6's ``throttle_duration_sec`` looks the caller up with ``inspect`` on every call,
+    also when it then logs nothing: about 1.3 ms a call here, more than a 1 kHz cycle, so a
+    throttled overrun warning made the next overrun.
+    """
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self._next = -math.inf
+
+    def ready(self) -> bool:
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self.period
+        return True
 
 
 class StartupError(Exception):
@@ -31,8 +53,10 @@ def make_executor():
 _LOST_CALLBACK = 'Unable to convert call argument'
 
 
-def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
-    """Spin until the context shuts down (or ``until()`` is true).
+def spin(executor, until: Optional[Callable[[], bool]] = None,
+         timeout_sec: float = 0.1) -> None:
+    """Spin until the context shuts down (or ``until()`` is true, checked at least every
+    ``timeout_sec`` [s]).
 
     A spin_once loop with a constant timeout: EventsExecutor.spin() of rclpy 7.1.6 busy-waits
     at 100 % CPU and does not return on shutdown here, while spin_once returns promptly. The
@@ -41,7 +65,7 @@ def spin(executor, until: Optional[Callable[[], bool]] = None) -> None:
     """
     while rclpy.ok() and not (until is not None and until()):
         try:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=timeout_sec)
         except RuntimeError as exc:
             if not rclpy.ok():
                 return                       # shut down while a callback was in flight

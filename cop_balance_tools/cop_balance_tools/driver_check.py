@@ -55,21 +55,31 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
+    from rclpy.serialization import deserialize_message
+
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS
+    from cop_balance_msgs_py.runtime import make_executor, spin
+
+    def stamp(m):
+        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
     checks: List[Check] = []
     rclpy.init(args=['cop_balance_check_driver'])
     ns = normalize_namespace(namespace)
     node = Node('cop_balance_check_driver', namespace=ns)
+    executor = None
 
     def q(topic):        # the graph's name of a contract topic in the driver's namespace
         return qualified(topic, ns)
     try:
         # 1. Graph: publishers of every sensor topic with the contract type and compatible QoS,
         #    a subscriber of the command topic.
+        # (A driver's endpoints are discovered one by one: wait for the command subscriber
+        #  too, or a driver seen half-way would lack it.)
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and not all(
-                node.count_publishers(q(t)) for t in SENSOR_TOPICS):
+        while time.monotonic() < deadline and not (
+                all(node.count_publishers(q(t)) for t in SENSOR_TOPICS)
+                and node.count_subscribers(q(TOPIC_COMMANDS))):
             time.sleep(0.05)
         for topic in SENSOR_TOPICS:
             infos = node.get_publishers_info_by_topic(q(topic))
@@ -88,30 +98,35 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
         checks.append((f'topic {q(TOPIC_COMMANDS)}', sub_types == {TOPIC_TYPES[TOPIC_COMMANDS]},
                        ', '.join(sorted(sub_types)) or 'no subscriber'))
 
-        # 2. Listen.
-        js: List[Tuple[int, JointState]] = []
-        wr: Dict[str, List[Tuple[int, WrenchStamped]]] = {c: [] for c in CORNER_NAMES}
-
-        def stamp(m):
-            return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        node.create_subscription(JointState, relative(TOPIC_JOINT_STATES),
-                                 lambda m: js.append((stamp(m), m)), SENSOR_QOS)
+        # 2. Listen. The messages are kept as they arrive (serialized, with the fast executor)
+        #    and decoded afterwards: a checker that converted 5000 messages a second as they
+        #    came fell behind on a busy machine and read its own lag as a slow driver.
+        raw_js: List[bytes] = []
+        raw_wr: Dict[str, List[bytes]] = {c: [] for c in CORNER_NAMES}
+        node.create_subscription(JointState, relative(TOPIC_JOINT_STATES), raw_js.append,
+                                 SENSOR_QOS, raw=True)
         for c in CORNER_NAMES:
             node.create_subscription(WrenchStamped, relative(TOPIC_FOOT_FORCES[c]),
-                                     lambda m, c=c: wr[c].append((stamp(m), m)), SENSOR_QOS)
+                                     raw_wr[c].append, SENSOR_QOS, raw=True)
         cmd_pub = node.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS), COMMAND_QOS)
+        executor = make_executor()
+        executor.add_node(node)
 
         def spin_for(seconds):
             end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.01)
+            spin(executor, until=lambda: time.monotonic() >= end, timeout_sec=0.01)
+
+        def decoded(raw, cls):
+            return [(stamp(m), m) for m in (deserialize_message(b, cls) for b in raw)]
         spin_for(settle)
-        js.clear()
-        for v in wr.values():
+        raw_js.clear()
+        for v in raw_wr.values():
             v.clear()
         t0 = time.monotonic()
         spin_for(duration)
         elapsed = time.monotonic() - t0
+        js = decoded(raw_js, JointState)
+        wr = {c: decoded(raw_wr[c], WrenchStamped) for c in CORNER_NAMES}
         checks += _check_streams(js, wr, elapsed, rate_hz, mass_kg * g, stamp_tolerance)
 
         # 3. Commands: the effort the joints measure now (or zero, for a supported robot) is
@@ -131,11 +146,11 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
         def applied(command):
             # Sent every 10 ms for 0.3 s, as a controller streams it (a driver's watchdog, like
             # the sim's command_timeout, zeroes the effort when commands stop).
-            mark = len(js)
+            mark = len(raw_js)
             for _ in range(30):
                 cmd_pub.publish(Float64MultiArray(data=command))
                 spin_for(0.01)
-            tail = [m for _, m in js[mark:]][-20:]
+            tail = [m for _, m in decoded(raw_js[mark:][-20:], JointState)]
             return [[m.effort[i] for i in order] for m in tail if len(m.effort) == len(m.name)]
 
         def close(reported, command):
@@ -158,6 +173,8 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
             cmd_pub.publish(Float64MultiArray(data=held))
             spin_for(0.05)
     finally:
+        if executor is not None:
+            executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return checks
