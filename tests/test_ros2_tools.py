@@ -207,3 +207,87 @@ def test_ros2_run_param_node_and_topic_against_the_controller(workspace, tmp_pat
             os.killpg(node.pid, signal.SIGKILL)
             out, _ = node.communicate()
     assert node.returncode == 0, out[-3000:]
+
+
+def test_ros2_run_of_each_executable_and_ros2_topic_on_the_streams(workspace, tmp_path):
+    """The scenario started by hand with ``ros2 run`` of every executable the packages install
+    (``ros2 pkg executables``), as a user would in terminals: recorder, markers node, controller
+    and trajectory, the wait_matched gate (exits 0 once controller and recorder have matched),
+    then the sim (lockstep, 5 s); ``ros2 topic echo --once`` and ``ros2 topic hz`` on the
+    contract streams while it runs; the CLI through ``ros2 run`` reports the bag."""
+    import re
+    import signal
+    from cop_balance_tools.launcher import description_params
+    listed = in_workspace(workspace, 'ros2 pkg executables', timeout=60).stdout.split('\n')
+    executables = sorted(line.strip() for line in listed if line.startswith('cop_balance'))
+    assert executables == sorted([
+        'cop_balance_controller controller_node', 'cop_balance_controller trajectory_node',
+        'cop_balance_sim sim_node', 'cop_balance_tools cop-balance',
+        'cop_balance_tools markers_node', 'cop_balance_tools recorder_node',
+        'cop_balance_tools wait_matched']), listed
+    config = ROOT / 'config' / 'cop_balance.yaml'
+    desc = description_params(tmp_path, (ROOT / 'cop_balance_sim' / 'cop_balance_sim' / 'urdf'
+                                         / 'cop_biped.urdf').read_text())
+    bag = tmp_path / 'bag'
+    started = []
+
+    def start(command):
+        script = f'. {VENV_BIN}/activate && . {workspace}/install/setup.sh && exec {command}'
+        log = open(tmp_path / f'{len(started)}.log', 'w+')
+        proc = subprocess.Popen(['bash', '-c', script], cwd=workspace, stdout=log,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        started.append((command, proc, log))
+        return proc
+
+    def output(proc):
+        log = next(lg for _, p, lg in started if p is proc)
+        log.flush()
+        log.seek(0)
+        return log.read()
+    args = f'--ros-args --params-file {config}'
+    try:
+        nodes = [start(f'ros2 run cop_balance_tools recorder_node {args} -p bag_path:={bag}'),
+                 start(f'ros2 run cop_balance_tools markers_node {args} --params-file {desc}'),
+                 start(f'ros2 run cop_balance_controller controller_node {args} '
+                       f'--params-file {desc}'),
+                 start(f'ros2 run cop_balance_controller trajectory_node {args}')]
+        gate = in_workspace(workspace, f'ros2 run cop_balance_tools wait_matched {args}',
+                            timeout=120)
+        assert gate.returncode == 0, gate.stdout + gate.stderr
+        # The observers subscribe before the sim streams (they wait for its publishers).
+        echo_js = start('ros2 topic echo --once /joint_states')
+        echo_ft = start('ros2 topic echo --once /foot_forces/left_inner')
+        hz = start('timeout -s INT 20 ros2 topic hz /foot_forces/right_outer')
+        sim = start(f'ros2 run cop_balance_sim sim_node {args} -p max_sim_time:=5.0 '
+                    '-p exit_at_end:=true -p min_subscribers:=3 -p min_clock_subscribers:=3 '
+                    '-p min_truth_subscribers:=1')
+        assert sim.wait(timeout=180) == 0, output(sim)[-3000:]
+        for proc in (echo_js, echo_ft, hz):
+            proc.wait(timeout=60)
+        js = yaml.safe_load(output(echo_js).split('---')[0])
+        assert js['name'] == ['right_ankle', 'right_hip', 'left_hip', 'left_ankle'], js
+        assert len(js['position']) == len(js['velocity']) == len(js['effort']) == 4
+        ft = yaml.safe_load(output(echo_ft).split('---')[0])
+        assert ft['header']['frame_id'] == 'left_inner_load_cell', ft
+        assert 5.0 < ft['wrench']['force']['z'] < 20.0, ft   # a quarter of 49 N, about
+        # ros2 topic hz measures arrival times of the lockstep stream: about 1 kHz times the
+        # loop's real-time factor (0.3-1.1 x on this machine) - a rate, not a fixed number.
+        rates = [float(r) for r in re.findall(r'average rate: ([\d.]+)', output(hz))]
+        assert rates and max(rates) > 100.0, output(hz)[-2000:]
+        for proc in nodes:
+            os.killpg(proc.pid, signal.SIGINT)              # Ctrl-C in each terminal
+        for proc in nodes:
+            assert proc.wait(timeout=60) == 0, output(proc)[-3000:]
+    finally:
+        for command, proc, log in started:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            log.close()
+    report = in_workspace(workspace, f'ros2 run cop_balance_tools cop-balance report {bag}',
+                          timeout=120)
+    assert report.returncode == 0, report.stdout + report.stderr
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    assert counts['/joint_states'] == counts['/effort_controller/commands'] == 5001, counts
