@@ -396,7 +396,7 @@ def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controlle
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, STATUS_CONTROLLER,
                                      STATUS_RECORDER, TOPIC_DIAGNOSTICS)
-    from cop_balance_tools.commands.run import _wait_matched
+    from cop_balance_tools.launcher import wait_recorder_matched
     node, harness = controller
 
     def spin():
@@ -411,7 +411,7 @@ def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controlle
         KeyValue(key=MATCHED_WRITERS + TOPIC_CONTROLLER_STATE, value='1')])])
     pub = early.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, STATUS_QOS)
     early.create_timer(0.05, lambda: pub.publish(status))
-    _wait_matched(harness, lambda t: t, [], spin, timeout=2.0)
+    wait_recorder_matched(harness, lambda t: t, [], spin, timeout=2.0)
     err = capsys.readouterr().err
     assert f"{TOPIC_CONTROLLER_STATE}: the recorder's reader not in the graph yet" in err, err
     early.destroy_node()
@@ -423,7 +423,7 @@ def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controlle
         lambda m: last.update({st.name: {kv.key: kv.value for kv in st.values}
                                for st in m.status}), STATUS_QOS)
     # Both matched in full: the wait ends, no warning.
-    _wait_matched(harness, lambda t: t, [], spin, timeout=15.0)
+    wait_recorder_matched(harness, lambda t: t, [], spin, timeout=15.0)
     assert 'warning' not in capsys.readouterr().err
     spin_until(ros, lambda: STATUS_RECORDER in last and STATUS_CONTROLLER in last)
     cmd = MATCHED_READERS + TOPIC_COMMANDS
@@ -447,7 +447,7 @@ def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controlle
     h.create_publisher(Clock, TOPIC_CLOCK, QoSProfile(depth=1,
                                                       reliability=ReliabilityPolicy.BEST_EFFORT))
     assert spin_until(ros, lambda: harness.count_publishers(TOPIC_CLOCK) == 1)
-    _wait_matched(harness, lambda t: t, [], spin, timeout=1.0)
+    wait_recorder_matched(harness, lambda t: t, [], spin, timeout=1.0)
     err = capsys.readouterr().err
     assert f'{STATUS_RECORDER}: {TOPIC_CLOCK} (0 of 1)' in err, err
     assert rec.close() == 0

@@ -193,3 +193,78 @@ def wait_until(predicate, timeout: float, procs: Sequence[Process], what: str,
             spin()
         else:
             time.sleep(0.01)
+
+
+MATCH_TIMEOUT = 10.0   # [s] how long the sim waits for the recorder to match (then: a warning)
+
+
+def wait_recorder_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
+                          namespace: str = '/') -> None:
+    """Until the controller's publishers have matched every reader and the recorder's readers
+    every publisher the graph shows (their /diagnostics, contract.MATCHED_READERS and
+    MATCHED_WRITERS), and the graph shows the recorder's reader and the controller's writer of
+    each output of the controller the recorder records: a sample written before its writer
+    has matched the recorder's reader does not reach the bag (a volatile writer sends a newly
+    matched reader only what it writes from then on), and the graph shows endpoints, not
+    matches. Counts alone are not enough: a reader whose announcement has not reached this
+    node yet is neither counted by the graph nor matched by the controller ('2 of 2'). Bounded:
+    after ``timeout`` s a warning names what has not matched (an incompatible QoS, say), and
+    the run goes on."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+    from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, NODE_CONTROLLER,
+                                     NODE_RECORDER, STATUS_CONTROLLER, STATUS_RECORDER,
+                                     TOPIC_DIAGNOSTICS)
+    from cop_balance_msgs_py.qos import STATUS_QOS
+    sub = node.create_subscription(DiagnosticArray, q(TOPIC_DIAGNOSTICS), lambda _: None,
+                                   QoSProfile(depth=100, reliability=STATUS_QOS.reliability))
+    reports = {}
+    pending = ['no status yet']
+
+    def counts(name, prefix):
+        return {k[len(prefix):]: int(v) for k, v in reports[name].items()
+                if k.startswith(prefix)}
+
+    def unmatched(name, prefix, count):
+        if name not in reports:
+            return [f'{name}: no status yet']
+        return [f'{name}: {t} ({n} of {count(t)})' for t, n in counts(name, prefix).items()
+                if n < count(t)]
+
+    def in_graph(endpoints, node_name):
+        return any(i.node_name == node_name and i.node_namespace == namespace
+                   for i in endpoints)
+
+    def undiscovered():
+        if STATUS_CONTROLLER not in reports or STATUS_RECORDER not in reports:
+            return []
+        recorded = counts(STATUS_RECORDER, MATCHED_WRITERS)
+        missing = []
+        for t in counts(STATUS_CONTROLLER, MATCHED_READERS):
+            if t not in recorded:
+                continue
+            if not in_graph(node.get_subscriptions_info_by_topic(t), NODE_RECORDER):
+                missing.append(f'{t}: the recorder\'s reader not in the graph yet')
+            if not in_graph(node.get_publishers_info_by_topic(t), NODE_CONTROLLER):
+                missing.append(f'{t}: the controller\'s writer not in the graph yet')
+        return missing
+
+    def matched():
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(DiagnosticArray, False)
+            if taken is None:
+                break
+            for st in taken[0].status:
+                reports[st.name] = {kv.key: kv.value for kv in st.values}
+        pending[:] = (undiscovered() +
+                      unmatched(STATUS_CONTROLLER, MATCHED_READERS, node.count_subscribers) +
+                      unmatched(STATUS_RECORDER, MATCHED_WRITERS, node.count_publishers))
+        return not pending
+    try:
+        wait_until(matched, timeout, procs, 'the recorder to match', spin)
+    except TimeoutError:
+        print(f'warning: after {timeout:.0f} s not matched: {"; ".join(pending)}; the '
+              'bag may lack the first samples of those topics', file=sys.stderr)
+    finally:
+        node.destroy_subscription(sub)

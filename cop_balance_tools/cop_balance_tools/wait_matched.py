@@ -1,6 +1,6 @@
 """wait_matched: a node that ends once the recorder will record every sample from the first.
 
-What `cop-balance run` waits for before it starts the sim (commands.run._wait_matched): the
+What `cop-balance run` waits for before it starts the sim (launcher.wait_recorder_matched): the
 controller's publishers have matched every reader, and the recorder's readers every writer, that
 the ROS graph shows, from the two nodes' /diagnostics. A launch file starts the sim when this
 node exits (cop_balance.launch.py): without it, the bag of a launch lacked the first 232 of
@@ -42,10 +42,11 @@ def main(args=None) -> int:
         time.sleep(0.02)
         if not rclpy.ok():
             raise ExternalShutdownException()
-    from cop_balance_tools.commands.run import _wait_matched
+    from cop_balance_tools.launcher import wait_recorder_matched
     try:
         t0 = time.monotonic()
-        _wait_matched(node, lambda t: qualified(t, ns), [], spin, timeout=timeout, namespace=ns)
+        wait_recorder_matched(node, lambda t: qualified(t, ns), [], spin, timeout=timeout,
+                              namespace=ns)
         node.get_logger().info(f'controller and recorder matched after '
                                f'{time.monotonic() - t0:.2f} s')
     except (KeyboardInterrupt, ExternalShutdownException):
