@@ -18,8 +18,9 @@ import pytest  # noqa: E402
 #: ``make test-fast`` runs ``-m "not e2e or smoke"``; a new module must be given a tier here.
 TIERS = {
     'unit': ('test_bags', 'test_baselines', 'test_cdr', 'test_core', 'test_estimation',
-             'test_metrics', 'test_model', 'test_observer', 'test_progress',
-             'test_realtime_settings', 'test_sim', 'test_trajectory_sampling', 'test_upright'),
+             'test_driver_check_rows', 'test_metrics', 'test_model', 'test_observer',
+             'test_progress', 'test_realtime_settings', 'test_sim', 'test_trajectory_sampling',
+             'test_upright'),
     'node': ('test_faults', 'test_isolation', 'test_nodes', 'test_params'),
     'e2e': ('test_animate', 'test_check_driver', 'test_e2e', 'test_faults_recording',
             'test_faults_sim', 'test_hardware_swap', 'test_impairments', 'test_markers',

@@ -141,8 +141,9 @@ class Ros2ControlDriver(Node):
         # The controller manager updates the five controllers one after the other, each with
         # its own now(): microseconds apart in C++, so the stamps are taken first here (this
         # Python process needs tens of microseconds per publish).
-        clock = self.get_clock()
-        stamps = [divmod(clock.now().nanoseconds, 1_000_000_000) for _ in range(5)]
+        # (The system clock, which is what now() reads without /clock: time.time_ns() for a
+        # tenth of a microsecond instead of rclpy's 13 us a call.)
+        stamps = [divmod(time.time_ns(), 1_000_000_000) for _ in range(5)]
         # joint_state_broadcaster (the messages go out serialized: the bytes a C++ broadcaster
         # sends, for a fraction of this process's time per cycle)
         if self.random.random() >= self.skip:

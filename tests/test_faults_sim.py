@@ -118,15 +118,18 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
         w.destroy_node()
         stop(ctrl)
         stop(sim)
-    reaction = t_zero - t_kill
+    reaction = t_zero - t_kill      # as this test's process saw it (informational)
     text = sim_log.read_text()
     # The sim held the last command for command_timeout (0.1 s) from its own arrival (its log
-    # line gives the time since, on its clock), then zeroed. Not bounded below from the kill:
-    # a controller starved on a loaded machine sent its last command earlier (once 0.087 s
-    # from the kill), and this test's process sees commands later than the sim. The upper
-    # bound leaves room for a loaded 2-core machine (measured 0.10-0.11 s).
+    # line gives the time since, on its clock), then zeroed. That last command arrived before
+    # the kill, so the sim's hold bounds the reaction from the kill above; it is not bounded
+    # below from the kill (a controller starved on a loaded machine sent its last command
+    # earlier: once 0.087 s from the kill). The test's own receipt times are not a bound: its
+    # Python subscriber of the 1 kHz stream lagged 1.0 s behind once on a loaded machine while
+    # the sim's hold was 0.102 s. The upper bound leaves room for a loaded 2-core machine
+    # (measured 0.10-0.11 s).
     hold = float(text.split('watchdog: no command for ')[-1].split()[0])
-    assert hold >= 0.1 and reaction <= 0.5, (hold, reaction)
+    assert 0.1 <= hold <= 0.5, (hold, reaction)
     # One log line per watchdog episode: each one before the kill (a controller starved for
     # 0.1 s on a loaded machine is one too) ended with 'commands resumed', the last one did not.
     assert text.count('watchdog: no command') == text.count('commands resumed') + 1 >= 1, text

@@ -34,7 +34,7 @@ def test_robot_stands_on_its_feet_with_its_weight():
 
 
 def test_upright_model_has_no_mujoco_backend():
-    from cop_balance_sim.sim_node import backend_class
+    from cop_balance_sim.engines import backend_class
     with pytest.raises(ValueError, match='no upright model'):
         backend_class({'engine': 'mujoco', 'model': 'upright'})
 

@@ -162,11 +162,36 @@ def test_controller_node_runs_without_the_simulator_and_the_tools(tmp_path):
     assert proc.returncode == 0 and 'closed-loop poles' in text and 'Traceback' not in text, text
 
 
+ENGINE_FREE = """
+import sys
+from cop_balance_sim import engines, interface, sim_params
+assert issubclass(engines.backend_class({'engine': 'mujoco', 'model': 'double_support'}),
+                  interface.SimBackend)
+print(sorted(m for m in ('rclpy', 'pybullet') if m in sys.modules))
+"""
+
+
+def test_backend_interface_registry_and_sim_parameters_import_no_ros_and_no_other_engine():
+    # The interface, the registry and the sim's parameters are pure Python: asking the
+    # registry for the MuJoCo backend imports neither rclpy nor pybullet.
+    p = subprocess.run([sys.executable, '-c', ENGINE_FREE], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 0 and p.stdout.strip() == '[]', p.stdout + p.stderr
+    from cop_balance_sim.engines import backend_class, ENGINES
+    from cop_balance_sim.interface import SimBackend
+    for engine, models in ENGINES.items():
+        for model in models:
+            cls = backend_class({'engine': engine, 'model': model})
+            assert issubclass(cls, SimBackend) and not getattr(cls, '__abstractmethods__')
+    with pytest.raises(ValueError, match='engine mujoco has no upright model'):
+        backend_class({'engine': 'mujoco', 'model': 'upright'})
+
+
 def test_config_defaults_match_declared_parameters():
     # The YAML defaults and the declared parameter defaults are the same numbers.
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
-    from cop_balance_sim.sim_node import PARAMS as SIM
+    from cop_balance_sim.sim_params import PARAMS as SIM
     cfg = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())
     for node, specs in (('cop_balance_controller', CTRL), ('cop_balance_trajectory', TRAJ),
                         ('cop_balance_sim', SIM)):
@@ -219,7 +244,7 @@ def test_readme_lists_every_declared_parameter():
     import re
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
-    from cop_balance_sim.sim_node import PARAMS as SIM
+    from cop_balance_sim.sim_params import PARAMS as SIM
     from cop_balance_tools.recorder_node import PARAMS as REC
     from cop_balance_tools.markers_node import PARAMS as MARK
     from cop_balance_tools.wait_matched import PARAMS as WAIT

@@ -16,7 +16,7 @@ import ctypes.util
 import os
 from typing import List, Tuple
 
-from cop_balance_msgs_py.params import ParamSpec
+from cop_balance_msgs_py.paramspec import ParamSpec
 
 MCL_CURRENT, MCL_FUTURE = 1, 2     # <sys/mman.h>
 

@@ -15,11 +15,12 @@ import abc
 from dataclasses import dataclass
 import math
 import os
-from typing import NamedTuple, Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
+from cop_balance_sim.interface import Disturbances, Observation, SimBackend  # noqa: F401
 from cop_balance_sim.robots import DEFAULT_ROBOTS
 from cop_balance_sim.overlay import GuiOverlay, overlay_lines
 
@@ -54,49 +55,11 @@ def load_urdf(p, text: str, base_z: float, client: int) -> int:
         os.unlink(f.name)
 
 
-class Observation(NamedTuple):
-    """One sample of the simulated sensors (a NamedTuple: built once a step, a frozen
-    dataclass took 1 us more of the headless loop's 40 us)."""
-
-    t: float                      # sim time [s]
-    q: Tuple[float, ...]          # joint positions, JOINTS order [rad]
-    q_dot: Tuple[float, ...]      # joint velocities [rad/s]
-    effort: Tuple[float, ...]     # efforts applied during the last step [N m]
-    F: Tuple[float, float, float, float]  # RO, RI, LI, LO normal edge forces [N]
-    base_position: Tuple[float, float, float]      # pelvis position in the ground frame [m]
-    base_orientation: Tuple[float, float, float, float]  # quaternion x, y, z, w
-    foot_positions: Tuple[Tuple[float, float, float], ...]  # right, left ankle positions [m]
-
-
-class Disturbances:
-    """The settings every backend takes while running (each engine applies them: the force
-    each step, the slope through ``_apply_gravity``)."""
-
-    def set_external_force(self, F_x: float, F_y: float) -> None:
-        """Constant force on the body CoG [N]: F_x along the model's x (double support:
-        lateral, + left; upright: + forward), F_y vertical, + up."""
-        if not (math.isfinite(F_x) and math.isfinite(F_y)):
-            raise ValueError('external force must be finite')
-        self.external_force = (float(F_x), float(F_y))
-
-    def set_ground_slope(self, slope: float) -> None:
-        """Lateral ground slope [rad], positive when the ground rises to the left."""
-        if not math.isfinite(slope) or abs(slope) > 0.5:
-            raise ValueError('ground slope must be finite and within +/-0.5 rad')
-        self.ground_slope = float(slope)
-        self._apply_gravity()
-
-
-class SimBackend(Disturbances, abc.ABC):
-    """Interface every simulator backend implements (upkie-style).
+class PybulletBase(SimBackend):
+    """What the pybullet backends share (double support and upright).
 
     A pybullet backend sets ``self._robot``, ``self._joints`` (pybullet joint indices in
     ``joint_names`` order) and ``self._q_hold`` (the initial posture) in reset()."""
-
-    joint_names: Tuple[str, ...] = ()
-    #: Force limit of the position motors that hold the initial posture [N m] (settling before
-    #: t = 0, and :meth:`hold`): a robot on its brakes, not its actuators.
-    HOLD_FORCE = 50.0
 
     def _connect(self, config) -> None:
         """Open the pybullet client (GUI when ``config.gui``) and reset; for __init__."""
@@ -176,18 +139,6 @@ class SimBackend(Disturbances, abc.ABC):
     def _push(self) -> None:
         """Apply ``self.external_force`` for the coming time step (pybullet clears it)."""
 
-    @abc.abstractmethod
-    def reset(self) -> Observation:
-        """Back to the initial posture at t = 0; returns the first observation."""
-
-    @abc.abstractmethod
-    def step(self, tau: Sequence[float]) -> Observation:
-        """Apply joint efforts [N m] for one time step; returns the new observation."""
-
-    @abc.abstractmethod
-    def observe(self) -> Observation:
-        """The present observation, without stepping."""
-
     def close(self) -> None:
         """Release the simulator (pybullet client in ``self._client``)."""
         if self._client is not None:
@@ -197,12 +148,8 @@ class SimBackend(Disturbances, abc.ABC):
                 pass
             self._client = None
 
-    @abc.abstractmethod
-    def effort_limits(self) -> Tuple[float, float, float, float]:
-        """|effort| limits [N m] in JOINTS order; step() clamps efforts to them."""
 
-
-class PybulletBackend(SimBackend):
+class PybulletBackend(PybulletBase):
     """Torque-controlled pybullet model of the biped its description gives (DIRECT mode unless
     ``gui``); ``robot`` None: the shipped cop_biped.urdf."""
 

@@ -24,7 +24,8 @@ import numpy as np
 
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
-from cop_balance_sim.backend import Disturbances, lever, Observation, URDF_PATH
+from cop_balance_sim.backend import lever, URDF_PATH
+from cop_balance_sim.interface import Observation, SimBackend
 
 
 @dataclass(frozen=True)
@@ -42,10 +43,9 @@ class MujocoConfig:
     body_mass_scale: float = 1.0      # model mismatch, as SimConfig.body_mass_scale
 
 
-class MujocoBackend(Disturbances):
+class MujocoBackend(SimBackend):
     """Torque-controlled MuJoCo model of the biped its description gives."""
 
-    HOLD_FORCE = 50.0        # [N m], as SimBackend.HOLD_FORCE
     HOLD_KP = 300.0          # [N m/rad] the hold's joint PD
     HOLD_KD = 3.0            # [N m s/rad]
 

@@ -15,7 +15,7 @@ from typing import Optional, Sequence, Tuple
 
 from cop_balance_msgs_py.description import load_file, UprightDescription
 
-from cop_balance_sim.backend import lever, load_urdf, Observation, SimBackend
+from cop_balance_sim.backend import lever, load_urdf, Observation, PybulletBase
 from cop_balance_sim.robots import DEFAULT_ROBOTS
 
 UPRIGHT_URDF_PATH = DEFAULT_ROBOTS['upright']
@@ -34,7 +34,7 @@ class UprightConfig:
     gui: bool = False
 
 
-class UprightBackend(SimBackend):
+class UprightBackend(PybulletBase):
     """Torque-controlled pybullet model of the body-on-foot system (DIRECT unless ``gui``);
     ``robot`` None: the shipped upright_biped.urdf."""
 

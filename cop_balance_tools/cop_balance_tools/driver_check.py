@@ -14,7 +14,7 @@ activated again), so the check prints the command that re-activates it.
 
 import math
 import time
-from typing import Dict, List, Tuple
+from typing import Dict, List, NamedTuple
 
 import numpy as np
 
@@ -22,7 +22,14 @@ from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, normalize_namespace,
                                  relative, SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
                                  TOPIC_JOINT_STATES, TOPIC_TYPES)
 
-Check = Tuple[str, bool, str]
+
+class Check(NamedTuple):
+    """A row of the table: passed (``ok``), and when it passed with something to say, a
+    warning (printed WARN; the exit code counts failures only)."""
+    name: str
+    ok: bool
+    detail: str
+    warning: bool = False
 
 
 def _qos_problem(offered, needed) -> str:
@@ -216,13 +223,18 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
             detail += f'; stamps not increasing ({repeats} repeated or backwards)'
         if jumps:
             detail += f'; {jumps} stamp jumps > 10 periods'
+        # One gap is a stall of the driver (a busy machine): a warning. Repeated, it is how
+        # the driver streams (or its clock leaps): a failure.
+        stalled = jumps == 1 and rate_ok and monotonic
         if topic == TOPIC_JOINT_STATES and span > 0:
             # Stamps must advance with the wall clock (a driver stamping a stale or slowed
             # clock is caught here).
             pace = span / elapsed
             detail += f'; stamps advance {pace:.2f} s per s'
             rate_ok = rate_ok and abs(pace - 1.0) <= 0.15
-        checks.append((f'stream {topic}', rate_ok and monotonic and not jumps, detail))
+        checks.append(Check(f'stream {topic}', rate_ok and monotonic and jumps <= 1,
+                            detail + ('; one stall: a warning unless it repeats' if stalled
+                                      else ''), warning=stalled))
     # Samples: the load cells stamped within the tolerance of the joint states, as the
     # controller groups them. ros2_control stamps each broadcaster microseconds apart, and each
     # skips a message now and then (the controller drops those samples and counts them).
@@ -252,12 +264,16 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
     checks.append(('total vertical force', ok,
                    f'{mean:.4g} N, robot weight {weight:.2f} N{hint}'))
     checks.append(('wrench frame_id set', all(frames), ', '.join(sorted(frames)) or 'none'))
-    return checks
+    return [Check(*c) for c in checks]
 
 
 def print_table(checks: List[Check]) -> None:
-    width = max(len(c[0]) for c in checks)
-    for name, ok, detail in checks:
-        print(f'{"PASS" if ok else "FAIL"}  {name:<{width}}  {detail}')
-    failed = sum(1 for c in checks if not c[1])
-    print(f'{len(checks) - failed} passed, {failed} failed')
+    checks = [Check(*c) for c in checks]
+    width = max(len(c.name) for c in checks)
+    for c in checks:
+        label = 'FAIL' if not c.ok else 'WARN' if c.warning else 'PASS'
+        print(f'{label}  {c.name:<{width}}  {c.detail}')
+    failed = sum(1 for c in checks if not c.ok)
+    warned = sum(1 for c in checks if c.ok and c.warning)
+    print(f'{len(checks) - failed} passed, {failed} failed'
+          + (f' ({warned} passed with a warning)' if warned else ''))

@@ -22,7 +22,7 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     then ``overrides`` ({node: {name: value}})."""
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
-    from cop_balance_sim.sim_node import PARAMS as SIM
+    from cop_balance_sim.sim_params import PARAMS as SIM
     from cop_balance_tools.launcher import config_dir, node_values
     files = [config_dir() / 'cop_balance.yaml', *params_files]
     out = {NODE_SIM: node_values(SIM, NODE_SIM, files),
@@ -40,7 +40,8 @@ def run(values: dict, duration: float) -> dict:
     from cop_balance_controller.trajectory import Schedule
     from cop_balance_msgs_py.description import cell_cop
     from cop_balance_sim.impairments import Actuators, Sensors
-    from cop_balance_sim.sim_node import backend_class, impairments_of, robot_of
+    from cop_balance_sim.engines import backend_class
+    from cop_balance_sim.sim_params import impairments_of, robot_of
     sim, ctrl, traj = values[NODE_SIM], values[NODE_CONTROLLER], values[NODE_TRAJECTORY]
     if sim['model'] != ctrl['model']:
         raise ValueError(f'the sim model {sim["model"]!r} and the controller model '
