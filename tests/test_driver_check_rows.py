@@ -8,6 +8,7 @@ from cop_balance_msgs_py import CORNER_NAMES, JOINT_NAMES
 from cop_balance_tools.driver_check import _check_streams, Check, print_table
 
 PERIOD_NS = 1_000_000      # 1 kHz
+WEIGHT_N = 20.0            # a robot of about 2 kg standing (synthetic)
 
 
 def streams(gaps_ms):
@@ -26,10 +27,10 @@ def streams(gaps_ms):
         for c in CORNER_NAMES:
             w = WrenchStamped()
             w.header.frame_id = f'{c}_load_cell'
-            w.wrench.force.z = 49.05 / 4
+            w.wrench.force.z = WEIGHT_N / 4
             wr[c].append((s, w))
     elapsed = (stamps[-1] - stamps[0]) * 1e-9
-    return _check_streams(js, wr, elapsed, 1000.0, 49.05, 0.3)
+    return _check_streams(js, wr, elapsed, 1000.0, WEIGHT_N, 0.3)
 
 
 def rows(checks, prefix):

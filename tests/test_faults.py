@@ -61,7 +61,10 @@ def settle(executor, driver, seconds=0.4):
     assert spin_until(executor, lambda: driver.last_diag()[2] == 'balancing', 5), \
         driver.last_diag()
     normal = [driver.states[s][0] for s in driver.state_order[-10:]]
-    assert normal == pytest.approx([normal[-1]] * 10, rel=1e-9) and abs(normal[-1]) > 0.1
+    # Constant while the CoP error is zero (the integral holds what the history left: 0.009 to
+    # above 0.1 N m seen, depending on the timing of the earlier episodes), and not the exact
+    # zero a fault's reaction sends.
+    assert normal == pytest.approx([normal[-1]] * 10, rel=1e-9) and abs(normal[-1]) > 1e-3
     return normal[-1]
 
 
@@ -108,7 +111,15 @@ def inject(executor, driver, fault):
 @pytest.mark.parametrize('fault', VALUE_FAULTS)
 def test_bad_value_gives_zero_effort_and_error(rig, fault):
     executor, driver, _ = rig
-    S, before, after, level, messages, normal = inject(executor, driver, fault)
+    # A controller that fell behind takes the newest complete sample and skips the older ones
+    # (counted as stale, never computed): on a loaded machine the broken sample can be one of
+    # them (seen: a KeyError on its stamp). Then it is sent again, at most three times.
+    for _ in range(3):
+        S, before, after, level, messages, normal = inject(executor, driver, fault)
+        if S in driver.states:
+            break
+        assert driver.counter('skipped_stale_samples', after) > \
+            driver.counter('skipped_stale_samples', before), 'not computed and not skipped'
     # The sample is computed with zero effort: tau_phi = J^T 0 = 0 (eq. 34).
     tau_phi, integral, _ = driver.states[S]
     assert tau_phi == 0.0
