@@ -31,7 +31,6 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
 import argparse
 import math
 import random
-import struct
 import sys
 import time
 
@@ -40,12 +39,11 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from cop_balance_msgs_py.cdr import JointStateEncoder
+from cop_balance_msgs_py.cdr import JointStateEncoder, WrenchStampedEncoder
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, TOPIC_COMMANDS,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.realtime import configure, has_realtime_kernel
@@ -58,30 +56,6 @@ from robots import publish_description
 SYSTEM_DEFAULTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-
-
-class NanWrenchEncoder:
-    """CDR of the broadcaster's WrenchStamped: the axes not configured NaN, force.z and the
-    stamp filled in (offsets found by serializing the message itself)."""
-
-    def __init__(self, frame: str) -> None:
-        w = WrenchStamped()
-        w.header.frame_id = frame
-        w.wrench.force.x = w.wrench.force.y = math.nan
-        w.wrench.torque.x = w.wrench.torque.y = w.wrench.torque.z = math.nan
-        a = serialize_message(w)
-        w.wrench.force.z = 1.0
-        b = serialize_message(w)
-        first = next(i for i in range(len(a)) if a[i] != b[i])
-        self.z_at = 4 + (first - 4) // 8 * 8       # doubles align to 8 after the 4-byte header
-        assert struct.unpack_from('<d', b, self.z_at)[0] == 1.0, 'force.z not found'
-        self.template = bytes(a)
-
-    def __call__(self, sec: int, nsec: int, force_z: float) -> bytes:
-        buf = bytearray(self.template)
-        struct.pack_into('<iI', buf, 4, sec, nsec)
-        struct.pack_into('<d', buf, self.z_at, force_z)
-        return bytes(buf)
 
 
 class Ros2ControlDriver(Node):
@@ -105,7 +79,7 @@ class Ros2ControlDriver(Node):
         self.updates = 0
         self.obs = self.backend.observe()
         self.encode_js = JointStateEncoder(JOINT_NAMES)
-        self.encode_ft = [NanWrenchEncoder(frame) for frame in CORNER_FRAMES]
+        self.encode_ft = [WrenchStampedEncoder(frame, unused=math.nan) for frame in CORNER_FRAMES]
         self.rate = rate
         self.next_due = None         # steady time the next cycle is due [s]
         self.overrun_log = Throttle(1.0)

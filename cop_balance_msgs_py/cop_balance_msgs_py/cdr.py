@@ -227,13 +227,16 @@ class JointStateEncoder:
 
 
 class WrenchStampedEncoder:
-    """CDR of a ``WrenchStamped`` with a fixed frame_id and only ``force.z`` non-zero."""
+    """CDR of a ``WrenchStamped`` with a fixed frame_id and only ``force.z`` variable; the other
+    five axes are ``unused`` (0; a ros2_control force_torque_sensor_broadcaster sends NaN for
+    the axes it is not configured with)."""
 
-    def __init__(self, frame_id: str) -> None:
+    def __init__(self, frame_id: str, unused: float = 0.0) -> None:
         t = _Template()
         t.stamp()
         t.string(frame_id)
         at = t.doubles(6, counted=False)           # force x y z, torque x y z
+        struct.pack_into('<6d', t.b, at, unused, unused, 0.0, unused, unused, unused)
         self._head = bytes(t.b[12:at + 16])        # frame_id .. force.y
         self._tail = bytes(t.b[at + 24:])          # torque
 
