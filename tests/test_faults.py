@@ -220,11 +220,15 @@ def test_low_load_damps_and_restarts_bumplessly(rig):
     first = driver.states[back[0]]
     # Bumpless: the restart chooses the integral so that law (26) reproduces the measured
     # generalized force (the damping torque -K_d phi_dot = -1.459 N m, echoed by the driver);
-    # one integration step adds K_f (P_d - P_CoP) dt = 787.5 * 0.02 * 0.005 = 0.079 N m:
-    # first = -1.380 N m (+/- 0.05 for the 5 ms timer's jitter in dt). Restarting from the
-    # frozen integral instead would give K_p (0 - phi) + K_f I_frozen.
-    expected = -KD * 0.1 + KF * 0.02 * 0.005
-    assert first[0] == pytest.approx(expected, abs=0.05)
+    # one integration step adds K_f (P_d - P_CoP) dt, with dt the controller's: the stamp gap
+    # to the sample it computed before (5 ms at the driver's 200 Hz, more where the timer came
+    # late or a sample was dropped): first = -1.380 N m for 5 ms. Restarting from the frozen
+    # integral instead would give K_p (0 - phi) + K_f I_frozen.
+    i = driver.state_order.index(back[0])
+    dt = (back[0] - driver.state_order[i - 1]) * 1e-9
+    assert 0.0 < dt <= 0.1                    # the controller's dt is this stamp gap (<= 0.1 s)
+    expected = -KD * 0.1 + KF * 0.02 * dt
+    assert first[0] == pytest.approx(expected, abs=1e-3)
     jump = -81.89 * 0.01 + KF * next(iter(frozen))
     assert abs(jump - expected) > 0.5
     levels = [lv for w, lv, m, _ in driver.diags if w >= wall and 'low_load' in m]

@@ -230,6 +230,10 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
         time.sleep(0.02)
         if not rclpy.ok():   # SIGTERM: rclpy's handler shut the context down
             raise ExternalShutdownException()
+        take_state()
+
+    def take_state():
+        """The controller's newest state, if one came since the last call."""
         with state_sub.handle:
             taken = state_sub.handle.take_message(JointState, True)
         if taken is None:
@@ -275,8 +279,8 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
             if markers:
                 start_markers()
             stats = _run_against_driver(node, procs, streams, readers, duration, args_of,
-                                        log_dir, env, background_nice, spin, final, quiet, q,
-                                        timeout_factor)
+                                        log_dir, env, background_nice, spin, take_state,
+                                        final, quiet, q, timeout_factor)
         else:
             procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                                  nice=background_nice))
@@ -449,7 +453,8 @@ def log_dir_of(out: Path) -> Path:
 
 
 def _run_against_driver(node, procs, streams, readers, duration, args_of, log_dir, env,
-                        background_nice, spin, final, quiet, q, timeout_factor):
+                        background_nice, spin, take_state, final, quiet, q,
+                        timeout_factor):
     """run --no-sim, after recorder and controller are started: see run_scenario."""
     from geometry_msgs.msg import PointStamped
     from rclpy.qos import QoSProfile
@@ -480,8 +485,11 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
     wait_until(schedule_started, 60.0, procs, 'the trajectory\'s first desired CoP', spin)
     # ``duration`` in the driver's time (the stamps of the controller's states, which are its
     # joint states'): wall time for a robot, sim time for a sim in lockstep on another host.
-    # The newest state at the first desired CoP (within the monitor's 20 ms poll) marks the
-    # schedule's start in that time; the trajectory's own stamps are another host's clock.
+    # The newest state once the first desired CoP is seen marks the schedule's start in that
+    # time (taken then, not at the last poll: on a loaded machine this process can sleep far
+    # longer than its 20 ms poll, and a stale start ended a run before its schedule did); the
+    # trajectory's own stamps are another host's clock.
+    take_state()
     t_start, t0 = time.monotonic(), final['state']
     end_ns = t0 + int(round(duration * 1e9))
     wait_until(lambda: final['state'] >= end_ns, 60.0 + timeout_factor * duration, procs,
