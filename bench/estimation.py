@@ -5,18 +5,19 @@ the sim's true CoP (headless loop: the nodes' backend, impairments and law, no D
     .venv/bin/python bench/estimation.py            # markdown table (about 1 min)
     .venv/bin/python bench/estimation.py --json F   # the rows as JSON too
 
-Every row starts from config/realistic.yaml at the levels the issue names as the upper ones:
-cell noise 0.1 N per cell, the preset's biases (up to 0.3 N) and 2 % scale errors, 14-bit
-encoders with finite-difference velocity, 2 ms sensor and command delay, 5 ms actuator lag;
-one level is changed per row. The designs differ only in the estimation: ``filters`` (6 Hz
+Every row starts from config/realistic.yaml at the upper levels: cell noise 0.1 N per cell,
+the preset's biases and scale errors (one draw within 0.3 N and 2 %), 14-bit encoders with
+finite-difference velocity, 2 ms sensor and command delay, 5 ms actuator lag; one level is
+changed per row. The designs differ only in the estimation: ``filters`` (6 Hz
 low-pass of phi_dot, the encoders' phi) and ``observer`` (SwayObserver, triple pole at
 -15 1/s); both keep the preset's gains and its 6 Hz CoP filter.
 
 A row passes (``ok``) when the cells' CoP settles into +/-2 mm within 1.0 s after every change,
-its stationary error is <= 0.5 mm and no edge lifts, and the true CoP's stationary error is
-within 0.5 mm of what the cells' bias and scale imply (analysis.bias_implied_offset). The true
-settling time into +/-2 mm of P_d is shown too: where the implied offset is near 2 mm no
-controller that sees only these cells can meet it.
+its stationary error is <= 0.5 mm and no edge lifts, and the true CoP settles into +/-2 mm of
+P_d within 1.0 s too, with a stationary error within 0.5 mm of what the cells' bias and scale
+imply (analysis.bias_implied_offset; 0.89 mm for the preset's cells, bench/cell_errors.py:
+where the implied offset nears 2 mm no controller that sees only these cells can settle the
+true CoP).
 """
 
 import argparse
@@ -49,7 +50,9 @@ def passes(m: dict) -> bool:
     cells = (m['max_settling_time_s'] <= 1.0 and m['all_settled_within_1s']
              and m['max_tail_mean_abs_error_mm'] <= 0.5 and not m['edge_lifted']
              and not m['fell'])
-    return bool(cells and t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5)
+    true = (t['max_settling_time_s'] <= 1.0 and t['all_settled_within_1s']
+            and t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5)
+    return bool(cells and true)
 
 
 def run(sim: dict, design: str, duration: float = 10.0) -> dict:

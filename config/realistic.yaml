@@ -10,6 +10,11 @@
 #   +/-0.1-0.3 N after taring, 2 % gain errors (uncalibrated cells: the rated output is
 #   specified to +/-10 %, a one-point calibration leaves about 2 %), 5 mN resolution, and a
 #   200 Hz bandwidth (a sinc filter's -3 dB point is about 0.26 of its output rate).
+#   The biases and scale errors below are one robot's: the median of 1000 uniform draws
+#   within +/-0.3 N and +/-2 % per cell, by the offset of the true CoP they imply (0.89 mm;
+#   the draws' 5-95 % range 0.22-1.90 mm, the worst aligned pattern 4.03 mm: no controller
+#   that sees only its cells can hold the true CoP within 2 mm of P_d there):
+#   .venv/bin/python bench/cell_errors.py
 # - Encoders: 14-bit absolute magnetic encoders on the joints (ams AS5048A: 14 bit,
 #   0.0219 deg per count; Dynamixel X servos carry a 12-bit AS5601, 4096 per revolution),
 #   no velocity sensor: the velocity is the finite difference of the counts over one step
@@ -37,8 +42,8 @@
 cop_balance_sim:
   ros__parameters:
     load_cell_noise_std: 0.05                          # [N] per sample and cell
-    load_cell_bias: [0.3, -0.2, 0.1, -0.3]             # [N] RO, RI, LI, LO after taring
-    load_cell_scale_error: [0.02, -0.02, 0.02, -0.02]  # reads 2 % high / low
+    load_cell_bias: [-0.21, -0.11, -0.01, -0.13]           # [N] RO, RI, LI, LO after taring
+    load_cell_scale_error: [-0.003, 0.008, 0.011, 0.004]   # reads 0.3 % low ... 1.1 % high
     load_cell_bandwidth_hz: 200.0                      # [Hz]
     load_cell_resolution: 0.005                        # [N]
     encoder_resolution: 0.000383495                    # [rad] 2 pi / 2^14

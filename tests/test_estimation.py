@@ -32,6 +32,7 @@ def test_upper_levels_row_is_what_the_bench_measures(design):
     assert float(row[f'{design} true_steady_mm']) == pytest.approx(m['true_steady_mm'],
                                                                    abs=0.02)
     assert float(row[f'{design} implied_mm']) == pytest.approx(m['implied_mm'], abs=0.02)
+    assert float(row[f'{design} true_settle_s']) == pytest.approx(m['true_settle_s'], abs=0.02)
     assert (row[f'{design} ok'] == 'yes') == m['ok']
     # What the table shows: at 0.1 N the filter-only design misses the settling target, the
     # observer meets it with a stationary error well inside 0.5 mm.
@@ -39,6 +40,7 @@ def test_upper_levels_row_is_what_the_bench_measures(design):
         assert not m['ok'] and m['settle_s'] > 1.0
     else:
         assert m['ok'] and m['settle_s'] < 0.8 and m['steady_mm'] < 0.4
+        assert m['true_settle_s'] < 1.0   # the truth settles too: the cells imply 0.89 mm
 
 
 def test_observer_at_the_worst_noise_of_the_table():

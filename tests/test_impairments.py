@@ -271,9 +271,12 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
     assert m['max_settling_time_s'] <= 1.0
     assert m['max_tail_mean_abs_error_mm'] <= 0.5
     # The sim's truth: the stationary error is what the cells' bias and scale imply (a
-    # controller that sees only them cannot do better), within 0.5 mm.
+    # controller that sees only them cannot do better), within 0.5 mm; the true CoP settles
+    # into +/-2 mm of P_d within 1.0 s too (the preset's cells imply 0.89 mm:
+    # bench/cell_errors.py).
     t = m['true']
     assert t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5
+    assert t['max_settling_time_s'] <= 1.0 and t['all_settled_within_1s']
     assert 'true CoP (sim)' in p.stdout and "the cells' bias and scale imply" in p.stdout
     # The README's figures of this run, within the run-to-run spread on 2 cores.
     import re
@@ -281,7 +284,9 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
     claim = re.search(r"Through the nodes \(the command above, [\d-]+\): the cells' CoP settles "
                       r"to 2 mm in ([\d.]+) / ([\d.]+) / ([\d.]+) s, stationary error <= "
                       r"([\d.]+) mm, smallest edge load ([\d.]+) N; the true CoP's stationary "
-                      r"error is ([\d.]+) mm against ([\d.]+) mm", text)
+                      r"error is ([\d.]+) mm against ([\d.]+) mm implied by the preset's "
+                      r"cells, and it settles to 2 mm in ([\d.]+) / ([\d.]+) / ([\d.]+) s",
+                      text)
     assert claim, 'README: the realistic preset\'s figures are not where this test looks'
     settles = [g['settling_time_s'] for g in m['segments'] if g['is_change']]
     for said, got in zip(claim.groups()[:3], settles):
@@ -290,6 +295,9 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
     assert float(claim.group(5)) == pytest.approx(m['min_edge_force_N'], abs=0.5)
     assert float(claim.group(6)) == pytest.approx(t['max_tail_mean_abs_error_mm'], abs=0.15)
     assert float(claim.group(7)) == pytest.approx(t['bias_implied_offset_mm'], abs=0.1)
+    true_settles = [g['settling_time_s'] for g in t['segments'] if g['is_change']]
+    for said, got in zip(claim.groups()[7:], true_settles):
+        assert float(said) == pytest.approx(got, abs=0.05)
     # The run was impaired as the file says: the recorded angles are whole encoder counts and
     # the standing cells are noisy.
     s = load_series(tmp_path / 'bag')

@@ -42,6 +42,7 @@ def test_section5_robot_balances_with_real_sensors(tmp_path, stance):
     assert m['max_tail_mean_abs_error_mm'] <= 0.5
     t = m['true']
     assert t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5
+    assert t['max_settling_time_s'] <= 1.0 and t['all_settled_within_1s']
     # The stance is the description's: ankles 24 cm apart open, 16 cm parallel.
     robot = load_file(ROOT / 'config' / 'robots' / f'section5_{stance}.urdf')
     assert 2 * robot.x_f == pytest.approx(0.24 if stance == 'open' else 0.16, abs=1e-6)
@@ -58,6 +59,7 @@ def test_section5_robot_balances_with_real_sensors(tmp_path, stance):
     assert float(row['true stationary [mm]']) == pytest.approx(
         t['max_tail_mean_abs_error_mm'], abs=0.15)
     assert float(row['implied [mm]']) == pytest.approx(t['bias_implied_offset_mm'], abs=0.1)
+    assert float(row['true settle [s]']) == pytest.approx(t['max_settling_time_s'], abs=0.05)
 
 
 def wrong_way(stance: str, pole: float) -> float:
