@@ -8,7 +8,12 @@ The README's fenced code blocks are of three kinds, by their info string:
   driver, a controller) for the lines after it; at the end of its block it gets SIGINT and
   must exit 0.
 * ``sh full-ros``: commands for a full ROS 2 install (colcon, ``ros2 launch``, ``ros2 param``,
-  none installable here): skipped, and only such commands may stand in these blocks.
+  ``ros2 run``): run with the genuine tools (tests/ros2_cli.py installs them from
+  ../shared/ros2-tools), each block as one bash session in order from the repository root,
+  the venv standing in for /opt/ros/jazzy and the first block's ``colcon build`` set-up
+  sourced for the later ones; a line ending in ``&`` runs in the background until the end of
+  its block, then gets SIGINT and must exit 0. A block that needs a tool that is not installed
+  here (ros2_control's spawner, ``ros2 bag``, rviz2) is not run, and the test says so.
 * anything else (output, usage synopses, YAML): not commands; no line in them may look like
   one of this checkout's commands (``.venv/bin/...``, ``make ...``), so none hides there.
 
@@ -18,15 +23,18 @@ The README's fenced code blocks are of three kinds, by their info string:
 
 from pathlib import Path
 import re
+import os
+import shutil
 import signal
 import subprocess
 import tempfile
+import warnings
 
 import pytest
 
 
 ROOT = Path(__file__).resolve().parents[1]
-FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ')
+FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ', 'rm -rf out/')
 LOCAL = re.compile(r'^(\.venv/bin/|make\b)')
 
 
@@ -156,3 +164,70 @@ def _check_compare_table() -> None:
         for key in ('steady_mm', 'steady_true_mm'):
             assert float(row[key]) == pytest.approx(m[key], abs=0.1, rel=0.05), (row, key)
         assert (row['fell'] == 'yes') == m['fell'], row
+
+
+def _unavailable(line: str, setup: str) -> str:
+    """What ``line`` needs that this machine does not have ('' if nothing): the project's own
+    packages come from the first block's colcon build; other packages, ``ros2 bag`` and rviz2
+    are looked up as a user's shell would find them."""
+    words = line.split()
+    if words[0] == 'rviz2':
+        return '' if shutil.which('rviz2') else 'rviz2'
+    if words[:2] == ['ros2', 'bag']:
+        p = subprocess.run(['bash', '-c', f'{setup} && ros2 bag --help'], cwd=ROOT,
+                           capture_output=True, text=True, timeout=120)
+        return '' if p.returncode == 0 else 'ros2 bag (rosbag2)'
+    if words[:2] in (['ros2', 'run'], ['ros2', 'launch']) and \
+            not words[2].startswith('cop_balance'):
+        p = subprocess.run(['bash', '-c', f'{setup} && ros2 pkg prefix {words[2]}'], cwd=ROOT,
+                           capture_output=True, text=True, timeout=120)
+        return '' if p.returncode == 0 else f'the package {words[2]}'
+    return ''
+
+
+@pytest.mark.timeout(1200)
+def test_full_ros_blocks_run_with_the_genuine_tools():
+    from ros2_cli import ensure_ros2, VENV_BIN
+    ensure_ros2()
+    setup = f'. {VENV_BIN}/activate'
+    ran, skipped = [], []
+    try:
+        for info, lines in README_BLOCKS:
+            if info != 'sh full-ros':
+                continue
+            if ran:                # the first block built and sourced the workspace
+                setup_ws = f'{setup} && . install/setup.sh'
+            else:
+                assert lines[0].startswith('colcon build'), lines
+                setup_ws = setup
+            missing = sorted({m for m in (_unavailable(line, setup_ws) for line in lines) if m})
+            if missing:
+                skipped.append(f'{lines[0]} ... (needs {", ".join(missing)})')
+                continue
+            script = ['set -em', setup_ws, 'pids=()']
+            for line in lines:
+                script += [line, 'pids+=($!)'] if line.endswith('&') else [line]
+            # Ctrl-C to each background job's process group (what a terminal's Ctrl-C reaches:
+            # `ros2 run` waits for its node to end on it); each must end with exit code 0.
+            script.append('for p in "${pids[@]}"; do kill -INT -- "-$p"; wait "$p"; done')
+            proc = subprocess.Popen(['bash', '-c', '\n'.join(script)], cwd=ROOT, text=True,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    start_new_session=True)
+            try:
+                out, _ = proc.communicate(timeout=600)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                out, _ = proc.communicate()
+                pytest.fail(f'README full-ros block timed out: {lines}\n{out[-4000:]}')
+            assert proc.returncode == 0, f'{lines}\nexit {proc.returncode}\n{out[-4000:]}'
+            for bad in ('Traceback', 'command not found', 'No such file or directory'):
+                assert bad not in out, f'{lines}\n{out[-4000:]}'
+            ran.append(lines[0])
+    finally:
+        subprocess.run(['bash', '-c', f'{setup} && ros2 daemon stop'], cwd=ROOT,
+                       capture_output=True, timeout=60)
+    for block in skipped:
+        warnings.warn(f'README full-ros block NOT run here: {block}')
+    # The blocks this machine can run: the colcon build and launch, the hardware-path
+    # controller, the parameter tools.
+    assert len(ran) >= 3, (ran, skipped)

@@ -6,35 +6,19 @@ through ``. install/setup.sh``, as the README's full-ROS blocks do."""
 
 import os
 from pathlib import Path
-import shutil
 import subprocess
 import sys
-import warnings
 
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-TOOLS = ROOT.parent / 'shared' / 'ros2-tools'
-VENV_BIN = Path(sys.executable).parent
-
-
-def _have_ros2() -> bool:
-    return shutil.which('ros2', path=f'{VENV_BIN}{os.pathsep}{os.environ.get("PATH", "")}') \
-        is not None
+from ros2_cli import ensure_ros2, ROOT, VENV_BIN
 
 
 @pytest.fixture(scope='module')
 def workspace(tmp_path_factory):
     """A colcon install of the four packages, with the genuine ros2 tools in the venv."""
-    if not _have_ros2():
-        if not (TOOLS / 'install.sh').is_file():
-            warnings.warn('the genuine ros2 CLI and launch were NOT tested: no ros2 on PATH '
-                          'and no ../shared/ros2-tools')
-            pytest.skip('no ros2 on PATH and no ../shared/ros2-tools to install it from')
-        p = subprocess.run([str(TOOLS / 'install.sh'), str(VENV_BIN.parent)], cwd=ROOT,
-                           capture_output=True, text=True, timeout=900)
-        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    ensure_ros2()
     ws = tmp_path_factory.mktemp('ws')
     p = subprocess.run([sys.executable, '-m', 'colcon', 'build', '--base-paths', str(ROOT),
                         '--build-base', str(ws / 'build'), '--install-base',
