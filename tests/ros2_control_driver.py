@@ -25,7 +25,12 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
   The MuJoCo "hardware" steps once per cycle all the same: making up the skipped cycles would
   cost this process the CPU that a real robot's motion does not.
 
+``--stamp-offsets-us a,b,c,d,e`` makes it a driver that stamps each message when it publishes
+it (joint states, then the four wrenches), as a Python driver building its messages does:
+the five stamps of a cycle that far after its start, instead of microseconds apart.
+
     python tests/ros2_control_driver.py [--rate 1000] [--skip 0.015] [--seed 1]
+        [--stamp-offsets-us 0,120,240,360,450]
 """
 
 import argparse
@@ -33,6 +38,7 @@ import math
 import random
 import sys
 import time
+from typing import Sequence
 
 from geometry_msgs.msg import WrenchStamped
 import rclpy
@@ -60,8 +66,10 @@ SYSTEM_DEFAULTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 class Ros2ControlDriver(Node):
 
-    def __init__(self, rate: float, skip: float, seed: int) -> None:
+    def __init__(self, rate: float, skip: float, seed: int,
+                 stamp_offsets_ns: Sequence[int] = (0, 0, 0, 0, 0)) -> None:
         super().__init__('controller_manager')
+        self.stamp_offsets_ns = list(stamp_offsets_ns)
         self.backend = MujocoBackend(MujocoConfig(time_step=1.0 / rate))
         self.skip = skip
         self.random = random.Random(seed)
@@ -117,7 +125,8 @@ class Ros2ControlDriver(Node):
         # Python process needs tens of microseconds per publish).
         # (The system clock, which is what now() reads without /clock: time.time_ns() for a
         # tenth of a microsecond instead of rclpy's 13 us a call.)
-        stamps = [divmod(time.time_ns(), 1_000_000_000) for _ in range(5)]
+        stamps = [divmod(time.time_ns() + offset, 1_000_000_000)
+                  for offset in self.stamp_offsets_ns]
         # joint_state_broadcaster (the messages go out serialized: the bytes a C++ broadcaster
         # sends, for a fraction of this process's time per cycle)
         if self.random.random() >= self.skip:
@@ -154,9 +163,14 @@ def main() -> int:
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--skip', type=float, default=0.015)
     ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--stamp-offsets-us', default='0,0,0,0,0',
+                    help='stamp of each of the five messages after the cycle start [us]')
     args = ap.parse_args()
+    offsets = [int(float(x) * 1000) for x in args.stamp_offsets_us.split(',')]
+    if len(offsets) != 5:
+        ap.error('--stamp-offsets-us takes five values')
     rclpy.init()
-    node = Ros2ControlDriver(args.rate, args.skip, args.seed)
+    node = Ros2ControlDriver(args.rate, args.skip, args.seed, offsets)
     # ros2_control_node: thread_priority 50, lock_memory on a real-time kernel.
     for level, text in configure(50, has_realtime_kernel(), -1):
         getattr(node.get_logger(), level)(text)

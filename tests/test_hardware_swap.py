@@ -7,6 +7,7 @@ config/hardware.yaml` balances the robot behind it through the paper's schedule 
 
 import json
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -48,8 +49,29 @@ def test_check_driver_passes_and_leaves_the_effort_controller_active():
     assert r.returncode == 0, r.stdout + r.stderr
     assert '0 failed' in r.stdout
     # The broadcasters skipped ~1.5 % each: the samples row says how many were complete.
-    assert 'samples stamped within 0.3 of a period' in r.stdout
+    assert 'to the nearest joint-state stamp within 0.5 of a period' in r.stdout
     assert 'deactivations 0 active True' in out, out
+
+
+def test_check_driver_passes_a_driver_that_stamps_at_publish_time():
+    # Each message stamped when it is published: the wrenches 120-450 us after the joint
+    # states of their cycle (under half of the 1 ms period). The controller's rule - each load
+    # cell to the nearest joint-state stamp within half a period - completes the samples, and
+    # check-driver says so with each stream's offset.
+    driver = Driver('--skip', '0', '--stamp-offsets-us', '0,120,240,360,450')
+    try:
+        r = subprocess.run([COP_BALANCE, 'check-driver'], capture_output=True, text=True,
+                           timeout=120)
+    finally:
+        driver.stop()
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert '0 failed' in r.stdout
+    row, = [line for line in r.stdout.splitlines() if 'nearest joint-state stamp' in line]
+    # The offsets as set, plus the microseconds between the driver's five clock reads.
+    for corner, offset in zip(('right_outer', 'right_inner', 'left_inner', 'left_outer'),
+                              (120, 240, 360, 450)):
+        said = re.search(rf'{corner} ([+-]\d+)', row)
+        assert said and offset <= int(said.group(1)) <= offset + 20, row
 
 
 def test_wrong_length_probe_is_opt_in_and_says_how_to_reactivate():
@@ -64,13 +86,20 @@ def test_wrong_length_probe_is_opt_in_and_says_how_to_reactivate():
     assert 'deactivations 1 active False' in out, out
 
 
-def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path):
-    # update_rate 500 Hz (a common ros2_control rate): at 1 kHz the driver, the controller, the
-    # recorder and the markers took about 1.8 of the two cores, the controller skipped 800-1600
-    # samples as stale, and on a slow spell a late cycle at a step of P_d tipped the robot
-    # (1 run in 17 here; at 500 Hz: 0-10 skipped). The 1 kHz real-time figures: README,
-    # benchmark table (config/realtime.yaml).
-    driver = Driver('--skip', '0.015', '--rate', '500')
+# update_rate 500 Hz (a common ros2_control rate): at 1 kHz the driver, the controller, the
+# recorder and the markers took about 1.8 of the two cores, the controller skipped 800-1600
+# samples as stale, and on a slow spell a late cycle at a step of P_d tipped the robot (1 run
+# in 17 here; at 500 Hz: 0-10 skipped). The 1 kHz real-time figures: README, benchmark table
+# (config/realtime.yaml). Two drivers: ros2_control's (1.5 % of the messages skipped per
+# stream, the five stamps microseconds apart) and one that stamps each message at its publish
+# (the wrenches 200-900 us after the joint states: up to 0.45 of the 2 ms period).
+DRIVERS = {'ros2_control': ('--skip', '0.015'),
+           'stamps_at_publish': ('--skip', '0', '--stamp-offsets-us', '0,200,400,600,900')}
+
+
+@pytest.mark.parametrize('kind', list(DRIVERS))
+def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path, kind):
+    driver = Driver(*DRIVERS[kind], '--rate', '500')
     try:
         r = subprocess.run([COP_BALANCE, 'run', '--no-sim', '--params-file',
                             str(ROOT / 'config' / 'hardware.yaml'), '--duration', '10',
@@ -103,3 +132,9 @@ def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path):
     assert changes[-1]['end'] - changes[-1]['start'] >= 3.45, why
     # The schedule ran on wall time: its changes are 3 s apart in driver stamps.
     assert np.diff([g['start'] for g in changes]) == pytest.approx([3.0, 3.0], abs=0.05)
+    if kind == 'stamps_at_publish':
+        # Nothing skipped: every sample is complete by the nearest-stamp rule but those before
+        # the controller has seen 16 joint-stamp gaps (the 500 Hz period; until then it
+        # assumes its nominal 1 kHz).
+        counts = m['controller_samples']
+        assert counts['dropped_incomplete'] <= 0.01 * counts['samples'], why

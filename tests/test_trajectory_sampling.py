@@ -120,3 +120,48 @@ def test_assembler_hands_out_the_newest_complete_sample_and_counts_the_rest():
 def test_assembler_rejects_a_negative_tolerance():
     with pytest.raises(ValueError, match='tolerance'):
         SampleAssembler(2, tolerance_ns=-1)
+
+
+def test_assembler_associates_streams_stamped_at_publish_time():
+    # A driver that stamps each message when it publishes it: joint states at the cycle's
+    # start, the four wrenches 120, 240, 360 and 450 us later, each message arriving when it
+    # is published (in stamp order, across cycles). Half a period of a 1 ms period: each
+    # load cell goes to the nearest joint stamp, so every cycle completes - with 0.3 of a
+    # period (the former rule) the 360 and 450 us streams never found their sample.
+    offsets = (0, 120_000, 240_000, 360_000, 450_000)
+    for fraction, complete in ((0.5, 20), (0.3, 0)):
+        a = SampleAssembler(5, tolerance_ns=int(fraction * MS))
+        done = []
+        for cycle in range(20):
+            J = (100 + cycle) * MS
+            for k, off in enumerate(offsets):
+                got = offer(a, J + off, k, (cycle, k))
+                if got:
+                    done.append(got)
+        assert len(done) == complete
+        if complete:
+            assert all(stamp == (100 + c) * MS and values == [(c, k) for k in range(5)]
+                       for c, (stamp, values) in enumerate(done))
+
+
+def test_assembler_tolerance_follows_the_joint_stamps_period():
+    # Nominal 1 kHz (0.5 ms of tolerance), a driver at 500 Hz whose last wrench is stamped
+    # 0.9 ms after its joint states: once 16 joint gaps of 2 ms are seen, the tolerance is
+    # half of 2 ms and the samples complete. A skipped joint-state message (a 4 ms gap) does
+    # not move the median period.
+    a = SampleAssembler(2, tolerance_ns=MS // 2, period_fraction=0.5)
+    done = []
+    for cycle in range(40):
+        J = (100 + 2 * cycle) * MS
+        if cycle != 5:
+            a.add(0, J, 'q')
+        if a.add(1, J + 900_000, 'f'):
+            done.append(a.pop_newest()[0])
+    assert a.period_ns == 2 * MS and a.tolerance_ns == MS
+    assert done and done[0] <= (100 + 2 * 18) * MS      # from the 17th joint message on
+    assert done == [(100 + 2 * c) * MS for c in range((done[0] // MS - 100) // 2, 40)]
+
+
+def test_assembler_rejects_a_period_fraction_over_one_half():
+    with pytest.raises(ValueError, match='period_fraction'):
+        SampleAssembler(2, tolerance_ns=0, period_fraction=0.6)

@@ -1,8 +1,9 @@
 """ROS 2 node around the CoP balance core: messages -> arrays -> core.step -> messages.
 
 Subscribes /joint_states (matched by joint name) and the four /foot_forces/* wrenches, groups
-them into samples by stamp (the load cells within ``stamp_tolerance`` of a period of the joint
-states: ros2_control stamps each broadcaster microseconds apart), computes once per complete
+them into samples by stamp (each load-cell message to the nearest joint-state stamp within
+``stamp_tolerance`` of a period: ros2_control stamps each broadcaster microseconds apart, a
+driver stamping at publish time hundreds of microseconds), computes once per complete
 sample - the newest one: when messages of newer samples are already waiting (the node fell
 behind), they are taken first and the older complete samples are skipped and counted - and
 publishes the effort command, the measured CoP and the generalized state (phi, phi_dot,
@@ -128,7 +129,7 @@ class ControllerNode(Node):
         self.assembler = SampleAssembler(
             1 + len(self.streams.corners),
             tolerance_ns=int(v['stamp_tolerance'] * 1e9 / v['nominal_rate_hz']),
-            max_jump_ns=int(v['max_stamp_jump'] * 1e9))
+            max_jump_ns=int(v['max_stamp_jump'] * 1e9), period_fraction=v['stamp_tolerance'])
         self.P_d = None
         self._last_stamp = None
         self._name_order = None

@@ -59,9 +59,10 @@ COMMON = (
               (0.1, 100.0)),
     ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
               (0.005, 60.0)),
-    ParamSpec('stamp_tolerance', 0.3, 'a load-cell message belongs to the sample whose '
-              'joint-state stamp is this close, as a fraction of the nominal period (< 0.5: '
-              'neighbouring samples never share a window)', '', (0.0, 0.49), read_only=True),
+    ParamSpec('stamp_tolerance', 0.5, 'a load-cell message belongs to the sample whose '
+              'joint-state stamp is nearest to its own if within this fraction of the period '
+              'the joint stamps show (0.5: any constant offset of a stream under half a '
+              'period)', '', (0.0, 0.5), read_only=True),
     ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
               '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',

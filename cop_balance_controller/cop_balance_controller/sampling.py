@@ -1,11 +1,16 @@
 """Assembles the sensor streams of one sample (joint states + the load cells) by stamp.
 
-No ROS here. A sample is anchored on its joint-state stamp J: a load-cell value belongs to it
-when its stamp is within ``tolerance_ns`` of J. A lockstep sim stamps the five messages of a
-sample alike; ros2_control's controller manager hands each controller its own ``now()`` in
-turn, so the broadcasters of one update stamp microseconds apart, in either order. The
-tolerance is a fraction of the sample period below one half, so neighbouring samples never
-share a window.
+No ROS here. A sample is anchored on its joint-state stamp J. The rule: a load-cell message
+belongs to the joint-state stamp nearest to its own, if that is within ``tolerance_ns`` (by
+default half a period), one message per stream and sample. A lockstep sim stamps the five
+messages of a sample alike; ros2_control's controller manager hands each controller its own
+``now()`` in turn, so the broadcasters of one update stamp microseconds apart, in either
+order; a driver that stamps each message when it publishes it offsets each stream by its
+publishing time, hundreds of microseconds. Any constant offset of a stream under half a
+period is thus associated right. With ``period_fraction`` the tolerance follows the period
+the joint stamps show (their median gap over the last ``PERIOD_WINDOW``: a skipped message's
+double gap does not move it), so a driver at another rate than the nominal one is associated
+by the same rule.
 
 Each broadcaster's realtime publisher skips a message while its thread is busy, independently
 of the others: such a sample never completes. :meth:`SampleAssembler.pop_newest` hands out the
@@ -21,18 +26,30 @@ base and that sample is handed out (``time_base_changes`` counts it). So one wil
 one sample, and a restarted driver two, instead of locking the controller out for good.
 """
 
+from collections import deque
+import statistics
 from typing import Any, Dict, List, Optional, Tuple
+
+#: Joint-stamp gaps the measured period is the median of.
+PERIOD_WINDOW = 16
 
 
 class SampleAssembler:
     """Groups the joint states (source 0) and ``n_sources - 1`` load cells by stamp [ns]."""
 
     def __init__(self, n_sources: int, tolerance_ns: int, max_pending: int = 50,
-                 max_jump_ns: int = 1_000_000_000) -> None:
+                 max_jump_ns: int = 1_000_000_000,
+                 period_fraction: Optional[float] = None) -> None:
         if tolerance_ns < 0:
             raise ValueError('tolerance_ns must be >= 0')
+        if period_fraction is not None and not 0.0 <= period_fraction <= 0.5:
+            raise ValueError('period_fraction must be within [0, 0.5]')
         self.n_sources = n_sources
         self.tolerance_ns = int(tolerance_ns)
+        self.period_fraction = period_fraction
+        self.period_ns: Optional[int] = None      # measured from the joint stamps
+        self._gaps: deque = deque(maxlen=PERIOD_WINDOW)
+        self._last_joint: Optional[int] = None
         self.max_pending = max_pending
         self.max_jump_ns = max_jump_ns
         self._groups: Dict[int, List[Any]] = {}      # joint stamp -> values (None: missing)
@@ -60,7 +77,20 @@ class SampleAssembler:
             self._add_corner(source, stamp_ns, value)
         return bool(self._complete)
 
+    def _measure_period(self, stamp: int) -> None:
+        """The tolerance from the joint stamps' period (``period_fraction`` set)."""
+        last, self._last_joint = self._last_joint, stamp
+        if last is None or stamp <= last:   # the first, reordered, or a new time base
+            return
+        self._gaps.append(stamp - last)
+        if len(self._gaps) == PERIOD_WINDOW:
+            self.period_ns = int(statistics.median(self._gaps))
+            self.tolerance_ns = int(self.period_fraction * self.period_ns)
+            self._gaps.clear()
+
     def _add_joints(self, stamp: int, value: Any) -> None:
+        if self.period_fraction is not None:
+            self._measure_period(stamp)
         group = self._groups.get(stamp)
         if group is not None:
             self.duplicates += 1

@@ -41,7 +41,7 @@ TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
 SMOOTHING = 0.02         # trailing moving mean of the cells' CoP [s] (0: none)
-STAMP_TOLERANCE = 0.3    # fraction of the sample period (the controller's stamp_tolerance)
+STAMP_TOLERANCE = 0.5    # fraction of the sample period (the controller's stamp_tolerance)
 #: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
 #: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
 EDGE_LIFT_N = 0.1
@@ -53,7 +53,8 @@ def _stamp_ns(msg) -> int:
 
 def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERANCE):
     """Indices of the anchor stamps [ns] whose every stream has a stamp within ``tolerance``
-    of the anchors' median period, and for each stream the index of that stamp."""
+    of the anchors' median period, and for each stream the index of that stamp: the stamp
+    nearest to the anchor (the controller's rule, sampling.SampleAssembler)."""
     anchors = np.asarray(anchors, dtype=np.int64)
     if len(anchors) == 0 or any(len(st) == 0 for st in streams):
         return np.array([], dtype=int), [np.array([], dtype=int) for _ in streams]

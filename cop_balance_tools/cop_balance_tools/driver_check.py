@@ -49,7 +49,7 @@ REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
 
 
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
-                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = 0.3,
+                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = 0.5,
                  effort_tolerance: float = 0.05, zero_effort: bool = False,
                  wrong_length: bool = False, namespace: str = '/') -> List[Check]:
     """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load
@@ -247,11 +247,19 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
                                                  for c in CORNER_NAMES], stamp_tolerance)
     n_inner = int(np.sum(inner))
     complete = len(idx) / n_inner if n_inner else 0.0
+    # Each stream's offset from the joint states (median, and the largest |offset|) [us].
+    offsets = []
+    for c, p in zip(CORNER_NAMES, picks):
+        d = (np.asarray(streams[TOPIC_FOOT_FORCES[c]], dtype=np.int64)[p]
+             - anchors[inner][idx]) * 1e-3
+        offsets.append(f'{c} {np.median(d):+.0f}' if len(d) else f'{c} -')
     spread = max((abs(int(streams[TOPIC_FOOT_FORCES[c]][p[i]]) - int(anchors[inner][k]))
                   for c, p in zip(CORNER_NAMES, picks) for i, k in enumerate(idx)), default=0)
-    checks.append((f'samples stamped within {stamp_tolerance:g} of a period', complete >= 0.9,
+    checks.append((f'samples: each load cell to the nearest joint-state stamp within '
+                   f'{stamp_tolerance:g} of a period', complete >= 0.9,
                    f'{len(idx)} of {n_inner} samples complete ({complete * 100:.1f} %, need 90 '
-                   f'%), largest load-cell stamp offset {spread * 1e-3:.0f} us'))
+                   f'%); load-cell offsets from the joint states (median) '
+                   f'{", ".join(offsets)} us, largest {spread * 1e-3:.0f} us'))
     # Units: the total vertical force carries the robot's weight while standing.
     totals = [sum(wr[c][p[i]][1].wrench.force.z for c, p in zip(CORNER_NAMES, picks))
               for i in range(len(idx))]

@@ -26,9 +26,10 @@ def add_parser(sub) -> None:
                     help='robot mass [kg] (default: the description\'s)')
     cd.add_argument('--namespace', default='/',
                     help='the driver\'s namespace (its topics are NAMESPACE/joint_states, ...)')
-    cd.add_argument('--stamp-tolerance', type=float, default=0.3,
-                    help='load cells stamped within this fraction of a period of the joint '
-                         'states belong to its sample (the controller\'s stamp_tolerance)')
+    cd.add_argument('--stamp-tolerance', type=float, default=0.5,
+                    help='a load-cell message belongs to the sample whose joint-state stamp '
+                         'is nearest if within this fraction of a period (the controller\'s '
+                         'stamp_tolerance)')
     cd.add_argument('--effort-tolerance', type=float, default=0.05,
                     help='reported effort within this [N m] (+5 %%) of the commanded one')
     cd.add_argument('--zero-effort', action='store_true',
