@@ -15,8 +15,8 @@ from rclpy.executors import SingleThreadedExecutor
 from cop_balance_controller.core import jacobian
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 from robots import ROBOT
-from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, node_process, Q_POSE,
-                         report, spin_for, spin_until, stop, write_report)
+from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, KP, node_process,
+                         Q_POSE, report, spin_for, spin_until, stop, write_report)
 
 # The CoP the distribution reaches (ankle_margin 0.8 of l_f beyond the ankle) less cop_margin.
 COP_LIMIT = ROBOT.x_f + 0.8 * ROBOT.l_f - 0.005
@@ -28,8 +28,11 @@ def rig(tmp_path_factory):
     rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=false'])
     executor = SingleThreadedExecutor()
     log = tmp_path_factory.mktemp('faults') / 'controller.log'
+    # The shipped gains, set (unset, the controller would design its own from the
+    # description: 81.895 / 14.595 / 787.58 for this robot).
     proc = node_process('cop_balance_controller.controller_node', 'diagnostics_period:=0.1',
-                        f'sensor_timeout:={SENSOR_TIMEOUT}', 'episode_hold:=0.2', log=log)
+                        f'sensor_timeout:={SENSOR_TIMEOUT}', 'episode_hold:=0.2',
+                        f'kp:={KP}', f'kd:={KD}', f'kf:={KF}', log=log)
     driver = FaultDriver()
     executor.add_node(driver)
     try:

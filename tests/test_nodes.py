@@ -69,9 +69,17 @@ class Harness(Node):
             pub.publish(w)
 
 
+def shipped_gains():
+    """The gains config/cop_balance.yaml sets (the core's defaults, the paper's): without them
+    the node designs its own from the description (81.895 / 14.595 / 787.58 here)."""
+    p = controller_params()
+    return [Parameter('kp', value=p.kp), Parameter('kd', value=p.kd),
+            Parameter('kf', value=p.kf)]
+
+
 @pytest.fixture
 def controller(ros):
-    node = ControllerNode()
+    node = ControllerNode(parameter_overrides=shipped_gains())
     harness = Harness()
     ros.add_node(node)
     ros.add_node(harness)
@@ -161,13 +169,14 @@ def test_parameters_validated_over_services(controller, ros):
     atomic = h.create_client(SetParametersAtomically,
                              f'/{NODE_CONTROLLER}/set_parameters_atomically')
     assert spin_until(ros, atomic.service_is_ready)
+    kp_before = node.controller.params.kp
     req = SetParametersAtomically.Request(parameters=[
         Parameter('kp', value=10.0).to_parameter_msg(),
         Parameter('kd', value=-5.0).to_parameter_msg()])
     fut = atomic.call_async(req)
     assert spin_until(ros, fut.done)
     assert not fut.result().result.successful
-    assert node.controller.params.kp == pytest.approx(81.89)
+    assert node.controller.params.kp == kp_before
 
 
 @pytest.fixture
@@ -333,7 +342,7 @@ def test_live_kf_change_in_running_sim_shortens_rise_time(ros):
     from cop_balance_controller.model import closed_loop_matrix, linearize
     from rcl_interfaces.srv import SetParameters as SetParams
     sim = SimNode()
-    ctrl = ControllerNode()
+    ctrl = ControllerNode(parameter_overrides=shipped_gains())
     traj = TrajectoryNode(parameter_overrides=[
         Parameter('use_sim_time', value=True),
         Parameter('schedule_times', value=[0.0, 0.5, 3.5]),

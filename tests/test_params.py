@@ -37,7 +37,8 @@ def param(*args):
 def test_list_get_set(controller):
     listed = param('list', NODE)
     assert listed.returncode == 0, listed.stderr
-    assert 'kf: K_f of eq. (26), CoP integral gain [N m/(m s)]' in listed.stdout
+    assert 'kf: K_f of eq. (26), CoP integral gain (unset: designed) [N m/(m s)]' \
+        in listed.stdout
     assert 'x_f:' in listed.stdout and '(read-only)' in listed.stdout
     assert param('set', NODE, 'kf', '300').returncode == 0  # an int for a double: coerced
     got = param('get', NODE, 'kf')

@@ -8,6 +8,7 @@ from pathlib import Path
 import re
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import pytest
@@ -147,10 +148,13 @@ def test_controller_does_not_start_on_a_bad_description(tmp_path):
     assert 'error: hips not level' in p.stderr
 
 
-def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros):
-    """The hardware path: the description comes from the driver's /robot_description (latched,
-    as robot_state_publisher offers it), here another robot's, for which the shipped gains are
-    unstable. The node exits with code 2 and one line that says so - no traceback."""
+def _behind_robot_state_publisher(ros, urdf, *args, until_exit=True):
+    """The hardware path: the controller process gets the description from the driver's
+    /robot_description (latched, as robot_state_publisher offers it). Returns (exit code,
+    stdout, stderr); with ``until_exit`` False the node is stopped with Ctrl-C once it logs
+    its closed-loop poles."""
+    import signal
+    import time
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
     import rclpy
@@ -158,25 +162,67 @@ def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros
     pub = node.create_publisher(String, '/robot_description', QoSProfile(
         depth=1, reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    pub.publish(String(data=(ROBOTS / 'heavy_biped.urdf').read_text()))
+    pub.publish(String(data=urdf.read_text()))
     ros.add_node(node)
+    out_log, err_log = tempfile.TemporaryFile('w+'), tempfile.TemporaryFile('w+')
+
+    def read(f) -> str:
+        f.seek(0)
+        return f.read()
     proc = subprocess.Popen([str(ROOT / '.venv' / 'bin' / 'controller_node'), '--ros-args',
-                             '-p', 'use_sim_time:=false'], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                             '-p', 'use_sim_time:=false', *args], stdout=out_log,
+                            stderr=err_log, text=True)
     try:
-        import time
         deadline = time.monotonic() + 60.0
         while proc.poll() is None and time.monotonic() < deadline:
             ros.spin_once(timeout_sec=0.05)
-        out, err = proc.communicate(timeout=10)
+            if not until_exit and 'closed-loop poles' in read(err_log):   # rclpy logs there
+                proc.send_signal(signal.SIGINT)
+                break
+        proc.wait(timeout=30)
+        out, err = read(out_log), read(err_log)
     finally:
         if proc.poll() is None:
             proc.kill()
         node.destroy_node()
-    assert proc.returncode == 2, out + err
+    return proc.returncode, out, err
+
+
+def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros):
+    """Another robot's description, for which the gains a parameter file sets explicitly (the
+    paper's, config/cop_balance.yaml) are unstable: the node exits with code 2 and one line that
+    says so - no traceback."""
+    code, out, err = _behind_robot_state_publisher(
+        ros, ROBOTS / 'heavy_biped.urdf', '--params-file',
+        str(ROOT / 'config' / 'cop_balance.yaml'))
+    assert code == 2, out + err
     assert 'Traceback' not in err + out, err
     errors = [line for line in err.splitlines() if line.startswith('error:')]
     assert len(errors) == 1 and 'make the linearized loop unstable' in errors[0], err
+
+
+def test_controller_designs_the_gains_of_a_described_robot_the_parameters_leave_unset(ros):
+    """No parameter sets K_p, K_d, K_f: the controller designs them from the description it
+    gets, as `cop-balance run --robot` does (the plant's triple-pole rule), logs them with the
+    loop's poles and margins, and runs; Ctrl-C ends it with code 0."""
+    from cop_balance_controller.plants import PLANTS
+    from cop_balance_msgs_py.description import load_file
+    robot = load_file(ROBOTS / 'heavy_biped.urdf')
+    plant = PLANTS[robot.model]
+    expected = [float(f'{k:.6g}') for k in plant.design(robot, plant.default_pole(robot))]
+    code, out, err = _behind_robot_state_publisher(ros, ROBOTS / 'heavy_biped.urdf',
+                                                   until_exit=False)
+    assert code == 0, out + err
+    out = err                                 # rclpy's log lines
+    said = re.search(r'designed for heavy_biped from its description, a triple pole at '
+                     r'-([\d.]+) 1/s .*: kp=([\d.]+) kd=([\d.]+) kf=([\d.]+)', out)
+    assert said, out
+    assert float(said.group(1)) == pytest.approx(plant.default_pole(robot), rel=1e-3)
+    assert [float(x) for x in said.groups()[1:]] == pytest.approx(expected, rel=1e-6)
+    # The loop check ran on them (poles and margins logged), stable.
+    poles = re.search(r'kp=[\d.]+ kd=[\d.]+ kf=[\d.]+: closed-loop poles (.*) at phi', out)
+    assert poles and 'phase margin' in out, out
+    assert 'Traceback' not in err + out, err
 
 
 def test_no_robot_dimension_outside_the_descriptions():

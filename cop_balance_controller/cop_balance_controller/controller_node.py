@@ -69,8 +69,9 @@ LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'observe
 
 class ControllerNode(Node):
 
-    def __init__(self) -> None:
-        super().__init__(NODE_CONTROLLER)
+    def __init__(self, **node_options) -> None:
+        """``node_options``: rclpy Node's keyword arguments (e.g. ``parameter_overrides``)."""
+        super().__init__(NODE_CONTROLLER, **node_options)
         self.table = ParameterTable(self, PARAMS, self._apply)
         v = self.table.values
         # The executor runs the control step in this (the main) thread.
@@ -118,6 +119,7 @@ class ControllerNode(Node):
         v = self.table.values
         n_joints = len(robot.joint_names)
         self._operating_point = 0.0     # the generalized coordinate the gain check linearizes at
+        designed = self._design_gains(robot, v)
         try:
             self._apply(v)              # raises ValueError with the reason on a bad set
         except ValueError:
@@ -184,6 +186,32 @@ class ControllerNode(Node):
         self._diag_due = 0.0
         self._graph_due, self._others = 0.0, []
         self.create_timer(0.02, self._watchdog, clock=self._steady)
+        if designed:                    # `ros2 param get kp` shows what the loop runs with
+            self.table.set_designed(designed)
+
+    def _design_gains(self, robot, v) -> dict:
+        """K_p, K_d, K_f where the parameters do not set them (into ``v``): all three unset,
+        designed for this robot as `cop-balance run --robot` does (a triple pole at
+        -DESIGN_POLE / sqrt(L / g) on its linear model); some unset, those take the shipped
+        defaults (a warning). Returns what it chose."""
+        unset = [k for k in ('kp', 'kd', 'kf') if k in self.table.unset]
+        if not unset:
+            return {}
+        if len(unset) == 3:
+            pole = self.plant.default_pole(robot)
+            chosen = dict(zip(unset, (float(f'{k:.6g}')
+                                      for k in self.plant.design(robot, pole))))
+            self.get_logger().info(
+                f'gains not set by the parameters: designed for {robot.name} from its '
+                f'description, a triple pole at -{pole:.4g} 1/s (-{self.plant.DESIGN_POLE} / '
+                f'sqrt(L / g)): ' + ' '.join(f'{k}={x:g}' for k, x in chosen.items()))
+        else:
+            chosen = {k: v[k] for k in unset}
+            self.get_logger().warning(
+                f'{", ".join(unset)} not set while the other gains are: the defaults '
+                + ' '.join(f'{k}={x:g}' for k, x in chosen.items()))
+        v.update(chosen)
+        return chosen
 
     def _apply(self, values) -> None:
         """A new parameter set (start-up or a change): the law's parameters, gains checked on

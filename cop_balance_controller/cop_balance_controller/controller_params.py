@@ -15,9 +15,15 @@ COMMON = (
               'joint PD tracking of the nominal model\'s static postures; zmp_stabilizer: that '
               'plus a CoP damping control (double support only)',
               choices=tuple(PLANTS[MODEL_DOUBLE_SUPPORT].LAWS), read_only=True),
-    ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness', 'N m/rad', (0.0, 2000.0)),
-    ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping', 'N m s/rad', (0.0, 500.0)),
-    ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain', 'N m/(m s)', (0.0, 20000.0)),
+    # Not set by the parameters: designed from the robot description (a triple pole at
+    # -DESIGN_POLE / sqrt(L / g), as `cop-balance run --robot`); the defaults are the paper's
+    # gains for the shipped robot, which config/cop_balance.yaml sets.
+    ParamSpec('kp', 81.89, 'K_p of eq. (26), sway stiffness (unset: designed from the robot '
+              'description)', 'N m/rad', (0.0, 2000.0), designed=True),
+    ParamSpec('kd', 14.59, 'K_d of eq. (26), sway damping (unset: designed)', 'N m s/rad',
+              (0.0, 500.0), designed=True),
+    ParamSpec('kf', 787.5, 'K_f of eq. (26), CoP integral gain (unset: designed)', 'N m/(m s)',
+              (0.0, 20000.0), designed=True),
     ParamSpec('robot_description', '', 'the robot\'s URDF text (as ros2_control passes it); '
               'empty: read once from the robot_description topic (the sim publishes it)',
               read_only=True),

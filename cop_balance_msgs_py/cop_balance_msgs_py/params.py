@@ -5,12 +5,16 @@ The pattern of generate_parameter_library, in plain rclpy: a node lists ``ParamS
 shows unit and range), refuses a batch of changes whole if any value is non-finite, out of range,
 not one of the allowed choices, or rejected by the node's own ``apply`` (which builds the core's
 frozen dataclass), and calls ``apply`` with the merged values otherwise. The start-up values
-(``table.values``, range-checked) are the node's to apply, once it is ready to.
+(``table.values``, range-checked) are the node's to apply, once it is ready to. A ``designed``
+spec is declared without a value (a statically typed, uninitialized parameter, rclpy's way to
+tell "not set"): where no parameter file or ``-p`` sets it, it is in ``table.unset``, holds its
+spec's default in ``table.values``, and the node designs it and sets it (``set_designed``).
 """
 
 from typing import Any, Callable, Dict, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -25,14 +29,32 @@ class ParameterTable:
         self._node = node
         self.specs = {s.name: s for s in specs}
         self._apply = apply
+        self.unset = set()
+        self.values: Dict[str, Any] = {}
         for s in specs:
-            node.declare_parameter(s.name, s.default, s.descriptor())
-        self.values: Dict[str, Any] = {s.name: self._plain(node.get_parameter(s.name).value)
-                                       for s in specs}
+            if s.designed:
+                node.declare_parameter(s.name, Parameter.Type.from_parameter_value(s.default),
+                                       s.descriptor())
+            else:
+                node.declare_parameter(s.name, s.default, s.descriptor())
+            try:
+                self.values[s.name] = self._plain(node.get_parameter(s.name).value)
+            except ParameterUninitializedException:
+                self.unset.add(s.name)
+                self.values[s.name] = s.default
         problems = [r for s in specs if (r := s.check(self.values[s.name]))]
         if problems:
             raise ValueError('invalid parameters: ' + '; '.join(problems))
         node.add_on_set_parameters_callback(self._on_set)
+
+    def set_designed(self, values: Dict[str, Any]) -> None:
+        """Set the designed values of unset parameters (validated and applied as any change;
+        raises ValueError with the reason if refused)."""
+        results = self._node.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        refused = [r.reason for r in results if not r.successful]
+        if refused:
+            raise ValueError('; '.join(refused))
+        self.unset -= set(values)
 
     @staticmethod
     def _plain(value: Any) -> Any:

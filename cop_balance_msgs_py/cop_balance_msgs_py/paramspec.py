@@ -11,7 +11,11 @@ from typing import Any, Optional, Tuple
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name, default, human description and unit, optional range or choices."""
+    """One parameter: name, default, human description and unit, optional range or choices.
+
+    ``designed``: where the parameters do not set it, the node designs the value (e.g. gains
+    from the robot description); ``default`` is then the design for the shipped robot, what
+    the documentation and the shipped parameter file give."""
 
     name: str
     default: Any
@@ -20,6 +24,7 @@ class ParamSpec:
     range: Optional[Tuple[float, float]] = None
     choices: Optional[Tuple[str, ...]] = None
     read_only: bool = False
+    designed: bool = False
 
     def descriptor(self):
         """The rcl_interfaces ParameterDescriptor (``ros2 param describe`` shows it)."""
