@@ -198,9 +198,8 @@ class ControllerNode(Node):
         if not unset:
             return {}
         if len(unset) == 3:
-            pole = self.plant.default_pole(robot)
-            chosen = dict(zip(unset, (float(f'{k:.6g}')
-                                      for k in self.plant.design(robot, pole))))
+            pole, gains = self.plant.default_gains(robot)
+            chosen = dict(zip(unset, gains))
             self.get_logger().info(
                 f'gains not set by the parameters: designed for {robot.name} from its '
                 f'description, a triple pole at -{pole:.4g} 1/s (-{self.plant.DESIGN_POLE} / '

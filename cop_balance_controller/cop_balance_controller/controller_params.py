@@ -7,6 +7,10 @@ from cop_balance_msgs_py.paramspec import ParamSpec
 
 from cop_balance_controller.plants import PLANTS
 
+#: The association rule's window, a fraction of the period (sampling.SampleAssembler): also
+#: what the bag analysis and check-driver group by.
+STAMP_TOLERANCE = 0.5
+
 COMMON = (
     ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'the plant model and its law: '
               + '; '.join(f'{p.name}: {p.__doc__.splitlines()[0]}' for p in PLANTS.values()),
@@ -65,9 +69,9 @@ COMMON = (
               (0.1, 100.0)),
     ParamSpec('sensor_timeout', 0.1, 'no complete sample for this long: safe mode', 's',
               (0.005, 60.0)),
-    ParamSpec('stamp_tolerance', 0.5, 'a load-cell message belongs to the sample whose '
-              'joint-state stamp is nearest to its own if within this fraction of the period '
-              'the joint stamps show (0.5: any constant offset of a stream under half a '
+    ParamSpec('stamp_tolerance', STAMP_TOLERANCE, 'a load-cell message belongs to the sample '
+              'whose joint-state stamp is nearest to its own if within this fraction of the '
+              'period the joint stamps show (0.5: any constant offset of a stream under half a '
               'period)', '', (0.0, 0.5), read_only=True),
     ParamSpec('max_stamp_jump', 1.0, 'a sample stamp this far from the last one is rejected '
               '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),

@@ -210,6 +210,14 @@ class DoubleSupport:
         """[1/s] DESIGN_POLE / sqrt(L / g)."""
         return self.DESIGN_POLE / math.sqrt(robot.height / G)
 
+    def default_gains(self, robot) -> Tuple[float, Tuple[float, float, float]]:
+        """The gains of a robot whose parameters set none: (pole [1/s], (K_p, K_d, K_f)) of
+        :meth:`design` at :meth:`default_pole`, to 6 significant digits (what `run --robot`
+        and the controller node log and set)."""
+        pole = self.default_pole(robot)
+        kp, kd, kf = (float(f'{k:.6g}') for k in self.design(robot, pole))
+        return pole, (kp, kd, kf)
+
     def schedule(self, robot) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
         """The paper's schedule scaled to the robot's support polygon."""
         times, frac = self.SCHEDULE
@@ -311,6 +319,7 @@ class Upright:
         return upright.upright_gains(I, L, l_, A, pole)
 
     default_pole = DoubleSupport.default_pole
+    default_gains = DoubleSupport.default_gains
     schedule = DoubleSupport.schedule
 
     def describe(self, robot) -> str:

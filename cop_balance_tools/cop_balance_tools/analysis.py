@@ -35,13 +35,13 @@ from cop_balance_msgs_py import (NODE_SIM, qualified, STATE_JOINT_DESIRED, STATU
 from cop_balance_msgs_py.description import load, load_file
 
 from cop_balance_tools.bag import BagError, bag_info, read_decoded
+from cop_balance_controller.controller_params import STAMP_TOLERANCE
 from cop_balance_controller.plants import plant_of_state
 
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
 SETTLE_LIMIT = 1.0       # settle within this after a change [s]
 TAIL = 0.5               # stationary window at the end of a segment [s]
 SMOOTHING = 0.02         # trailing moving mean of the cells' CoP [s] (0: none)
-STAMP_TOLERANCE = 0.5    # fraction of the sample period (the controller's stamp_tolerance)
 #: An edge force at or below this is a foot lifting off that edge [N] (a load cell reads about
 #: 0 N unloaded; the sim's lever-rule split gives exactly 0 when the contacts leave that edge).
 EDGE_LIFT_N = 0.1

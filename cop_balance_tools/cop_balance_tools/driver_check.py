@@ -18,6 +18,7 @@ from typing import Dict, List, NamedTuple
 
 import numpy as np
 
+from cop_balance_controller.controller_params import STAMP_TOLERANCE
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, normalize_namespace, qualified,
                                  relative, SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
                                  TOPIC_JOINT_STATES, TOPIC_TYPES)
@@ -49,7 +50,7 @@ REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
 
 
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
-                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = 0.5,
+                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = STAMP_TOLERANCE,
                  effort_tolerance: float = 0.05, zero_effort: bool = False,
                  wrong_length: bool = False, namespace: str = '/') -> List[Check]:
     """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load
@@ -248,18 +249,20 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
     n_inner = int(np.sum(inner))
     complete = len(idx) / n_inner if n_inner else 0.0
     # Each stream's offset from the joint states (median, and the largest |offset|) [us].
-    offsets = []
+    offsets, spread = [], 0.0
     for c, p in zip(CORNER_NAMES, picks):
         d = (np.asarray(streams[TOPIC_FOOT_FORCES[c]], dtype=np.int64)[p]
              - anchors[inner][idx]) * 1e-3
-        offsets.append(f'{c} {np.median(d):+.0f}' if len(d) else f'{c} -')
-    spread = max((abs(int(streams[TOPIC_FOOT_FORCES[c]][p[i]]) - int(anchors[inner][k]))
-                  for c, p in zip(CORNER_NAMES, picks) for i, k in enumerate(idx)), default=0)
+        if len(d):
+            offsets.append(f'{c} {np.median(d):+.0f}')
+            spread = max(spread, float(np.abs(d).max()))
+        else:
+            offsets.append(f'{c} -')
     checks.append((f'samples: each load cell to the nearest joint-state stamp within '
                    f'{stamp_tolerance:g} of a period', complete >= 0.9,
                    f'{len(idx)} of {n_inner} samples complete ({complete * 100:.1f} %, need 90 '
                    f'%); load-cell offsets from the joint states (median) '
-                   f'{", ".join(offsets)} us, largest {spread * 1e-3:.0f} us'))
+                   f'{", ".join(offsets)} us, largest {spread:.0f} us'))
     # Units: the total vertical force carries the robot's weight while standing.
     totals = [sum(wr[c][p[i]][1].wrench.force.z for c, p in zip(CORNER_NAMES, picks))
               for i in range(len(idx))]

@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
                     help='robot mass [kg] (default: the description\'s)')
     cd.add_argument('--namespace', default='/',
                     help='the driver\'s namespace (its topics are NAMESPACE/joint_states, ...)')
-    cd.add_argument('--stamp-tolerance', type=float, default=0.5,
+    from cop_balance_controller.controller_params import STAMP_TOLERANCE
+    cd.add_argument('--stamp-tolerance', type=float, default=STAMP_TOLERANCE,
                     help='a load-cell message belongs to the sample whose joint-state stamp '
                          'is nearest if within this fraction of a period (the controller\'s '
                          'stamp_tolerance)')

@@ -94,8 +94,7 @@ def robot_setup(robot_file, user_files, log=print):
     controller = {'model': robot.model}
     trajectory = {}
     if not any(param_of(user_files, NODE_CONTROLLER, k) is not None for k in ('kp', 'kd', 'kf')):
-        pole = plant.default_pole(robot)
-        kp, kd, kf = (float(f'{k:.6g}') for k in plant.design(robot, pole))
+        pole, (kp, kd, kf) = plant.default_gains(robot)
         poles = plant.stability({'kp': kp, 'kd': kd, 'kf': kf}, robot, 0.0).poles
         log(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple pole at '
             f'-{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
