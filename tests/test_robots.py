@@ -339,13 +339,17 @@ COUNTER = """
 import json, signal, sys, time
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import PointStamped
 rclpy.init()
 node = Node('counter', namespace='/r4')
 n = [0]
+# KEEP_ALL (as tests/count_subscriber.py): a KEEP_LAST 5000 reader that falls behind a --rate 5
+# replay overwrites what it has not taken yet (9204 of 10001 on a loaded machine) - the
+# reader's own history, not a message play lost; KEEP_ALL makes play's writer wait instead.
 node.create_subscription(PointStamped, 'cop/measured', lambda m: n.__setitem__(0, n[0] + 1),
-                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+                         QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                    reliability=ReliabilityPolicy.RELIABLE), raw=True)
 print('ready', flush=True)
 end = time.monotonic() + float(sys.argv[1])
 while time.monotonic() < end and n[0] < int(sys.argv[2]):
