@@ -18,8 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from cop_balance_msgs_py.contract import G
+
 ROOT = Path(__file__).resolve().parents[1]
-G = 9.81
 
 
 def metrics(sim: dict, duration: float = 10.0) -> dict:

@@ -275,8 +275,10 @@ def test_core_imports_no_ros():
         names = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
                  for a in n.names}
         names |= {n.module.split('.')[0] for n in ast.walk(tree)
-                  if isinstance(n, ast.ImportFrom) and n.module}
-        # The package's own modules count when they are in this list too (law).
+                  if isinstance(n, ast.ImportFrom) and n.module
+                  and n.module != 'cop_balance_msgs_py.contract'}
+        # The package's own modules count when they are in this list too (law); of the
+        # contract, only its constants module (g; ROS-free: test_packaging's NO_ROS).
         assert names <= {'dataclasses', 'math', 'typing', 'numpy', 'cop_balance_controller'}, \
             names
 

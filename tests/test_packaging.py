@@ -238,9 +238,18 @@ def test_law_defaults_are_the_shipped_parameters():
     assert checked >= 18   # the geometry and the effort limits come from the description
 
 
-def test_readme_lists_every_declared_parameter():
-    # The README's parameter list (the section "Parameters") names every declared parameter
-    # of the five nodes.
+def test_physical_constants_are_declared_once():
+    # g lives in the contract (cop_balance_msgs_py.contract.G); no other module or bench
+    # script writes its own.
+    import re
+    own = [str(p.relative_to(ROOT))
+           for top in (*ALLOWED, 'bench') for p in (ROOT / top).rglob('*.py')
+           if re.search(r'\b9\.8\d*\b', p.read_text()) and p.name != 'contract.py']
+    assert not own, own
+
+
+def test_parameters_page_lists_every_declared_parameter():
+    # docs/parameters.md names every declared parameter of the five nodes.
     import re
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
@@ -248,8 +257,7 @@ def test_readme_lists_every_declared_parameter():
     from cop_balance_tools.recorder_node import PARAMS as REC
     from cop_balance_tools.markers_node import PARAMS as MARK
     from cop_balance_tools.wait_matched import PARAMS as WAIT
-    text = (ROOT / 'README.md').read_text()
-    section = text[text.index('## Parameters'):text.index('\n## ', text.index('## Parameters'))]
+    section = (ROOT / 'docs' / 'parameters.md').read_text()
     named = set(re.findall(r'`([a-zA-Z_][a-zA-Z0-9_]*)`', section))
     missing = [s.name for specs in (CTRL, TRAJ, SIM, REC, MARK, WAIT) for s in specs
                if s.name not in named]

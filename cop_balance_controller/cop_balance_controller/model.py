@@ -19,6 +19,8 @@ from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
+from cop_balance_msgs_py.contract import G
+
 FloatArray = np.ndarray
 
 
@@ -38,7 +40,7 @@ class BipedModel:
     I_leg: float            # leg, about its CoG [kg m^2]
     foot_com_height: float  # height of each foot's CoG above the sole [m]
     theta_A0: float         # initial ankle angles theta_RA = theta_LA [rad]
-    g: float = 9.81         # gravitational acceleration [m/s^2]
+    g: float = G            # gravitational acceleration [m/s^2]
 
     @classmethod
     def from_description(cls, robot) -> 'BipedModel':

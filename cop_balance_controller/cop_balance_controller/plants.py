@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import math
 from typing import Dict, Mapping, Sequence, Tuple
 
-from cop_balance_msgs_py.contract import (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
+from cop_balance_msgs_py.contract import (G, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
                                           ModelStreams)
 from cop_balance_msgs_py.paramspec import ParamSpec
 
@@ -24,8 +24,6 @@ from cop_balance_controller.law import BalanceLaw
 from cop_balance_controller.model import (BipedModel, controllability_determinant,
                                           design_gains, linearize, loop_poles, LoopDynamics,
                                           lqr_gains, margins, stability_limit)
-
-G = 9.81  # [m/s^2]
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ __all__ = [
     'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
     'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
-    'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS',
+    'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS', 'G',
 
 ]
 
@@ -50,6 +50,9 @@ JOINT_OFFSET = (0.0, math.pi / 2.0, math.pi / 2.0, 0.0)
 CORNER_NAMES = ('right_outer', 'right_inner', 'left_inner', 'left_outer')
 CORNER_FRAMES = tuple(name + '_load_cell' for name in CORNER_NAMES)
 WORLD_FRAME = 'world'
+#: Gravitational acceleration of the world the robots stand in [m/s^2]: the simulators' gravity,
+#: the controllers' models and the robots' weights, declared here once.
+G = 9.81
 
 #: Models: the frontal-plane double support of sections 3-4 (default) and the sagittal
 #: upright posture of section 2 (one joint 'ankle', heel and toe load cells). Both sim and

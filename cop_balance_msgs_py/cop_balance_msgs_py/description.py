@@ -32,10 +32,9 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 import xml.etree.ElementTree as ET
 
-from cop_balance_msgs_py.contract import (CORNER_NAMES, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
+from cop_balance_msgs_py.contract import (CORNER_NAMES, G, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
                                           UPRIGHT_CORNER_NAMES)
 
-G = 9.81  # [m/s^2]
 #: Tolerances of the posture checks [rad] and [m].
 ANGLE_TOL = 1e-4
 LENGTH_TOL = 1e-4

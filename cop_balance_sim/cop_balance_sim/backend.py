@@ -17,7 +17,7 @@ import math
 import os
 from typing import Optional, Sequence, Tuple
 
-from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.contract import G, MODEL_DOUBLE_SUPPORT
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
 from cop_balance_sim.interface import Disturbances, Observation, SimBackend  # noqa: F401
@@ -34,7 +34,7 @@ class SimConfig:
     time_step: float = 0.001          # physics step [s]
     solver_iterations: int = 100
     friction: float = 1.0             # lateral friction coefficient of feet and ground
-    g: float = 9.81                   # [m/s^2]
+    g: float = G                      # [m/s^2]
     settle_steps: int = 300           # steps holding the initial posture before t = 0
     #: Model mismatch: the body (pelvis) mass and inertia of the simulated robot are its
     #: description's times this; the controller keeps the description.

@@ -22,6 +22,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from cop_balance_msgs_py.contract import G
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
 from cop_balance_sim.backend import lever, URDF_PATH
@@ -34,7 +35,7 @@ class MujocoConfig:
 
     time_step: float = 0.001          # physics step [s]
     friction: float = 1.0             # sliding friction of feet and ground
-    g: float = 9.81                   # [m/s^2]
+    g: float = G                      # [m/s^2]
     settle_steps: int = 300           # steps holding the initial posture before t = 0
     #: Contact stiffness and damping (MuJoCo's solref: time constant [s], damping ratio); the
     #: default 0.02 s lets the feet sink and rock visibly under 5 kg.

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Sequence, Tuple
 
+from cop_balance_msgs_py.contract import G
 from cop_balance_msgs_py.description import load_file, UprightDescription
 
 from cop_balance_sim.backend import lever, load_urdf, Observation, PybulletBase
@@ -28,7 +29,7 @@ class UprightConfig:
     time_step: float = 0.001
     solver_iterations: int = 100
     friction: float = 1.0
-    g: float = 9.81
+    g: float = G
     theta0: float = 0.0            # initial lean added to the description's posture [rad]
     settle_steps: int = 300
     gui: bool = False

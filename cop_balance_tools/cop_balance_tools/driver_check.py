@@ -19,7 +19,7 @@ from typing import Dict, List, NamedTuple
 import numpy as np
 
 from cop_balance_controller.controller_params import STAMP_TOLERANCE
-from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, normalize_namespace, qualified,
+from cop_balance_msgs_py import (CORNER_NAMES, G, JOINT_NAMES, normalize_namespace, qualified,
                                  relative, SENSOR_TOPICS, TOPIC_COMMANDS, TOPIC_FOOT_FORCES,
                                  TOPIC_JOINT_STATES, TOPIC_TYPES)
 
@@ -50,7 +50,7 @@ REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
 
 
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
-                 g: float = 9.81, settle: float = 0.5, stamp_tolerance: float = STAMP_TOLERANCE,
+                 g: float = G, settle: float = 0.5, stamp_tolerance: float = STAMP_TOLERANCE,
                  effort_tolerance: float = 0.05, zero_effort: bool = False,
                  wrong_length: bool = False, namespace: str = '/') -> List[Check]:
     """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load

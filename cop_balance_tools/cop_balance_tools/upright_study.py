@@ -14,6 +14,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from cop_balance_msgs_py.contract import G
 from cop_balance_sim.robots import default_robot
 
 from cop_balance_controller.upright import (theorem_report, theta_f, upright_gains,
@@ -21,7 +22,7 @@ from cop_balance_controller.upright import (theorem_report, theta_f, upright_gai
 
 # The shipped model, from its description (upright_biped.urdf).
 ROBOT = default_robot('upright')
-M, m, G = ROBOT.M, ROBOT.m, 9.81
+M, m = ROBOT.M, ROBOT.m
 L, I, l = ROBOT.L, ROBOT.I, ROBOT.l
 A0 = M * G
 

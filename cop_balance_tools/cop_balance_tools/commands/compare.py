@@ -13,7 +13,8 @@ from pathlib import Path
 
 import yaml
 
-G = 9.81  # [m/s^2]
+from cop_balance_msgs_py.contract import G
+
 #: Scenario name -> sim parameters for a robot (its description: body mass M).
 SCENARIOS = {
     'nominal': lambda robot: {},
