@@ -1,6 +1,6 @@
 """The theorem of section 2 in simulation: gain sets just inside / outside conditions (5)-(7),
 predicted (linearized loop) vs simulated (pybullet) outcome and rate. Prints a Markdown table
-(the one in the README).
+(the one in docs/laws.md).
 
     .venv/bin/python bench/upright_table.py [--duration 8]
 """

@@ -30,7 +30,7 @@ cop_balance_controller:
     kf: 787.5                 # [N m/(m s)]
     phi_desired: 0.0          # [rad]
     # The law: cop_feedback (the paper's, eq. 26); joint_trajectory or zmp_stabilizer, the
-    # baselines it is compared with (README, "Against the alternatives"). Their joint PD gives
+    # baselines it is compared with (docs/laws.md, "Against the alternatives"). Their joint PD gives
     # the sway a natural frequency of 20 rad/s, critically damped (baselines.joint_pd_gains);
     # the damping control's time constant is hrpsys-base's default.
     law: cop_feedback
@@ -51,7 +51,7 @@ cop_balance_controller:
     # The robot (geometry, masses, joints, limits) comes from its description: the
     # robot_description parameter, else the robot_description topic the sim publishes.
     # x_f, l_f, L, l_B and robot_mass are read-only parameters showing what was derived.
-    # Fault handling (README, "Faults and safety").
+    # Fault handling (docs/faults.md).
     max_corner_force: 1000.0  # [N] beyond: a sensor fault
     min_corner_force: -1.0    # [N] below: a sensor fault (0 to this: tared-cell noise)
     max_joint_speed: 100.0    # [rad/s]

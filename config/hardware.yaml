@@ -1,7 +1,7 @@
 # A real robot (a ros2_control stack or any driver of the topic contract): no /clock, so the
 # controller, the trajectory and the recorder run on wall time. Layer over cop_balance.yaml:
 #   cop-balance run --no-sim --params-file config/hardware.yaml
-# with the driver already streaming (README, "Swapping the simulator for a hardware driver").
+# with the driver already streaming (docs/hardware.md).
 # The trajectory's schedule starts when the trajectory node starts (run --no-sim starts it
 # once the controller commands).
 cop_balance_controller:

@@ -25,7 +25,7 @@
 #   current loop, PWM and gear train of a hobby servo).
 #
 # What the controller needs for it (tests/test_impairments.py runs this file through the
-# nodes; docs and README, "Real sensors and actuators", give the figures):
+# nodes; docs/sensors.md gives the figures):
 # - observer_pole 15: phi and phi_dot from the sway observer (cop_balance_controller.core.
 #   SwayObserver: the reduced model driven by the commanded tau_phi, corrected by the
 #   encoders' phi) instead of the encoders through a low-pass. The counts (0.38 mrad) and

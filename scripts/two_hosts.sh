@@ -7,7 +7,7 @@
 #
 #   scripts/two_hosts.sh OUT_DIR [SIM_SECONDS]
 #
-# Exit 77 without root or without `ip` (nothing was run). README, "Across two hosts".
+# Exit 77 without root or without `ip` (nothing was run). docs/robots.md, "Across two hosts".
 set -euo pipefail
 OUT=${1:?usage: scripts/two_hosts.sh OUT_DIR [SIM_SECONDS]}
 SIM_S=${2:-10}

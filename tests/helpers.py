@@ -78,20 +78,3 @@ def cop_from_recorded_wrenches(msgs, x_f=ROBOT.x_f, l_f=ROBOT.l_f, topic=TOPIC_C
         P = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all  # eq. (18)
         worst = max(worst, abs(P - cop.point.x))
     return worst, len(msgs[topic])
-
-
-def readme_table(header_start: str):
-    """The rows (dicts of the header's cells) of the README's markdown table whose header row
-    starts with ``header_start``: what the README claims, for a test to hold against what the
-    commands print."""
-    lines = (Path(__file__).resolve().parents[1] / 'README.md').read_text().splitlines()
-    for k, line in enumerate(lines):
-        if line.startswith('| ' + header_start):
-            head = [c.strip() for c in line.strip('|').split('|')]
-            rows = []
-            for row in lines[k + 2:]:
-                if not row.startswith('|'):
-                    break
-                rows.append(dict(zip(head, (c.strip() for c in row.strip('|').split('|')))))
-            return rows
-    raise AssertionError(f'README has no table starting "| {header_start}"')

@@ -33,7 +33,7 @@ def stop(proc):
 
 
 def test_sim_in_realtime_mode_passes():
-    # As the README runs it: the real-time preset (SCHED_FIFO on core 1, as ros2_control_node
+    # As docs/hardware.md runs it: the real-time preset (SCHED_FIFO on core 1, as ros2_control_node
     # schedules its loop), the sim's executable.
     sim = start([str(ROOT / '.venv' / 'bin' / 'sim_node'), '--ros-args', '--params-file',
                  str(ROOT / 'config' / 'cop_balance.yaml'), '--params-file',

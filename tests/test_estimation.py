@@ -1,5 +1,5 @@
-"""bench/estimation.py, the README's estimation table: rows of it re-measured (headless, the
-same code the bench runs) against what the README prints, within the run-to-run spread; and
+"""bench/estimation.py, docs/sensors.md's estimation table: rows of it re-measured (headless, the
+same code the bench runs) against what the page prints, within the run-to-run spread; and
 the claim the table makes - the observer holds the targets where the filter-only design fails."""
 
 from pathlib import Path
@@ -7,7 +7,7 @@ import importlib.util
 
 import pytest
 
-from helpers import readme_table
+from doc_pages import doc_table
 
 ROOT = Path(__file__).resolve().parents[1]
 spec = importlib.util.spec_from_file_location('estimation', ROOT / 'bench' / 'estimation.py')
@@ -16,13 +16,13 @@ spec.loader.exec_module(estimation)
 
 
 def readme_row(varied: str, value: str) -> dict:
-    row, = [r for r in readme_table('varied') if r['varied'] == varied and r['value'] == value]
+    row, = [r for r in doc_table('varied') if r['varied'] == varied and r['value'] == value]
     return row
 
 
 @pytest.mark.parametrize('design', ['filters', 'observer'])
 def test_upper_levels_row_is_what_the_bench_measures(design):
-    """Cell noise 0.1 N, the other levels at the upper ones: the README's row. The headless
+    """Cell noise 0.1 N, the other levels at the upper ones: the page's row. The headless
     loop with its seeded noise repeats itself to the last digit on one machine; the bounds
     allow for another machine's floating point."""
     m = estimation.run({'load_cell_noise_std': 0.1}, design)

@@ -278,16 +278,17 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
     assert t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5
     assert t['max_settling_time_s'] <= 1.0 and t['all_settled_within_1s']
     assert 'true CoP (sim)' in p.stdout and "the cells' bias and scale imply" in p.stdout
-    # The README's figures of this run, within the run-to-run spread on 2 cores.
+    # docs/sensors.md's figures of this run, within the run-to-run spread on 2 cores.
     import re
-    text = ' '.join((root / 'README.md').read_text().split())
+    from doc_pages import doc_text
+    text = doc_text()
     claim = re.search(r"Through the nodes \(the command above, [\d-]+\): the cells' CoP settles "
                       r"to 2 mm in ([\d.]+) / ([\d.]+) / ([\d.]+) s, stationary error <= "
                       r"([\d.]+) mm, smallest edge load ([\d.]+) N; the true CoP's stationary "
                       r"error is ([\d.]+) mm against ([\d.]+) mm implied by the preset's "
                       r"cells, and it settles to 2 mm in ([\d.]+) / ([\d.]+) / ([\d.]+) s",
                       text)
-    assert claim, 'README: the realistic preset\'s figures are not where this test looks'
+    assert claim, 'docs: the realistic preset\'s figures are not where this test looks'
     settles = [g['settling_time_s'] for g in m['segments'] if g['is_change']]
     for said, got in zip(claim.groups()[:3], settles):
         assert float(said) == pytest.approx(got, abs=0.05)

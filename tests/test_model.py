@@ -152,7 +152,7 @@ def test_upright_theorem_equals_routh_hurwitz():
 
 
 def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
-    # config/cop_balance.yaml and the README state the poles of the shipped (rounded) gains;
+    # config/cop_balance.yaml and docs/design.md state the poles of the shipped (rounded) gains;
     # computed here from the YAML's values on the linearized model at phi = 0.
     import re
     from pathlib import Path
@@ -163,7 +163,7 @@ def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
     poles = sorted(closed_loop_poles(linearize(MODEL, 0.0), g['kp'], g['kd'], g['kf']),
                    key=lambda z: (z.real, z.imag))
     stated = r'(-\d+\.\d+) \+/- (\d+\.\d+)j and (-\d+\.\d+) 1/s'
-    for source in (text, (root / 'README.md').read_text()):
+    for source in (text, (root / 'docs' / 'design.md').read_text()):
         found = re.search(stated, ' '.join(source.split()).replace('# ', ''))
         assert found, 'no pole statement'
         re_c, im_c, real = (float(x) for x in found.groups())
@@ -212,4 +212,4 @@ def test_cop_step_response_matches_a_fine_simulation_of_the_linear_loop():
         x = x + h * (A @ x + np.array([0.0, 0.0, 1.0]))
     np.testing.assert_allclose(y, ref, atol=2e-4)
     assert y[-1] == pytest.approx(1.0, abs=1e-3)
-    assert y.min() == pytest.approx(-0.44, abs=0.01)     # README: 44 % the wrong way first
+    assert y.min() == pytest.approx(-0.44, abs=0.01)     # docs/design.md: 44 % the wrong way first

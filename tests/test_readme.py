@@ -1,6 +1,7 @@
-"""Every command the README shows works as written.
+"""Every command the manual shows works as written: the README and the ``docs/`` pages it
+links, in that order (tests/doc_pages.py).
 
-The README's fenced code blocks are of three kinds, by their info string:
+Their fenced code blocks are of three kinds, by their info string:
 
 * ``sh``: commands for this checkout after ``make demo`` / ``make test``. Every line is run
   here as written, in order, from the repository root, with bash: it must exit 0 and print
@@ -32,6 +33,8 @@ import warnings
 
 import pytest
 
+from doc_pages import doc_pages
+
 
 ROOT = Path(__file__).resolve().parents[1]
 FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ', 'rm -rf out/')
@@ -55,7 +58,8 @@ def blocks(text: str):
     return out
 
 
-README_BLOCKS = blocks((ROOT / 'README.md').read_text())
+PAGES = doc_pages()
+README_BLOCKS = [block for page in PAGES for block in blocks(page.read_text())]
 COMMANDS = [(k, line) for k, (info, lines) in enumerate(README_BLOCKS) if info == 'sh'
             for line in lines if not line.startswith('#')]
 
@@ -70,6 +74,18 @@ def test_blocks_are_marked():
             hidden = [line for line in lines if LOCAL.match(line)]
             assert not hidden, f'commands in a ```{info} block: {hidden}'
     assert len(COMMANDS) >= 20
+
+
+def test_every_page_is_linked_and_every_link_resolves():
+    # A page the README does not link would have its commands run by nobody.
+    assert set(PAGES[1:]) == set((ROOT / 'docs').glob('*.md'))
+    for page in PAGES:
+        for target in re.findall(r'\]\(([^)#:]+)(?:#[^)]*)?\)', page.read_text()):
+            assert (page.parent / target).exists(), f'{page.name}: broken link {target}'
+
+
+def test_readme_reads_in_ten_minutes():
+    assert len((ROOT / 'README.md').read_text().splitlines()) <= 250
 
 
 def _strip_comment(line: str) -> str:
@@ -151,11 +167,11 @@ def _check_compare_table() -> None:
     figures up to the trajectory's timing on a loaded machine, a few ms of settling, 0.1 mm
     where the error is large)."""
     import json
-    from helpers import readme_table
+    from doc_pages import doc_table
     path = ROOT / 'out' / 'compare' / 'comparison.json'
     assert path.is_file(), 'the README no longer runs cop-balance compare -o out/compare'
     measured = {(r['law'], r['scenario']): r for r in json.loads(path.read_text())}
-    table = readme_table('law | scenario')
+    table = doc_table('law | scenario')
     assert {(r['law'], r['scenario']) for r in table} == set(measured)
     for row in table:
         m = measured[(row['law'], row['scenario'])]
@@ -218,7 +234,7 @@ def test_full_ros_blocks_run_with_the_genuine_tools():
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 out, _ = proc.communicate()
-                pytest.fail(f'README full-ros block timed out: {lines}\n{out[-4000:]}')
+                pytest.fail(f'full-ros block timed out: {lines}\n{out[-4000:]}')
             assert proc.returncode == 0, f'{lines}\nexit {proc.returncode}\n{out[-4000:]}'
             for bad in ('Traceback', 'command not found', 'No such file or directory'):
                 assert bad not in out, f'{lines}\n{out[-4000:]}'
@@ -227,7 +243,7 @@ def test_full_ros_blocks_run_with_the_genuine_tools():
         subprocess.run(['bash', '-c', f'{setup} && ros2 daemon stop'], cwd=ROOT,
                        capture_output=True, timeout=60)
     for block in skipped:
-        warnings.warn(f'README full-ros block NOT run here: {block}')
+        warnings.warn(f'full-ros block NOT run here: {block}')
     # The blocks this machine can run: the colcon build and launch, the hardware-path
     # controller, the parameter tools.
     assert len(ran) >= 3, (ran, skipped)

@@ -39,7 +39,7 @@ def test_shipped_urdfs_are_written_from_their_dimension_files(dims):
 
 
 def test_robot_urdf_command_reproduces_the_shipped_simulation(tmp_path):
-    # The README's command on the paper's dimension file; then 1 s of the closed loop (the core
+    # docs/robots.md's command on the paper's dimension file; then 1 s of the closed loop (the core
     # on pybullet, a step of P_d at 0.2 s) on the written and on the shipped URDF.
     out = tmp_path / 'robot.urdf'
     subprocess.run([COP_BALANCE, 'robot', 'urdf', str(ROBOTS / 'cop_biped.yaml'), '-o',
@@ -281,7 +281,7 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
     # Two lockstep loops take both cores; a recorder at nice 10 behind them fell more than the
     # history depth behind (a CI bag held 3692 of 4001 joint states; with two busy processes
     # beside the runs, 17 messages reported lost, none at nice 0), so the recorders run at the
-    # loops' priority, as the README's two-robot command does.
+    # loops' priority, as docs/robots.md's two-robot command does.
     procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--background-nice', '0', '--namespace',
                                    ns, *a], cwd=ROOT, stdout=subprocess.PIPE,
                                   stderr=subprocess.STDOUT, text=True)

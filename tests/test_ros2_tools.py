@@ -2,7 +2,7 @@
 of a full ROS 2 install runs. Where ``ros2`` is not on PATH they are installed into this venv
 from ../shared/ros2-tools (its install.sh, about 75 s the first time); where neither exists the
 tests skip and say that the tools were NOT tested. The packages are built with colcon and used
-through ``. install/setup.sh``, as the README's full-ROS blocks do."""
+through ``. install/setup.sh``, as the manual's full-ROS blocks do."""
 
 import os
 from pathlib import Path

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from helpers import readme_table
+from doc_pages import doc_table
 
 from cop_balance_controller.model import cop_step_response, linearize
 from cop_balance_controller.plants import PLANTS
@@ -49,9 +49,9 @@ def test_section5_robot_balances_with_real_sensors(tmp_path, stance):
     assert robot.total_mass == pytest.approx(5.0) and 2 * robot.l_B == pytest.approx(0.16)
     assert 2 * robot.l_f == pytest.approx(0.06) and robot.hip_height == pytest.approx(
         0.40 * np.cos(robot.theta_A0), abs=1e-6)
-    # The README's table row is what this run measures, within the run-to-run spread on 2
+    # docs/sensors.md's table row is what this run measures, within the run-to-run spread on 2
     # cores (settling 0.05 s, errors 0.15 mm, edge 0.5 N).
-    row, = [r for r in readme_table('stance') if r['stance'].startswith(stance)]
+    row, = [r for r in doc_table('stance') if r['stance'].startswith(stance)]
     assert float(row['settle [s]']) == pytest.approx(m['max_settling_time_s'], abs=0.05)
     assert float(row['stationary [mm]']) == pytest.approx(m['max_tail_mean_abs_error_mm'],
                                                           abs=0.15)

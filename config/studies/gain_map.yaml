@@ -1,6 +1,6 @@
 # Where the paper's gains work: K_p x K_f at the shipped K_d (14.59 N m s/rad), the paper
 # scenario's first 6 s on MuJoCo. bench/gain_map.py draws it with the linear model's stability
-# boundary (README, "Studies").
+# boundary (docs/engines.md, "Studies").
 #   .venv/bin/cop-balance study config/studies/gain_map.yaml -o out/gain_map
 duration: 6.0
 base:

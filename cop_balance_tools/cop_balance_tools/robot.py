@@ -11,7 +11,7 @@ Upright (the sagittal body on one foot of section 2): ``body_mass``, ``body_com_
 ``body_inertia`` (I about the ankle), ``foot_mass``, ``foot_half_length`` (l),
 ``ankle_effort_limit``, optional ``initial_angle``.
 
-Omitted sizes and inertias follow from boxes and rods (:data:`RULES`, also in the README):
+Omitted sizes and inertias follow from boxes and rods (:data:`RULES`, also in docs/robots.md):
 body a box 2 l_B wide, 2 l_f deep, l_B / 2 high; legs slender rods of radius l_f / 3
 (I = m L^2 / 12); feet boxes 2 l_f wide, 4 l_f long, l_f / 3 thick with the ankle at the middle
 of the sole. Upright: foot a box 2 l long, l wide, l / 6 thick; body I = M L^2 + M (4 L / 3)^2 /

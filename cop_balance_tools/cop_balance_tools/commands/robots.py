@@ -25,8 +25,8 @@ def cmd_check(args) -> int:
 def add_parser(sub) -> None:
     robot = sub.add_parser('robot', help='robot descriptions: write a URDF, check one')
     actions = robot.add_subparsers(dest='action', required=True)
-    u = actions.add_parser('urdf', help='a URDF from a YAML of dimensions (README, "Your own '
-                           'robot")')
+    u = actions.add_parser('urdf', help='a URDF from a YAML of dimensions (docs/robots.md, "Your '
+                           'own robot")')
     u.add_argument('dims')
     u.add_argument('-o', '--output', required=True)
     u.set_defaults(func=cmd_urdf)

@@ -19,7 +19,7 @@ def cmd_study(args) -> int:
 
 def add_parser(sub) -> None:
     s = sub.add_parser('study', help='many headless runs over a grid or a random sample of '
-                       'parameters (README, "Studies")')
+                       'parameters (docs/engines.md, "Studies")')
     s.add_argument('spec', help='study YAML: duration, base, grid | random')
     s.add_argument('-o', '--output', required=True, help='output directory')
     s.add_argument('--workers', type=int, default=None,
