@@ -158,8 +158,13 @@ def test_converges_to_theta_f_with_equal_heel_and_toe(fx, fy):
     assert F_H + F_T == pytest.approx((M + m) * g - F_y, rel=0.01)
 
 
-def test_conditions_table_predictions_hold_in_simulation():
-    rows = upright_study.table(duration=8.0)
+@pytest.fixture(scope='module')
+def conditions_table():
+    return upright_study.table(duration=8.0)
+
+
+def test_conditions_table_predictions_hold_in_simulation(conditions_table):
+    rows = conditions_table
     assert len(rows) == 6
     for r in rows:
         assert r['predicted'] == r['simulated'], r
@@ -168,3 +173,16 @@ def test_conditions_table_predictions_hold_in_simulation():
             assert not all(r['conditions'].values())
         else:
             assert all(r['conditions'].values())
+
+
+def test_laws_page_shows_the_conditions_table_the_study_gives(conditions_table):
+    # docs/laws.md prints bench/upright_table.py's table; pybullet is deterministic here, so
+    # its rates are the study's to the printed digits (0.002 1/s: another CPU's last bit).
+    from doc_pages import doc_table
+    shown = {r['gain set']: r for r in doc_table('gain set')}
+    assert set(shown) == {r['set'] for r in conditions_table}
+    for r in conditions_table:
+        row = shown[r['set']]
+        assert row['simulated'] == r['simulated'] and row['predicted'] == r['predicted']
+        assert float(row['measured rate'].split()[0]) == pytest.approx(r['measured_rate'],
+                                                                       abs=0.002), r['set']

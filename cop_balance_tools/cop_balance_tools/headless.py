@@ -10,7 +10,7 @@ controller after that tick's sample, so it acts from the next one (as in a recor
 """
 
 import time
-from typing import Dict, Sequence
+from typing import Callable, Dict, Optional, Sequence
 
 import numpy as np
 
@@ -33,9 +33,11 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     return out
 
 
-def run(values: dict, duration: float) -> dict:
+def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
     """``duration`` s of the loop with these {node: values}: the series of analysis.load_series
-    (stamps from t = 0) and 'wall_s', the loop's wall time."""
+    (stamps from t = 0), 'q' (the joint angles of each sample [rad]) and 'wall_s', the loop's
+    wall time. ``stop(observation)``, when given, ends the run after the first sample for which
+    it is true (e.g. a robot tipping over, where a study's model ends)."""
     from cop_balance_controller.plants import PLANTS
     from cop_balance_controller.trajectory import Schedule
     from cop_balance_msgs_py.description import cell_cop
@@ -63,7 +65,7 @@ def run(values: dict, duration: float) -> dict:
                             traj['ramp_time'])
         n = int(round(duration / dt)) + 1
         # Per sample: (t, F, effort, P_cop, coordinate, generalized force, the P_d it used,
-        # the CoP of the true forces as /sim/true_cop), arrays at the end.
+        # the CoP of the true forces as /sim/true_cop, q), arrays at the end.
         rows = []
         cells = robot.cell_world_x
         truth = obs = backend.observe()
@@ -75,8 +77,8 @@ def run(values: dict, duration: float) -> dict:
         for k in range(n):
             r = law.step(dt, obs.q, obs.q_dot, obs.F, P_d)
             rows.append((obs.t, obs.F, obs.effort, r.P_cop, r.coordinate, r.generalized_force,
-                         P_d, cell_cop(truth.F, cells)))
-            if k == n - 1:
+                         P_d, cell_cop(truth.F, cells), obs.q))
+            if k == n - 1 or (stop is not None and k > 0 and stop(obs)):
                 break
             # The desired CoP of this tick acts from the next sample (module docstring).
             P_d = schedule(obs.t)
@@ -86,14 +88,14 @@ def run(values: dict, duration: float) -> dict:
         wall = time.perf_counter() - t0
     finally:
         backend.close()
-    t, F, effort, P_cop, coord, gforce, P_used, P_true = (np.array(c, dtype=float)
-                                                          for c in zip(*rows))
+    t, F, effort, P_cop, coord, gforce, P_used, P_true, q = (np.array(c, dtype=float)
+                                                             for c in zip(*rows))
     ok = np.isfinite(P_cop)
     return {'robot': robot, 'plant': plant, 'model': plant.name, 't0_ns': np.array(0),
             't_cop': t[ok], 'P_cop': P_cop[ok],
             't_des': t, 'P_des': np.array([schedule(x) for x in t]),
             't_state': t, 'coordinate': coord, 'generalized_force': gforce, 'P_used': P_used,
-            't_force': t, 'F': F, 'n_joint_states': np.array(n), 't_joints': t,
+            't_force': t, 'F': F, 'n_joint_states': np.array(len(t)), 't_joints': t, 'q': q,
             'effort': effort, 't_true': t, 'P_true': P_true, 'diagnostics': {}, 'wall_s': wall}
 
 

@@ -14,11 +14,10 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from cop_balance_msgs_py.contract import G
+from cop_balance_msgs_py.contract import G, NODE_CONTROLLER, NODE_SIM
 from cop_balance_sim.robots import default_robot
 
-from cop_balance_controller.upright import (theorem_report, theta_f, upright_gains,
-                                            UprightController, UprightParams)
+from cop_balance_controller.upright import theorem_report, theta_f, upright_gains
 
 # The shipped model, from its description (upright_biped.urdf).
 ROBOT = default_robot('upright')
@@ -68,34 +67,24 @@ def predict(g: GainSet, A: float = A0) -> Dict:
 
 
 def simulate(g: GainSet, duration: float = 8.0, delta: float = 0.01, F_x: float = 0.0,
-             F_y: float = 0.0, dt: float = 0.001) -> Dict[str, np.ndarray]:
-    """pybullet run from theta_f + delta (settled there, zero torque, bumpless start), with the
-    upright core in the loop; stops early once |theta - theta_f| > 0.15 rad or an end load
-    falls below 2 % of the total (the foot would tip: the linear model ends there)."""
-    from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
+             F_y: float = 0.0) -> Dict[str, np.ndarray]:
+    """The closed loop the nodes run (headless: the upright sim backend and law with
+    config/upright.yaml, gains ``g``, the integral limit opened up) from theta_f + delta
+    (settled there, zero torque, bumpless start); stops early once |theta - theta_f| > 0.15 rad
+    or an end load falls below 2 % of the total (the foot would tip: the linear model ends
+    there)."""
+    from cop_balance_tools.headless import parameter_values, run
+    from cop_balance_tools.launcher import config_dir
     th_f = theta_f(M, G, F_x, F_y)
-    b = UprightBackend(UprightConfig(time_step=dt, theta0=th_f + delta))
-    try:
-        b.set_external_force(F_x, F_y)
-        c = UprightController(UprightParams(kp=g.kp, kd=g.kd, kf=g.kf, integral_limit=1e3,
-                                            l=l, effort_limit=ROBOT.effort_limits[0]))
-        o = b.observe()
-        c.restart_from(o.q, o.q_dot, o.effort)
-        t, th, FH, FT = [], [], [], []
-        for _ in range(int(round(duration / dt))):
-            r = c.step(dt, o.q, o.q_dot, o.F, 0.0)
-            o = b.step(r.tau)
-            t.append(o.t)
-            th.append(o.q[0])
-            FH.append(o.F[0])
-            FT.append(o.F[1])
-            total = o.F[0] + o.F[1]
-            if abs(o.q[0] - th_f) > 0.15 or min(o.F) < 0.02 * total:
-                break
-    finally:
-        b.close()
-    return {'t': np.array(t), 'theta': np.array(th), 'F_H': np.array(FH),
-            'F_T': np.array(FT), 'theta_f': th_f}
+    values = parameter_values([config_dir() / 'upright.yaml'], {
+        NODE_SIM: {'theta0': th_f + delta, 'external_force_x': F_x, 'external_force_y': F_y},
+        NODE_CONTROLLER: {'kp': g.kp, 'kd': g.kd, 'kf': g.kf, 'integral_limit': 1e3}})
+
+    def tipping(obs) -> bool:
+        return abs(obs.q[0] - th_f) > 0.15 or min(obs.F) < 0.02 * sum(obs.F)
+    s = run(values, duration, stop=tipping)
+    return {'t': s['t_joints'], 'theta': s['q'][:, 0], 'F_H': s['F'][:, 0],
+            'F_T': s['F'][:, 1], 'theta_f': th_f}
 
 
 def measured_rate(t: np.ndarray, x: np.ndarray, t_start: float = 1.0,
