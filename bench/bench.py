@@ -33,9 +33,12 @@ import timeit
 import numpy as np
 
 from cop_balance_controller import core
-from cop_balance_controller.core import ControllerParams, CopBalanceController
+from cop_balance_controller.controller_params import PARAMS
+from cop_balance_controller.core import CopBalanceController
 from cop_balance_controller.model import BipedModel
-from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
+from cop_balance_controller.plants import PLANTS
+from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.paramspec import defaults
 from cop_balance_sim.robots import default_robot
 
 
@@ -62,10 +65,7 @@ def pinv_step(params, integral, dt, q, q_dot, F, P_d):
 def bench_core(n=20000, repeat=7):
     robot = default_robot()
     m = BipedModel.from_description(robot)
-    params = ControllerParams(joint_sign=robot.joint_sign, joint_offset=robot.joint_offset,
-                              x_f=robot.x_f, l_f=robot.l_f, L=robot.L, l_B=robot.l_B,
-                              ankle_effort_limit=robot.effort_limits[0],
-                              hip_effort_limit=robot.effort_limits[1])
+    params = PLANTS[MODEL_DOUBLE_SUPPORT].law_params(defaults(PARAMS), robot)
     q = [(t - o) / s for t, s, o in zip(m.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
     q_dot = [0.01, -0.02, 0.02, -0.01]
     F = [12.0, 12.1, 12.3, 12.4]

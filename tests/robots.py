@@ -1,9 +1,11 @@
 """The shipped robots as the tests use them: every dimension from the robot descriptions
 (cop_balance_sim/urdf, written from config/robots/*.yaml), none written here."""
 
+from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.core import ControllerParams
 from cop_balance_controller.model import BipedModel
 from cop_balance_controller.upright import UprightParams
+from cop_balance_msgs_py.paramspec import build, defaults
 from cop_balance_sim.robots import DEFAULT_ROBOTS, default_robot
 
 ROBOT = default_robot('double_support')
@@ -19,13 +21,22 @@ GEOMETRY = dict(x_f=ROBOT.x_f, l_f=ROBOT.l_f, L=ROBOT.L, l_B=ROBOT.l_B,
 
 
 def controller_params(**kw) -> ControllerParams:
-    """ControllerParams of the shipped biped (keyword arguments override)."""
-    return ControllerParams(joint_sign=ROBOT.joint_sign, joint_offset=ROBOT.joint_offset,
-                            **{**GEOMETRY, **kw})
+    """ControllerParams of the shipped biped from the parameters' declared defaults (keyword
+    arguments override, the geometry and effort limits too)."""
+    given = {'joint_sign': ROBOT.joint_sign, 'joint_offset': ROBOT.joint_offset, **GEOMETRY}
+    return build(ControllerParams, {**defaults(PARAMS), **kw},
+                 **{k: kw.get(k, v) for k, v in given.items()})
 
 
 def upright_params(**kw) -> UprightParams:
-    return UprightParams(**{'l': UPRIGHT.l, 'effort_limit': UPRIGHT.effort_limits[0], **kw})
+    """UprightParams of config/upright.yaml over the declared defaults (keyword arguments
+    override)."""
+    from cop_balance_msgs_py import NODE_CONTROLLER
+    from cop_balance_tools.headless import parameter_values
+    from cop_balance_tools.launcher import config_dir
+    values = parameter_values([config_dir() / 'upright.yaml'])[NODE_CONTROLLER]
+    return build(UprightParams, {**values, **kw}, l=kw.get('l', UPRIGHT.l),
+                 ankle_effort_limit=kw.get('ankle_effort_limit', UPRIGHT.effort_limits[0]))
 
 
 def publish_description(node, text: str = None):

@@ -11,12 +11,11 @@ from cop_balance_controller.core import (ControllerParams, CopBalanceController,
 from cop_balance_controller.model import configuration
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
-from robots import GEOMETRY, MODEL, ROBOT
+from robots import controller_params, MODEL, ROBOT
 
 
 def params(**kw) -> ControllerParams:
-    return ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET,
-                            **{**GEOMETRY, **kw})
+    return controller_params(**kw)
 
 
 def q_from_theta(theta):

@@ -127,8 +127,8 @@ def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path, kind):
     for g in changes:
         assert g['settling_time_s'] <= 1.0, why
         assert g['tail_mean_abs_error_mm'] <= 0.5, why
-    # The run counts its 10 s from the schedule's start (config/cop_balance.yaml: the last
-    # change at 6.5 s), less the monitor's 20 ms poll.
+    # The run counts its 10 s from the schedule's start (the trajectory's default schedule,
+    # the paper's: the last change at 6.5 s), less the monitor's 20 ms poll.
     assert changes[-1]['end'] - changes[-1]['start'] >= 3.45, why
     # The schedule ran on wall time: its changes are 3 s apart in driver stamps.
     assert np.diff([g['start'] for g in changes]) == pytest.approx([3.0, 3.0], abs=0.05)

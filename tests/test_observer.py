@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 
 from cop_balance_controller import model as mdl
-from cop_balance_controller.core import (ControllerParams, CopBalanceController, observer_model,
-                                         SwayObserver)
+from cop_balance_controller.core import CopBalanceController, observer_model, SwayObserver
 from cop_balance_controller.plants import PLANTS
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
-from robots import GEOMETRY, MODEL, ROBOT
+from robots import controller_params, MODEL, ROBOT
 
 PLANT = PLANTS['double_support']
 KP, KD, KF = 65.44, 11.576, 527.6      # config/realistic.yaml
@@ -111,15 +110,13 @@ def test_observer_rate_is_smoother_than_the_filtered_finite_difference():
 
 def test_observer_excludes_the_velocity_filter():
     with pytest.raises(ValueError, match='exclude each other'):
-        ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET, **GEOMETRY,
-                         observer_pole=15.0, velocity_filter_hz=6.0)
+        controller_params(observer_pole=15.0, velocity_filter_hz=6.0)
 
 
 def test_bumpless_restart_with_the_observer():
     """At rest under a measured torque the observer starts at rest and the law answers that
     torque: no jump at the (re)start."""
-    p = ControllerParams(joint_sign=JOINT_SIGN, joint_offset=JOINT_OFFSET, **GEOMETRY,
-                         observer_pole=15.0, kp=KP, kd=KD, kf=KF, ankle_mode='free')
+    p = controller_params(observer_pole=15.0, kp=KP, kd=KD, kf=KF, ankle_mode='free')
     law = CopBalanceController.for_model(p, MODEL)
     theta = mdl.configuration(MODEL, 0.05)
     q = [(t - o) / s for t, s, o in zip(theta, JOINT_SIGN, JOINT_OFFSET)]

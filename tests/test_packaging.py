@@ -187,18 +187,20 @@ def test_backend_interface_registry_and_sim_parameters_import_no_ros_and_no_othe
         backend_class({'engine': 'mujoco', 'model': 'upright'})
 
 
-def test_config_defaults_match_declared_parameters():
-    # The YAML defaults and the declared parameter defaults are the same numbers.
-    from cop_balance_controller.controller_params import PARAMS as CTRL
-    from cop_balance_controller.trajectory_node import PARAMS as TRAJ
-    from cop_balance_sim.sim_params import PARAMS as SIM
+def test_shipped_parameter_file_sets_only_what_the_deployment_changes():
+    # config/cop_balance.yaml is no second copy of the defaults: each value it sets is a
+    # declared parameter of its node that differs from the declared default, one the node
+    # designs when unset (the paper's gains), or rclpy's use_sim_time.
+    from cop_balance_tools.paramdoc import node_specs
+    specs = {node: {s.name: s for s in declared} for node, declared in node_specs()}
     cfg = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())
-    for node, specs in (('cop_balance_controller', CTRL), ('cop_balance_trajectory', TRAJ),
-                        ('cop_balance_sim', SIM)):
-        values = cfg[node]['ros__parameters']
-        for spec in specs:
-            if spec.name in values:
-                assert values[spec.name] == spec.default, (node, spec.name)
+    for node, section in cfg.items():
+        for name, value in section['ros__parameters'].items():
+            if name == 'use_sim_time':
+                continue
+            spec = specs[node].get(name)
+            assert spec is not None, f'{node}: {name} is not declared'
+            assert spec.designed or value != spec.default, f'{node}: {name} is the default'
 
 
 def test_ros2_control_template_matches_contract():
@@ -214,28 +216,20 @@ def test_ros2_control_template_matches_contract():
         assert p['interface_names']['force']['z'] == f'{frame}/force.z'
 
 
-def test_law_defaults_are_the_shipped_parameters():
-    # The laws' dataclass defaults and the shipped parameter files say the same: the
-    # double-support law against config/cop_balance.yaml, the upright law (whose fields have
-    # the names of the node's parameters, or effort_limit for ankle_effort_limit, l for
-    # foot_half_length) against config/upright.yaml layered over it.
+def test_law_parameters_are_the_declared_ones_without_defaults_of_their_own():
+    # One declaration per parameter: the laws' dataclasses have no defaults, and each field is
+    # a parameter of the controller node by its name, or what the node derives from the robot
+    # description.
     import dataclasses
+    from cop_balance_controller.controller_params import PARAMS
     from cop_balance_controller.core import ControllerParams
     from cop_balance_controller.upright import UprightParams
-    base = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())
-    ds = base['cop_balance_controller']['ros__parameters']
-    up = dict(ds, **yaml.safe_load((ROOT / 'config' / 'upright.yaml').read_text())[
-        'cop_balance_controller']['ros__parameters'])
-    checked = 0
-    for cls, values, names in ((ControllerParams, ds, {}),
-                               (UprightParams, up, {'effort_limit': 'ankle_effort_limit',
-                                                    'l': 'foot_half_length'})):
+    declared = {s.name for s in PARAMS}
+    derived = {'joint_sign', 'joint_offset', 'x_f', 'l_f', 'L', 'l_B', 'l'}
+    for cls in (ControllerParams, UprightParams):
         for f in dataclasses.fields(cls):
-            key = names.get(f.name, f.name)
-            if key in values and f.default is not dataclasses.MISSING:
-                assert f.default == values[key], (cls.__name__, f.name)
-                checked += 1
-    assert checked >= 18   # the geometry and the effort limits come from the description
+            assert f.default is dataclasses.MISSING, (cls.__name__, f.name)
+            assert f.name in declared | derived, (cls.__name__, f.name)
 
 
 def test_physical_constants_are_declared_once():
@@ -246,6 +240,15 @@ def test_physical_constants_are_declared_once():
            for top in (*ALLOWED, 'bench') for p in (ROOT / top).rglob('*.py')
            if re.search(r'\b9\.8\d*\b', p.read_text()) and p.name != 'contract.py']
     assert not own, own
+
+
+def test_parameter_tables_are_generated_from_the_declarations():
+    # docs/parameters.md's tables are what cop_balance_tools.paramdoc makes of the specs now
+    # (rewrite them with `python -m cop_balance_tools.paramdoc docs/parameters.md`).
+    from cop_balance_tools.paramdoc import embedded, tables
+    page = (ROOT / 'docs' / 'parameters.md').read_text()
+    assert embedded(page), 'docs/parameters.md has no generated parameter tables'
+    assert embedded(page) == tables(), 'docs/parameters.md: parameter tables out of date'
 
 
 def test_parameters_page_lists_every_declared_parameter():

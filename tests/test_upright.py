@@ -62,14 +62,14 @@ def test_law_4_and_17_hand_example():
 
 
 def test_upright_core_safety():
-    c = UprightController(upright_params(kp=KP, kd=KD, kf=KF, effort_limit=1.0))
+    c = UprightController(upright_params(kp=KP, kd=KD, kf=KF, ankle_effort_limit=1.0))
     c.reset(0.5)
     for q, q_dot, F in (([math.nan], [0.0], [20.0, 20.0]), ([0.0], [math.inf], [20.0, 20.0]),
                         ([0.0], [0.0], [-1.01, 20.0]), ([0.0], [0.0], [1e9, 20.0]),
                         ([0.0, 0.0], [0.0], [20.0, 20.0])):
         r = c.step(0.001, q, q_dot, F, 0.0)
         assert r.status == INVALID_INPUT and r.tau == (0.0,) and c.integral == 0.5
-    # A tared cell's offset and noise below 0 (down to min_force, -1 N) is a reading.
+    # A tared cell's offset and noise below 0 (down to min_corner_force, -1 N) is a reading.
     assert c.step(0.001, [0.0], [0.0], [-0.5, 40.0], 0.0).status == OK
     c.reset(0.5)
     # Low load (4 N < 5 N): damping only, -K_d theta_dot = -6.62492 * 0.1; integral frozen.

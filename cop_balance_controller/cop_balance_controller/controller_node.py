@@ -60,11 +60,9 @@ from cop_balance_controller.plants import format_pole, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
 
 
-#: The parameters the stability check depends on.
-LOOP_PARAMS = ('kp', 'kd', 'kf', 'cop_filter_hz', 'velocity_filter_hz', 'observer_pole',
-               'sensor_delay',
-               'command_delay', 'actuator_time_constant', 'law', 'joint_kp', 'joint_kd',
-               'zmp_damping', 'zmp_time_constant', 'ankle_mode')
+#: What the stability check depends on besides the law's own parameters: the hardware's
+#: delays and lag.
+HARDWARE_PARAMS = ('sensor_delay', 'command_delay', 'actuator_time_constant')
 
 
 class ControllerNode(Node):
@@ -221,8 +219,9 @@ class ControllerNode(Node):
             return
         params = self.plant.law_params(values, self.robot)
         old = self._params
-        # What the loop's stability depends on: gains, filters, the hardware's delays and lag.
-        loop = tuple(values[k] for k in LOOP_PARAMS)
+        # What the loop's stability depends on: the law's parameters (gains, filters, the law),
+        # the hardware's delays and lag.
+        loop = (params, tuple(values[k] for k in HARDWARE_PARAMS))
         if old is None or loop != self._loop or \
                 values['allow_unstable_gains'] != self._allow_unstable:
             at = self._operating_point

@@ -29,11 +29,14 @@ ANKLE_MODES = ('distribute', 'free')
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Gains, limits and geometry of the controller (copied from ROS parameters).
+    """Gains, limits and geometry of the controller, named as the node's parameters.
 
-    joint_sign / joint_offset map the joint positions q of /joint_states (URDF convention, order
-    right ankle, right hip, left hip, left ankle) to the paper's theta = sign * q + offset; they
-    and the geometry come from the robot description (cop_balance_msgs_py.description).
+    No defaults here: the parameters' declarations (``controller_params``, ``plants``) hold
+    them, and ``plants.DoubleSupport.law_params`` builds this from a node's values
+    (``paramspec.build``). joint_sign / joint_offset map the joint positions q of
+    /joint_states (URDF convention, order right ankle, right hip, left hip, left ankle) to the
+    paper's theta = sign * q + offset; they, the geometry and the effort limits come from the
+    robot description (cop_balance_msgs_py.description).
     """
 
     joint_sign: Tuple[float, float, float, float]    # theta = sign * q + offset
@@ -44,34 +47,34 @@ class ControllerParams:
     l_B: float                 # half hip distance [m]
     hip_effort_limit: float    # |tau| of a hip [N m] (at most the description's limit)
     ankle_effort_limit: float  # |tau| of an ankle [N m]
-    kp: float = 81.89          # K_p [N m/rad]
-    kd: float = 14.59          # K_d [N m s/rad]
-    kf: float = 787.5          # K_f [N m/(m s)]
-    phi_desired: float = 0.0   # phi_d [rad]
-    ankle_mode: str = 'distribute'
-    ankle_margin: float = 0.8  # fraction of the foot half-width the foot CoP may use
-    integral_limit: float = 0.05      # |int (P_d - P_CoP) dt| [m s]
-    min_total_force: float = 5.0      # F_all below this: CoP undefined [N]
-    cop_margin: float = 0.005         # P_d is clamped this far inside the support polygon [m]
-    max_corner_force: float = 1000.0  # a corner force beyond this is a sensor fault [N]
+    kp: float                  # K_p [N m/rad]
+    kd: float                  # K_d [N m s/rad]
+    kf: float                  # K_f [N m/(m s)]
+    phi_desired: float         # phi_d [rad]
+    ankle_mode: str            # distribute | free
+    ankle_margin: float        # fraction of the foot half-width the foot CoP may use
+    integral_limit: float      # |int (P_d - P_CoP) dt| [m s]
+    min_total_force: float     # F_all below this: CoP undefined [N]
+    cop_margin: float          # P_d is clamped this far inside the support polygon [m]
+    max_corner_force: float    # a corner force beyond this is a sensor fault [N]
     #: A corner force below this is a sensor fault [N]; between it and 0 it is a tared cell's
     #: offset and noise about zero, used as read.
-    min_corner_force: float = -1.0
-    max_joint_speed: float = 100.0    # a joint speed beyond this is a sensor fault [rad/s]
-    max_joint_angle: float = 6.2832   # |q| beyond this is a sensor fault [rad]
-    cop_filter_hz: float = 0.0        # low-pass of the corner forces [Hz], 0: none
-    velocity_filter_hz: float = 0.0   # low-pass of phi_dot [Hz], 0: none
+    min_corner_force: float
+    max_joint_speed: float     # a joint speed beyond this is a sensor fault [rad/s]
+    max_joint_angle: float     # |q| beyond this is a sensor fault [rad]
+    cop_filter_hz: float       # low-pass of the corner forces [Hz], 0: none
+    velocity_filter_hz: float  # low-pass of phi_dot [Hz], 0: none
     #: Triple pole [1/s] of the sway observer (SwayObserver) whose phi and phi_dot the law
     #: uses instead of the encoders' (0: none, the encoders through velocity_filter_hz).
-    observer_pole: float = 0.0
-    law: str = 'cop_feedback'         # which law (plants.DoubleSupport.LAWS)
+    observer_pole: float
+    law: str                   # which law (plants.DoubleSupport.LAWS)
     # The baseline laws (cop_balance_controller.baselines).
-    joint_kp: float = 31.97           # joint PD stiffness [N m/rad]
-    joint_kd: float = 2.96            # joint PD damping [N m s/rad]
-    move_time: float = 0.6            # minimum-jerk move between static postures [s]
-    zmp_damping: float = 8.0          # D of the damping control [N m s/rad]
-    zmp_time_constant: float = 1.5    # T of the damping control [s]
-    max_correction: float = 0.3       # |delta| of the damping control [rad]
+    joint_kp: float            # joint PD stiffness [N m/rad]
+    joint_kd: float            # joint PD damping [N m s/rad]
+    move_time: float           # minimum-jerk move between static postures [s]
+    zmp_damping: float         # D of the damping control [N m s/rad]
+    zmp_time_constant: float   # T of the damping control [s]
+    max_correction: float      # |delta| of the damping control [rad]
 
     def __post_init__(self) -> None:
         problems = check_numbers(

@@ -15,7 +15,7 @@ from typing import Dict, Mapping, Sequence, Tuple
 
 from cop_balance_msgs_py.contract import (G, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
                                           ModelStreams)
-from cop_balance_msgs_py.paramspec import ParamSpec
+from cop_balance_msgs_py.paramspec import build, ParamSpec
 
 from cop_balance_controller import upright
 from cop_balance_controller.baselines import JointTrajectoryLaw, ZmpStabilizerLaw
@@ -108,11 +108,6 @@ class DoubleSupport:
                   read_only=True),
         ParamSpec('robot_mass', 0.0, 'derived: total mass', 'kg', read_only=True),
     )
-    FIELDS = ('kp', 'kd', 'kf', 'phi_desired', 'ankle_mode', 'ankle_margin',
-              'integral_limit', 'min_total_force', 'cop_margin', 'max_corner_force',
-              'min_corner_force', 'max_joint_speed', 'max_joint_angle', 'cop_filter_hz',
-              'velocity_filter_hz', 'observer_pole', 'law', 'joint_kp', 'joint_kd',
-              'move_time', 'zmp_damping', 'zmp_time_constant', 'max_correction')
 
     @staticmethod
     def derived(robot) -> Dict[str, float]:
@@ -136,10 +131,9 @@ class DoubleSupport:
     def law_params(self, values: Mapping, robot) -> ControllerParams:
         """The law's frozen parameters (raises ValueError with the reason)."""
         hip, ankle = self.effort_limits(values, robot)
-        return ControllerParams(joint_sign=robot.joint_sign, joint_offset=robot.joint_offset,
-                                x_f=robot.x_f, l_f=robot.l_f, L=robot.L, l_B=robot.l_B,
-                                hip_effort_limit=hip, ankle_effort_limit=ankle,
-                                **{k: values[k] for k in self.FIELDS})
+        return build(ControllerParams, values, joint_sign=robot.joint_sign,
+                     joint_offset=robot.joint_offset, x_f=robot.x_f, l_f=robot.l_f, L=robot.L,
+                     l_B=robot.l_B, hip_effort_limit=hip, ankle_effort_limit=ankle)
 
     def make_law(self, params: ControllerParams, robot) -> BalanceLaw:
         return self.LAWS[params.law].for_model(params, self.reduced_model(robot))
@@ -282,16 +276,8 @@ class Upright:
         if values['ankle_effort_limit'] > limit:
             raise ValueError(f'ankle_effort_limit {values["ankle_effort_limit"]} N m exceeds '
                              f'the robot description\'s limit {limit} N m')
-        return upright.UprightParams(
-            kp=values['kp'], kd=values['kd'], kf=values['kf'],
-            theta_desired=values['theta_desired'],
-            effort_limit=values['ankle_effort_limit'] or limit,
-            integral_limit=values['integral_limit'], min_total_force=values['min_total_force'],
-            cop_margin=values['cop_margin'], l=robot.l,
-            max_force=values['max_corner_force'], min_force=values['min_corner_force'],
-            max_speed=values['max_joint_speed'],
-            max_angle=values['max_joint_angle'], cop_filter_hz=values['cop_filter_hz'],
-            velocity_filter_hz=values['velocity_filter_hz'])
+        return build(upright.UprightParams, values, l=robot.l,
+                     ankle_effort_limit=values['ankle_effort_limit'] or limit)
 
     def make_law(self, params: upright.UprightParams, robot) -> BalanceLaw:
         return upright.UprightController(params)

@@ -27,34 +27,35 @@ from cop_balance_controller.model import upright_characteristic_polynomial, upri
 
 @dataclass(frozen=True)
 class UprightParams:
-    """Gains, limits and geometry of the upright controller (copied from ROS parameters)."""
+    """Gains, limits and geometry of the upright controller, named as the node's parameters
+    (no defaults here: ``plants.Upright.law_params`` builds it from a node's values)."""
 
     l: float                    # ankle to heel / toe [m] (the robot description)
-    effort_limit: float         # |tau| [N m] (at most the description's limit)
-    kp: float = 35.5635         # K_p [N m/rad]   (config/upright.yaml: a triple pole at -4)
-    kd: float = 6.62492         # K_d [N m s/rad]
-    kf: float = 0.134828        # K_f [m/s] on int (F_H - F_T) dt [N s]
-    theta_desired: float = 0.0  # theta_d [rad]
-    integral_limit: float = 50.0      # |int (F_H - F_T) dt| [N s]
-    min_total_force: float = 5.0      # F_H + F_T below this: CoP undefined [N]
-    cop_margin: float = 0.005         # P_d kept this far inside [-l, l] [m]
-    max_force: float = 1000.0         # a load cell beyond this is a sensor fault [N]
-    min_force: float = -1.0           # below this too; between it and 0: offset and noise [N]
-    max_speed: float = 100.0          # |theta_dot| beyond this is a sensor fault [rad/s]
-    max_angle: float = 1.5            # |theta| beyond this is a sensor fault [rad]
-    cop_filter_hz: float = 0.0        # low-pass of F_H, F_T [Hz], 0: none
-    velocity_filter_hz: float = 0.0   # low-pass of theta_dot [Hz], 0: none
+    ankle_effort_limit: float   # |tau| [N m] (at most the description's limit)
+    kp: float                   # K_p [N m/rad]
+    kd: float                   # K_d [N m s/rad]
+    kf: float                   # K_f [m/s] on int (F_H - F_T) dt [N s]
+    theta_desired: float        # theta_d [rad]
+    integral_limit: float       # |int (F_H - F_T) dt| [N s]
+    min_total_force: float      # F_H + F_T below this: CoP undefined [N]
+    cop_margin: float           # P_d kept this far inside [-l, l] [m]
+    max_corner_force: float     # a load cell beyond this is a sensor fault [N]
+    min_corner_force: float     # below this too; between it and 0: offset and noise [N]
+    max_joint_speed: float      # |theta_dot| beyond this is a sensor fault [rad/s]
+    max_joint_angle: float      # |theta| beyond this is a sensor fault [rad]
+    cop_filter_hz: float        # low-pass of F_H, F_T [Hz], 0: none
+    velocity_filter_hz: float   # low-pass of theta_dot [Hz], 0: none
 
     def __post_init__(self) -> None:
         problems = check_numbers(
-            self, ('kp', 'kd', 'kf', 'theta_desired', 'effort_limit', 'integral_limit',
-                   'min_total_force', 'cop_margin', 'l', 'max_force', 'max_speed', 'max_angle',
-                   'cop_filter_hz', 'velocity_filter_hz', 'min_force'),
-            signed=('theta_desired', 'min_force'))
+            self, ('kp', 'kd', 'kf', 'theta_desired', 'ankle_effort_limit', 'integral_limit',
+                   'min_total_force', 'cop_margin', 'l', 'max_corner_force', 'max_joint_speed',
+                   'max_joint_angle', 'cop_filter_hz', 'velocity_filter_hz', 'min_corner_force'),
+            signed=('theta_desired', 'min_corner_force'))
         if not problems and self.l <= 0.0:
             problems.append('l must be > 0')
-        if not problems and self.min_force > 0.0:
-            problems.append(f'min_force must be <= 0, got {self.min_force!r}')
+        if not problems and self.min_corner_force > 0.0:
+            problems.append(f'min_corner_force must be <= 0, got {self.min_corner_force!r}')
         if problems:
             raise ValueError('; '.join(problems))
 
@@ -142,9 +143,9 @@ class UprightController(IntegralLaw):
             (theta,), (theta_dot,), (F_H, F_T) = q, q_dot, F
             total = dt + P_d + theta + theta_dot + F_H + F_T
             valid = math.isfinite(total) and dt > 0.0 \
-                and p.min_force <= F_H <= p.max_force \
-                and p.min_force <= F_T <= p.max_force and abs(theta_dot) <= p.max_speed \
-                and abs(theta) <= p.max_angle
+                and p.min_corner_force <= F_H <= p.max_corner_force \
+                and p.min_corner_force <= F_T <= p.max_corner_force \
+                and abs(theta_dot) <= p.max_joint_speed and abs(theta) <= p.max_joint_angle
         except (TypeError, ValueError):
             valid = False
         if not valid:
@@ -171,5 +172,5 @@ class UprightController(IntegralLaw):
                           clipped, clipped)
 
     def _clip(self, tau: float) -> Tuple[float, bool]:
-        out = clamp(tau, self.params.effort_limit)
+        out = clamp(tau, self.params.ankle_effort_limit)
         return out, out != tau

@@ -4,9 +4,10 @@ No rclpy here, so that the numpy-only plant models can declare their parameters;
 :mod:`cop_balance_msgs_py.params` declares the specs on a node (``ParameterTable``).
 """
 
+import dataclasses
 from dataclasses import dataclass
 import math
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 
 @dataclass(frozen=True)
@@ -60,3 +61,21 @@ class ParamSpec:
             if self.choices is not None and v not in self.choices:
                 return f'{self.name}: {v!r} is not one of {", ".join(self.choices)}'
         return None
+
+
+def defaults(specs: Sequence[ParamSpec]) -> Dict[str, Any]:
+    """{name: default} of these declarations: the only place a parameter's default is
+    written."""
+    return {s.name: s.default for s in specs}
+
+
+def build(cls, values: Mapping[str, Any], **given: Any):
+    """The dataclass ``cls`` (a law's parameters, its fields named as the node's parameters,
+    without defaults of their own) from a node's parameter ``values`` by name; ``given``: the
+    fields the node derives (from the robot description) instead of reading them. KeyError
+    names a field neither sets."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    missing = [n for n in names if n not in given and n not in values]
+    if missing:
+        raise KeyError(f'{cls.__name__}: no parameter value for {", ".join(missing)}')
+    return cls(**{n: given[n] if n in given else values[n] for n in names})
