@@ -1,7 +1,10 @@
 """Run the fault-injection matrix and print its summary.
 
-The matrix is tests/test_faults*.py and tests/test_isolation.py (real node processes over DDS);
+The matrix is tests/node/test_faults.py, tests/e2e/test_faults_*.py and
+tests/node/test_isolation.py (real node processes over DDS);
 the summary says what was tried, how many times, the reaction, and the measured numbers.
+`make test` runs the matrix through this script, as docs/faults.md shows it (tests/conftest.py,
+FaultMatrixOnce), not a second time on its own.
 
     .venv/bin/python bench/fault_report.py [--json out/faults.json]
 
@@ -17,8 +20,8 @@ import sys
 import tempfile
 
 ROOT = Path(__file__).resolve().parents[1]
-FILES = ['tests/test_faults.py', 'tests/test_faults_sim.py', 'tests/test_faults_recording.py',
-         'tests/test_isolation.py']
+FILES = ['tests/node/test_faults.py', 'tests/e2e/test_faults_sim.py',
+         'tests/e2e/test_faults_recording.py', 'tests/node/test_isolation.py']
 KEYS = ('section', 'row', 'tried', 'reaction', 'passed', 'test')
 
 

@@ -24,7 +24,7 @@
 # - Actuators: 5 ms first-order lag from commanded to applied torque (a small DC motor's
 #   current loop, PWM and gear train of a hobby servo).
 #
-# What the controller needs for it (tests/test_impairments.py runs this file through the
+# What the controller needs for it (tests/e2e/test_impairments.py runs this file through the
 # nodes; docs/sensors.md gives the figures):
 # - observer_pole 15: phi and phi_dot from the sway observer (cop_balance_controller.core.
 #   SwayObserver: the reduced model driven by the commanded tau_phi, corrected by the

@@ -14,33 +14,57 @@ os.environ['ROS_DOMAIN_ID'] = os.environ['COP_BALANCE_TEST_DOMAIN']
 
 import pytest  # noqa: E402
 
-#: Each test module's tier (pytest.ini's markers): which part it covers and what it costs.
-#: ``make test-fast`` runs ``-m "not e2e or smoke"``; a new module must be given a tier here.
-TIERS = {
-    'unit': ('test_bags', 'test_baselines', 'test_cdr', 'test_core', 'test_estimation',
-             'test_driver_check_rows', 'test_metrics', 'test_model', 'test_observer',
-             'test_progress', 'test_realtime_settings', 'test_sim', 'test_trajectory_sampling',
-             'test_upright'),
-    'node': ('test_faults', 'test_isolation', 'test_nodes', 'test_params'),
-    'e2e': ('test_animate', 'test_check_driver', 'test_e2e', 'test_faults_recording',
-            'test_faults_sim', 'test_hardware_swap', 'test_impairments', 'test_markers',
-            'test_middleware', 'test_mujoco', 'test_packaging', 'test_readme', 'test_replay',
-            'test_robots', 'test_ros2_tools', 'test_section5', 'test_study', 'test_two_hosts',
-            'test_upright_ros'),
-}
+#: The tiers (pytest.ini's markers) are the directories the test modules are in: tests/unit,
+#: tests/node, tests/e2e (the modules beside this file are the helpers they share).
+#: ``make test-fast`` runs ``-m "not e2e or smoke"``.
+TIERS = ('unit', 'node', 'e2e')
 #: The one end-to-end test in test-fast: the paper scenario through the real node processes.
-SMOKE = ('test_e2e.py::test_paper_scenario_meets_targets',)
+SMOKE = ('e2e/test_e2e.py::test_paper_scenario_meets_targets',)
 
 
 def pytest_collection_modifyitems(config, items):
-    tier_of = {m: t for t, mods in TIERS.items() for m in mods}
-    missing = sorted({i.module.__name__ for i in items} - set(tier_of))
-    if missing:
-        raise pytest.UsageError(f'tests/conftest.py TIERS gives no tier to {missing}')
+    outside = sorted({str(i.path) for i in items if i.path.parent.name not in TIERS})
+    if outside:
+        raise pytest.UsageError(f'test modules outside tests/unit, node, e2e: {outside}')
     for item in items:
-        item.add_marker(getattr(pytest.mark, tier_of[item.module.__name__]))
-        if any(item.nodeid.endswith(s) or item.nodeid.split('/')[-1] == s for s in SMOKE):
+        item.add_marker(getattr(pytest.mark, item.path.parent.name))
+        if any(item.nodeid.endswith(s) for s in SMOKE):
             item.add_marker(pytest.mark.smoke)
+
+
+def _fault_matrix():
+    """The fault matrix's test files, as bench/fault_report.py declares them (FILES)."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / 'bench' / 'fault_report.py'
+    spec = importlib.util.spec_from_file_location('fault_report', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return tuple(Path(f).stem for f in module.FILES)
+
+
+class FaultMatrixOnce:
+    """The documented ``.venv/bin/python bench/fault_report.py`` runs the fault matrix (its
+    own pytest run of those files) and fails on any failed row. A session that runs the
+    documented commands (test_readme.py's test_every_command_runs_as_written, left in after
+    ``-m`` / ``-k`` selection) leaves the matrix to it instead of running every fault twice;
+    any other selection (``make test-fast``, one file) runs the matrix's tests itself."""
+
+    DOC_TEST = 'e2e/test_readme.py::test_every_command_runs_as_written'
+
+    @pytest.hookimpl(trylast=True)          # after -m / -k deselection
+    def pytest_collection_modifyitems(self, config, items):
+        if not any(item.nodeid.endswith(self.DOC_TEST) for item in items):
+            return
+        matrix = _fault_matrix()
+        dropped = [i for i in items if i.module.__name__ in matrix]
+        if dropped:
+            config.hook.pytest_deselected(items=dropped)
+            items[:] = [i for i in items if i.module.__name__ not in matrix]
+
+
+def pytest_configure(config):
+    config.pluginmanager.register(FaultMatrixOnce(), 'fault_matrix_once')
 
 
 @pytest.fixture

@@ -1,5 +1,5 @@
 """The recorder node with a teardown that never ends (node destruction sleeps forever): stands
-in for a node that hangs after closing its bag (tests/test_faults_recording.py)."""
+in for a node that hangs after closing its bag (tests/e2e/test_faults_recording.py)."""
 
 import sys
 import time

@@ -3,7 +3,7 @@
 Writing uses rosbags' rosbag2 writer (metadata version 9, the Jazzy default) with message
 definitions from its ROS 2 Jazzy typestore; reading uses rosbags' reader. Both take raw CDR.
 Three things rosbag2 writes and rosbags' writer does not are added in :class:`_McapStorage`
-(the one place that uses rosbags' internals; tests/test_bags.py fails when they change): the
+(the one place that uses rosbags' internals; tests/unit/test_bags.py fails when they change): the
 channels' ``topic_type_hash`` (needed to read the ``.mcap`` without its metadata.yaml, e.g.
 ``ros2 bag reindex``), the ROS distro instead of ``rosbags`` in ``ros_distro``, and closing a
 chunk on demand (:meth:`BagWriter.flush`).

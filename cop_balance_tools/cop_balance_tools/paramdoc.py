@@ -3,7 +3,7 @@ only place a parameter's default, unit, range and description are written).
 
     .venv/bin/python -m cop_balance_tools.paramdoc docs/parameters.md   # rewrite the tables
 
-tests/test_packaging.py holds the page to what this generates.
+tests/e2e/test_packaging.py holds the page to what this generates.
 """
 
 import sys

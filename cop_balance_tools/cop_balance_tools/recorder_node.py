@@ -79,7 +79,7 @@ def message_class(msgtype: str):
 def detach_time_source(node: Node) -> None:
     """Stop rclpy's time source of ``node`` from subscribing /clock: the recorder sets its clock
     from the /clock it records. rclpy has no public API for this; it uses ``Node._time_source``
-    (rclpy 7.1.6), and tests/test_nodes.py checks that the recorder then has one /clock
+    (rclpy 7.1.6), and tests/node/test_nodes.py checks that the recorder then has one /clock
     subscription only, so a change in rclpy fails there instead of doubling the readers."""
     node._time_source.detach_node()
 

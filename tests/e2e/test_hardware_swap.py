@@ -18,7 +18,7 @@ import pytest
 from cop_balance_tools.analysis import compute_metrics, load_series
 from cop_balance_tools.bag import bag_info
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from doc_pages import doc_table
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 spec = importlib.util.spec_from_file_location('estimation', ROOT / 'bench' / 'estimation.py')
 estimation = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(estimation)

@@ -20,7 +20,7 @@ from cop_balance_msgs_py import TOPIC_COP_DESIRED
 from cop_balance_msgs_py.qos import STATUS_QOS
 from fault_tools import report, spin_until, stop, write_report
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(autouse=True)
@@ -186,10 +186,13 @@ def test_burst_of_ten_times_the_rate_loses_nothing(ros, tmp_path):
     got = [i for _, i in stamps_in(bag)]
     burst = [i for i in got if i >= n0]
     lost = 50000 - len(burst)
-    text = log.read_text()
-    reported = 'reported lost by the middleware' in text and ', 0 reported lost' not in text
-    assert lost == 0 or reported
-    assert burst == list(range(n0, n0 + 50000))
+    # Everything is stored, or what is not was counted: a reliable KEEP_LAST writer drops
+    # what a reader that fell its history behind has not acknowledged, and the middleware
+    # reports that to the reader as lost messages (the recorder's closing line); what is
+    # stored is in order, without duplicates.
+    from cop_balance_tools.commands.run import recorder_lost
+    assert lost == 0 or recorder_lost(log) >= lost, (lost, log.read_text()[-2000:])
+    assert burst == sorted(set(burst)) and set(burst) <= set(range(n0, n0 + 50000))
     report('recording and bags', 'burst 10x rate for 5 s', 50000,
            'everything stored (or counted as lost)', True, lost=lost,
            achieved_rate_hz=round(50000 / took))

@@ -14,7 +14,7 @@ from cop_balance_tools.scene import scene
 
 from robots import ROBOT, URDF
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / 'config' / 'robots'
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 

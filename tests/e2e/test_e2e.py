@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
+from doc_pages import run_documented
 from helpers import assert_targets, cop_from_recorded_wrenches, read_independently
 from robots import WEIGHT
 
@@ -22,7 +23,7 @@ from cop_balance_msgs_py import (CORNER_NAMES, TOPIC_CLOCK, TOPIC_COMMANDS, TOPI
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES, TOPIC_TRUE_COP)
 
 M_G = 2.5 * 9.81  # body weight M g [N]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: The documented executable (.venv/bin/cop-balance, next to the interpreter running the tests).
 COP_BALANCE = str(Path(sys.executable).parent / 'cop-balance')
 
@@ -46,14 +47,23 @@ def sim_params(**kw):
     return {'cop_balance_sim': {'ros__parameters': kw}}
 
 
-@pytest.fixture(scope='module')
-def paper(tmp_path_factory):
-    return run(tmp_path_factory, 'paper')
+def run_result(outputs, out):
+    """A documented block's run (run_documented): its directory, metrics, printed output."""
+    return ROOT / out, json.loads((ROOT / out / 'metrics.json').read_text()), \
+        ''.join(outputs.values())
 
 
 @pytest.fixture(scope='module')
-def paper_fx(tmp_path_factory):
-    return run(tmp_path_factory, 'paper_fx', sim_params(external_force_x=0.1 * M_G))
+def paper():
+    # The README's `make demo`: the paper scenario, 10 s, into out/demo (and its animation).
+    return run_result(run_documented('make demo'), 'out/demo')
+
+
+@pytest.fixture(scope='module')
+def paper_fx():
+    # The README's block: F_x = 0.1 M g (config/fx_0.1Mg.yaml), its report, a gain design.
+    return run_result(run_documented('--out out/fx --params-file config/fx_0.1Mg.yaml'),
+                      'out/fx')
 
 
 def test_paper_scenario_meets_targets(paper):
@@ -65,6 +75,7 @@ def test_paper_scenario_meets_targets(paper):
     assert abs(m['total_force_at_rest_N'] - WEIGHT) <= 0.01 * WEIGHT
     assert (out / 'cop.png').stat().st_size > 10000
     assert 'max settling time' in stdout
+    assert (out / 'robot.gif').stat().st_size > 10000
 
 
 def test_bag_is_complete_and_cop_reproducible(paper):
@@ -142,7 +153,11 @@ def test_external_force_biases_phi_against_it(paper, paper_fx):
     # Fig. 4: with F_x = 0.1 M g to the left, the CoP tracks the same, phi shifts to the right.
     _, m0, _ = paper
     _, m1, _ = paper_fx
+    preset = yaml.safe_load((ROOT / 'config' / 'fx_0.1Mg.yaml').read_text())
+    assert preset['cop_balance_sim']['ros__parameters']['external_force_x'] == \
+        pytest.approx(0.1 * M_G)
     assert_targets(m1)
+    assert (ROOT / 'out' / 'fx_report' / 'metrics.json').is_file()
     assert m1['phi_left_plateau'] < m0['phi_left_plateau'] - 0.02
     assert m1['phi_right_plateau'] < m0['phi_right_plateau'] - 0.02
 
@@ -167,12 +182,14 @@ def test_bad_params_file_is_a_clear_error(tmp_path):
     assert 'missing.yaml' in proc.stderr and 'Traceback' not in proc.stderr
 
 
-def test_realtime_run_starts_at_once_and_meets_targets(tmp_path_factory):
+def test_realtime_run_starts_at_once_and_meets_targets():
     # The sim in real time (config/realtime.yaml): it streams once controller and recorder have
     # matched it, holds the posture until the first command, and the controller commands from
     # the first samples on (a sim discovered late would stream into nothing while the robot,
     # unpowered, collapsed).
-    out, m, stdout = run(tmp_path_factory, 'realtime', [ROOT / 'config' / 'realtime.yaml'])
+    # docs/realtime.md's command (config/realtime.yaml), as written.
+    out, m, stdout = run_result(
+        run_documented('--out out/realtime --params-file config/realtime.yaml'), 'out/realtime')
     assert_targets(m)
     log = (out / 'logs' / 'cop_balance_sim.log').read_text()
     assert 'holding the initial posture until the first command' in log

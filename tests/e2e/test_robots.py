@@ -19,9 +19,10 @@ from cop_balance_msgs_py.description import DescriptionError, load, load_file
 from cop_balance_sim.backend import PybulletBackend, SimConfig
 from cop_balance_tools.robot import urdf_from_file
 
+from doc_pages import run_documented
 from robots import ROBOT, UPRIGHT, UPRIGHT_URDF, URDF
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / 'config' / 'robots'
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 #: dimension file -> the URDF written from it (shipped defaults and config/robots).
@@ -244,62 +245,52 @@ def _run(*args, timeout=600):
                           timeout=timeout)
 
 
-@pytest.mark.parametrize('name', ['heavy_biped', 'servo_biped'])
-def test_other_robots_meet_their_scaled_targets(name, tmp_path):
-    # Through the four nodes from the description alone: gains designed and schedule scaled
-    # by `run --robot`. Targets: the paper's, settling scaled by sqrt(L / L_paper).
+def test_another_robot_meets_its_scaled_targets():
+    # docs/robots.md's block: the servo biped written from its dimensions and checked, then the
+    # heavy biped through the four nodes from its description alone, gains designed and
+    # schedule scaled by `run --robot`. Targets: the paper's, settling scaled by
+    # sqrt(L / L_paper). (The servo biped runs in the two-robot test below.)
+    outputs = run_documented('--out out/heavy_biped')
+    name = 'heavy_biped'
     robot = load_file(ROBOTS / f'{name}.urdf')
-    p = _run('run', '--robot', str(ROBOTS / f'{name}.urdf'), '--out', str(tmp_path / name))
-    assert p.returncode == 0, p.stdout + p.stderr
-    assert f'gains designed for {name}' in p.stdout and f'schedule for {name}' in p.stdout
-    m = json.loads((tmp_path / name / 'metrics.json').read_text())
+    text = ''.join(outputs.values())
+    assert f'gains designed for {name}' in text and f'schedule for {name}' in text
+    m = json.loads((ROOT / 'out' / name / 'metrics.json').read_text())
     assert m['robot'] == name and m['desired_changes'] == 3 and not m['fell']
     assert m['max_settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L)
     assert m['max_tail_mean_abs_error_mm'] <= 0.5
     assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)
+    assert load_file(ROOT / 'out' / 'servo_biped.urdf').name == 'servo_biped'
 
 
-def test_two_robots_in_namespaces_on_one_network(tmp_path):
-    # Two complete runs at once in one ROS domain, different robots and schedules; each bag
-    # holds only its namespace's topics, with its own robot's joint states and weight.
-    import yaml
-    from cop_balance_tools.bag import bag_info, read_decoded
-    scheds = {}
-    for name, P in (('r1', 0.03), ('r2', -0.03)):
-        scheds[name] = tmp_path / f'{name}.yaml'
-        scheds[name].write_text(yaml.safe_dump({'cop_balance_trajectory': {'ros__parameters': {
-            'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, P]}}}))
-    runs = {
-        '/robot1': ['--robot', str(URDF), '--params-file', str(scheds['r1']), '--out',
-                    str(tmp_path / 'r1'), '--duration', '4'],
-        '/robot2': ['--robot', str(ROBOTS / 'heavy_biped.urdf'), '--params-file',
-                    str(scheds['r2']), '--out', str(tmp_path / 'r2'), '--duration', '4'],
-    }
+def test_two_robots_in_namespaces_on_one_network():
+    # docs/robots.md's block: two complete runs at once in one ROS domain, the paper's robot
+    # and the servo biped on its scaled schedule; each bag holds only its namespace's topics,
+    # with its own robot's joint states and weight. The recorders run at the loops' priority
+    # (--background-nice 0): two lockstep loops take both cores, and a recorder at nice 10
+    # behind them fell more than the history depth behind (a CI bag held 3692 of 4001 joint
+    # states).
     import tempfile
+    from cop_balance_tools.bag import bag_info, read_decoded
     temp = Path(tempfile.gettempdir())
     temp_before = set(temp.glob('cop_balance_ns_*'))
-    # Two lockstep loops take both cores; a recorder at nice 10 behind them fell more than the
-    # history depth behind (a CI bag held 3692 of 4001 joint states; with two busy processes
-    # beside the runs, 17 messages reported lost, none at nice 0), so the recorders run at the
-    # loops' priority, as docs/robots.md's two-robot command does.
-    procs = {ns: subprocess.Popen([COP_BALANCE, 'run', '--background-nice', '0', '--namespace',
-                                   ns, *a], cwd=ROOT, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True)
-             for ns, a in runs.items()}
-    outs = {ns: p.communicate(timeout=600)[0] for ns, p in procs.items()}
-    for ns, p in procs.items():
-        assert p.returncode == 0, outs[ns]
+    outs = run_documented('--namespace /robot1 --out out/robot1')
+    outs = {'/robot1': ''.join(outs.values()), '/robot2': ''.join(outs.values())}
+    tmp_path = ROOT / 'out'
+    servo = load_file(ROBOTS / 'servo_biped.urdf')
     # The parameter files with their sections moved into the namespace are in the run's
     # logs, not left in temporary directories.
     assert set(temp.glob('cop_balance_ns_*')) == temp_before
-    moved = list((tmp_path / 'r1' / 'logs').glob('ns_*_cop_balance.yaml'))
+    moved = list((tmp_path / 'robot1' / 'logs').glob('ns_*_cop_balance.yaml'))
     assert len(moved) == 1 and '/robot1/cop_balance_controller' in moved[0].read_text()
-    for ns, out, robot in (('/robot1', 'r1', ROBOT),
-                           ('/robot2', 'r2', load_file(ROBOTS / 'heavy_biped.urdf'))):
+    for ns, out, robot in (('/robot1', 'robot1', ROBOT), ('/robot2', 'robot2', servo)):
         info = bag_info(tmp_path / out / 'bag')
         topics = {t['topic']: t['count'] for t in info['topics']}
         assert all(t.startswith(ns + '/') for t in topics), topics
-        # 4001 samples; a lockstep sim that waited resend_period for a command sends the
+        m = json.loads((tmp_path / out / 'metrics.json').read_text())
+        n = m['samples']      # 10001: the paper scenario's 10 s at 1 kHz
+        assert n == 10001
+        # A lockstep sim that waited resend_period for a command sends the
         # pending sample again (two loops share 2 cores: it happens), which the bag holds too.
         resent = int(re.search(r'(\d+) samples resent',
                                (tmp_path / out / 'logs' / 'cop_balance_sim.log').read_text())[1])
@@ -307,7 +298,7 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
         stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
                   for _, m in read_decoded(tmp_path / out / 'bag', [js])[js]]
         recorder_log = (tmp_path / out / 'logs' / 'cop_balance_recorder.log').read_text()
-        assert len(set(stamps)) == 4001 and len(stamps) == 4001 + resent, \
+        assert len(set(stamps)) == n and len(stamps) == n + resent, \
             (len(stamps), resent, outs[ns], recorder_log)
         assert topics[f'{ns}/robot_description'] == 1
         # Every sample's controller outputs are in the bag (the controller computes each
@@ -316,22 +307,25 @@ def test_two_robots_in_namespaces_on_one_network(tmp_path):
         logs = tmp_path / out / 'logs'
         why = outs[ns] + (logs / 'cop_balance_recorder.log').read_text()[-3000:]
         for t in ('cop_balance_controller/state', 'effort_controller/commands', 'cop/measured'):
-            assert topics[f'{ns}/{t}'] == 4001, (t, topics[f'{ns}/{t}'], why)
+            assert topics[f'{ns}/{t}'] == n, (t, topics[f'{ns}/{t}'], why)
         for c in CORNER_NAMES:
             assert topics[f'{ns}/foot_forces/{c}'] == len(stamps), (c, why)
-        m = json.loads((tmp_path / out / 'metrics.json').read_text())
         assert m['robot'] == robot.name and not m['fell']
         assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01)
         assert m['max_settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L)
         assert m['max_tail_mean_abs_error_mm'] <= 0.5
-    # Each ran its own schedule: one change, to +0.03 m resp. -0.03 m.
-    for out, P in (('r1', 0.03), ('r2', -0.03)):
+    # Each ran its own schedule: the paper's +/-0.04 m, the servo biped's scaled to its
+    # support polygon, +/-0.315 (x_f + l_f) (docs/robots.md).
+    for out, robot, P in (('robot1', ROBOT, 0.04),
+                          ('robot2', servo, 0.315 * (servo.x_f + servo.l_f))):
         m = json.loads((tmp_path / out / 'metrics.json').read_text())
-        assert m['desired_changes'] == 1 and m['segments'][-1]['P_d'] == pytest.approx(P)
+        assert m['desired_changes'] == 3
+        assert sorted({round(abs(g['P_d']), 6) for g in m['segments']} - {0.0}) == \
+            [pytest.approx(P, abs=1e-6)], (out, m['segments'])
     # replay-check reads the namespaced bag and its description; the gains designed for the
     # robot are in the run's robot_params.yaml.
-    p = _run('replay-check', str(tmp_path / 'r2' / 'bag'), '--params-file',
-             str(tmp_path / 'r2' / 'robot_params.yaml'))
+    p = _run('replay-check', str(tmp_path / 'robot2' / 'bag'), '--params-file',
+             str(tmp_path / 'robot2' / 'robot_params.yaml'))
     assert p.returncode == 0, p.stdout + p.stderr
 
 

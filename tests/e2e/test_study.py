@@ -13,7 +13,7 @@ from cop_balance_tools.headless import run_metrics
 from cop_balance_tools.study import (load_spec, run_dask, run_local, run_study, SpecError,
                                      tasks_of)
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 
 

@@ -4,16 +4,16 @@ through the nodes."""
 
 import json
 from pathlib import Path
-import subprocess
 
 import pytest
 
 from cop_balance_sim.mujoco_backend import MujocoBackend
 from cop_balance_tools.headless import run_metrics
 
+from doc_pages import run_documented
 from robots import ROBOT, WEIGHT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_robot_stands_on_its_feet_with_its_weight():
@@ -57,18 +57,15 @@ def test_engines_agree_on_equilibria_and_settling(scenario):
     assert not m['mujoco']['fell'] and m['mujoco']['max_tail_mean_abs_error_mm'] < 0.05
 
 
-def test_mujoco_engine_through_the_nodes(tmp_path):
-    params = tmp_path / 'mujoco.yaml'
-    params.write_text('cop_balance_sim:\n  ros__parameters:\n    engine: mujoco\n')
-    p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'run', '--out',
-                        str(tmp_path / 'run'), '--params-file', str(params), '--duration', '5'],
-                       cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    m = json.loads((tmp_path / 'run' / 'metrics.json').read_text())
-    assert m['samples'] == 5001 and m['desired_changes'] == 2 and not m['fell']
+def test_mujoco_engine_through_the_nodes():
+    # The documented command (docs/engines.md): the paper scenario, MuJoCo under the nodes.
+    run_documented('--out out/mujoco --params-file config/mujoco.yaml')
+    out = ROOT / 'out' / 'mujoco'
+    m = json.loads((out / 'metrics.json').read_text())
+    assert m['samples'] == 10001 and m['desired_changes'] == 3 and not m['fell']
     assert m['max_settling_time_s'] <= 1.0 and m['max_tail_mean_abs_error_mm'] <= 0.5
     assert m['total_force_at_rest_N'] == pytest.approx(WEIGHT, rel=1e-3)
-    assert 'engine mujoco' in (tmp_path / 'run' / 'logs' / 'cop_balance_sim.log').read_text()
+    assert 'engine mujoco' in (out / 'logs' / 'cop_balance_sim.log').read_text()
 
 
 def test_load_cells_are_the_contact_normal_forces_by_the_lever_rule():

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]      # tests/: the helper scripts
 ROOT = HERE.parent
 
 

@@ -307,7 +307,7 @@ def test_recorder_log_times_follow_a_best_effort_clock(ros, tmp_path):
     contract's reliable recording: the recorder says so and its log times follow it anyway.
     The incompatible-QoS event comes through the recorder's polled events
     (runtime.PolledEvents): none of its readers' QoS events is left to the executor, whose way
-    of taking them deadlocks rmw_fastrtps 8.4.3 (tests/test_faults_recording.py)."""
+    of taking them deadlocks rmw_fastrtps 8.4.3 (tests/e2e/test_faults_recording.py)."""
     from rclpy.event_handler import EventHandler, QoSSubscriptionEventType
     bag = tmp_path / 'bag'
     rec, h, clock, des = _sim_time_recorder(

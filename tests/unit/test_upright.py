@@ -11,7 +11,6 @@ from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
 from cop_balance_controller.upright import (cop_heel_toe, load_amplitude, theta_f, upright_gains,
                                             UprightController)
-from cop_balance_tools import upright_study
 from cop_balance_sim.upright_backend import UprightBackend, UprightConfig
 
 from robots import UPRIGHT, upright_params
@@ -156,33 +155,3 @@ def test_converges_to_theta_f_with_equal_heel_and_toe(fx, fy):
     assert o.q[0] == pytest.approx(theta_f(M, g, F_x, F_y), abs=1e-3)
     # The load is what the ground carries: (M + m) g - F_y.
     assert F_H + F_T == pytest.approx((M + m) * g - F_y, rel=0.01)
-
-
-@pytest.fixture(scope='module')
-def conditions_table():
-    return upright_study.table(duration=8.0)
-
-
-def test_conditions_table_predictions_hold_in_simulation(conditions_table):
-    rows = conditions_table
-    assert len(rows) == 6
-    for r in rows:
-        assert r['predicted'] == r['simulated'], r
-        assert r['rate_error'] <= 0.2, r
-        if r['set'].endswith('outside'):
-            assert not all(r['conditions'].values())
-        else:
-            assert all(r['conditions'].values())
-
-
-def test_laws_page_shows_the_conditions_table_the_study_gives(conditions_table):
-    # docs/laws.md prints bench/upright_table.py's table; pybullet is deterministic here, so
-    # its rates are the study's to the printed digits (0.002 1/s: another CPU's last bit).
-    from doc_pages import doc_table
-    shown = {r['gain set']: r for r in doc_table('gain set')}
-    assert set(shown) == {r['set'] for r in conditions_table}
-    for r in conditions_table:
-        row = shown[r['set']]
-        assert row['simulated'] == r['simulated'] and row['predicted'] == r['predicted']
-        assert float(row['measured rate'].split()[0]) == pytest.approx(r['measured_rate'],
-                                                                       abs=0.002), r['set']

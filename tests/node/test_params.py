@@ -11,7 +11,7 @@ import yaml
 
 from robots import description_params
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODE = '/cop_balance_controller'
 
 

@@ -9,9 +9,10 @@ import sys
 import pytest
 
 from cop_balance_controller.upright import theta_f
+from doc_pages import doc_table, markdown_table, run_documented
 from robots import description_params, UPRIGHT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
 
 M, g = UPRIGHT.M, 9.81
@@ -23,16 +24,22 @@ def cli(*args, timeout=600):
 
 
 @pytest.fixture(scope='module')
-def upright_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp('upright') / 'run'
-    r = cli('run', '--out', str(out), '--duration', '6', '--params-file',
-            str(CONFIG / 'upright.yaml'), '--params-file', str(CONFIG / 'upright_force.yaml'))
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out, r.stdout
+def upright_block():
+    """docs/laws.md's block as written: the run with the force preset (out/upright), its
+    replay-check, the gain design and the conditions table (bench/upright_table.py); each
+    line's output."""
+    outputs = run_documented('--out out/upright --params-file config/upright.yaml')
+    return ROOT / 'out' / 'upright', outputs
 
 
-def test_run_converges_to_theta_f_through_ros(upright_run):
-    out, text = upright_run
+def output_of(outputs, fragment):
+    text, = [text for line, text in outputs.items() if fragment in line]
+    return text
+
+
+def test_run_converges_to_theta_f_through_ros(upright_block):
+    out, outputs = upright_block
+    text = output_of(outputs, 'cop-balance run')
     m = json.loads((out / 'metrics.json').read_text())
     # config/upright_force.yaml: F_x = 0.1 M g, F_y = 0.2 M g -> theta_f = atan2(-4.4145,
     # 44.145 - 8.829) = -0.12435 rad (eq. 3); F_H = F_T within 0.5 % of the load.
@@ -44,15 +51,40 @@ def test_run_converges_to_theta_f_through_ros(upright_run):
     assert 'upright model: theta' in text
 
 
-def test_replay_check_and_report_work_on_the_upright_bag(upright_run):
-    out, _ = upright_run
-    r = cli('replay-check', str(out / 'bag'), '--params-file', str(CONFIG / 'upright.yaml'),
-            '--params-file', str(CONFIG / 'upright_force.yaml'))
-    assert r.returncode == 0 and 'OK' in r.stdout, r.stdout + r.stderr
+def test_replay_check_and_report_work_on_the_upright_bag(upright_block):
+    out, outputs = upright_block
+    assert 'OK' in output_of(outputs, 'cop-balance replay-check')
     r = cli('info', str(out / 'bag'))
     assert r.returncode == 0 and '/foot_forces/heel' in r.stdout and '/foot_forces/toe' in r.stdout
     r = cli('plot', str(out / 'bag'), '-o', str(out / 'again.png'))
     assert r.returncode == 0 and (out / 'again.png').stat().st_size > 10000
+
+
+def test_conditions_table_predictions_hold_in_simulation(upright_block):
+    # The theorem of section 2: the gain sets just inside conditions (5)-(7) converge in
+    # pybullet, those just outside diverge, at the linearized loop's rate within 20 %.
+    rows = markdown_table(output_of(outputs=upright_block[1], fragment='upright_table.py'),
+                          'gain set')
+    assert len(rows) == 6
+    for r in rows:
+        assert r['predicted'] == r['simulated'], r
+        assert float(r['rate error'].split()[0]) <= 20.0, r
+        met = [r[k] == 'yes' for k in ('(5)', '(6)', '(7)')]
+        assert all(met) == r['gain set'].endswith('inside'), r
+
+
+def test_laws_page_shows_the_conditions_table_the_study_gives(upright_block):
+    # docs/laws.md shows bench/upright_table.py's table; pybullet is deterministic here, so
+    # its rates are the study's to the printed digits (0.002 1/s: another CPU's last bit).
+    printed = markdown_table(output_of(upright_block[1], 'upright_table.py'), 'gain set')
+    shown = {r['gain set']: r for r in doc_table('gain set')}
+    assert set(shown) == {r['gain set'] for r in printed}
+    for r in printed:
+        row = shown[r['gain set']]
+        for key in ('K_p', 'K_d', 'K_f', '(5)', '(6)', '(7)', 'predicted', 'simulated'):
+            assert row[key] == r[key], (key, row, r)
+        assert float(row['measured rate'].split()[0]) == pytest.approx(
+            float(r['measured rate'].split()[0]), abs=0.002), r['gain set']
 
 
 def test_run_refuses_a_sim_and_controller_of_different_models(tmp_path):

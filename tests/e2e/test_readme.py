@@ -18,6 +18,11 @@ Their fenced code blocks are of three kinds, by their info string:
 * anything else (output, usage synopses, YAML): not commands; no line in them may look like
   one of this checkout's commands (``.venv/bin/...``, ``make ...``), so none hides there.
 
+A ``sh`` block that another test runs itself - it calls ``run_documented`` (tests/doc_pages.py)
+with a fragment of one of the block's lines and checks what the commands produced, e.g. the
+scenario metrics of a documented run - is left to that test instead of running the scenario
+twice.
+
 ``make test`` and ``make test-fast`` are the ``sh`` lines not run as such: this suite is their run
 (the fast tier a part of it). They are checked with ``make -n`` (what they would run) instead.
 """
@@ -28,38 +33,20 @@ import os
 import shutil
 import signal
 import subprocess
-import tempfile
 import warnings
 
 import pytest
 
-from doc_pages import doc_pages
+from doc_pages import all_blocks, doc_pages, documented_block, owned_fragments, run_block
 
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FULL_ROS = ('colcon ', 'source ', 'ros2 ', 'rviz2 ', 'rm -rf out/')
 LOCAL = re.compile(r'^(\.venv/bin/|make\b)')
 
 
-def blocks(text: str):
-    """(info string, [command lines]) of every fenced block; continuation lines joined."""
-    out = []
-    for info, body in re.findall(r'^```([^\n]*)\n(.*?)^```', text, flags=re.M | re.S):
-        lines, current = [], ''
-        for raw in body.splitlines():
-            current += raw.rstrip()
-            if current.endswith('\\'):
-                current = current[:-1] + ' '
-                continue
-            if current.strip():
-                lines.append(current.strip())
-            current = ''
-        out.append((info.strip(), lines))
-    return out
-
-
 PAGES = doc_pages()
-README_BLOCKS = [block for page in PAGES for block in blocks(page.read_text())]
+README_BLOCKS = all_blocks()
 COMMANDS = [(k, line) for k, (info, lines) in enumerate(README_BLOCKS) if info == 'sh'
             for line in lines if not line.startswith('#')]
 
@@ -88,98 +75,24 @@ def test_readme_reads_in_ten_minutes():
     assert len((ROOT / 'README.md').read_text().splitlines()) <= 250
 
 
-def _strip_comment(line: str) -> str:
-    return re.sub(r'\s+#.*$', '', line)
+def test_blocks_other_tests_run_are_in_the_manual_once():
+    # A test that runs a block itself (run_documented) names it by a fragment of one line;
+    # the fragment must pick exactly one sh block, so the block is neither lost nor run twice.
+    owned = owned_fragments()
+    assert owned, 'no test runs a block of the manual itself'
+    for fragment in owned:
+        documented_block(fragment)
 
 
-def _check(line: str, proc) -> None:
-    output = (proc.stdout or '') + (proc.stderr or '')
-    assert proc.returncode == 0, f'{line}\nexit {proc.returncode}\n{output[-4000:]}'
-    for bad in ('Traceback', 'command not found', 'No such file or directory'):
-        assert bad not in output, f'{line}\n{output[-4000:]}'
-
-
-# Every README command in sequence (compare, studies, section 5, ...): longer than the suite's
-# per-test limit (pytest.ini).
+# Every block no other test runs, in reading order (studies, the real-time run, ...): longer
+# than the suite's per-test limit (pytest.ini).
 @pytest.mark.timeout(2700)
 def test_every_command_runs_as_written():
-    background = []
-    block = None
-    try:
-        for k, line in COMMANDS:
-            if k != block:
-                _stop(background)
-                block = k
-            command = _strip_comment(line)
-            if command in ('make test', 'make test-fast'):
-                dry = subprocess.run(['make', '-n', command.split()[1]], cwd=ROOT,
-                                     capture_output=True, text=True, timeout=60)
-                _check(line, dry)
-                assert '-m pytest tests' in dry.stdout
-                if command == 'make test-fast':
-                    assert '-m "not e2e or smoke"' in dry.stdout
-                continue
-            if command.endswith('&'):
-                log = tempfile.TemporaryFile('w+')
-                background.append((line, log, subprocess.Popen(
-                    ['bash', '-c', 'exec ' + command[:-1]], cwd=ROOT, text=True,
-                    stdout=log, stderr=subprocess.STDOUT)))
-                continue
-            proc = subprocess.run(['bash', '-c', command], cwd=ROOT, capture_output=True,
-                                  text=True, timeout=900)
-            _check(line, proc)
-            for bg_line, log, bg in background:
-                assert bg.poll() is None, f'{bg_line} exited early:\n{_read(log)}'
-    finally:
-        _stop(background)
-    _check_compare_table()
-
-
-def _read(log) -> str:
-    log.seek(0)
-    return log.read()
-
-
-def _stop(background) -> None:
-    """SIGINT to the block's background nodes; each must exit 0."""
-    for _, _, proc in background:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-    failures = []
-    for line, log, proc in background:
-        try:
-            proc.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        out = _read(log)
-        log.close()
-        if proc.returncode != 0 or 'Traceback' in out:
-            failures.append(f'{line}: exit {proc.returncode}\n{out[-3000:]}')
-    background.clear()
-    if failures:
-        pytest.fail('\n'.join(failures))
-
-
-def _check_compare_table() -> None:
-    """The README's comparison table against out/compare/comparison.json, which the README's
-    own `cop-balance compare -o out/compare` wrote just before (lockstep and seeded: the same
-    figures up to the trajectory's timing on a loaded machine, a few ms of settling, 0.1 mm
-    where the error is large)."""
-    import json
-    from doc_pages import doc_table
-    path = ROOT / 'out' / 'compare' / 'comparison.json'
-    assert path.is_file(), 'the README no longer runs cop-balance compare -o out/compare'
-    measured = {(r['law'], r['scenario']): r for r in json.loads(path.read_text())}
-    table = doc_table('law | scenario')
-    assert {(r['law'], r['scenario']) for r in table} == set(measured)
-    for row in table:
-        m = measured[(row['law'], row['scenario'])]
-        for key in ('settle_s', 'settle_true_s'):
-            assert float(row[key]) == pytest.approx(m[key], abs=0.03), (row, key)
-        for key in ('steady_mm', 'steady_true_mm'):
-            assert float(row[key]) == pytest.approx(m[key], abs=0.1, rel=0.05), (row, key)
-        assert (row['fell'] == 'yes') == m['fell'], row
+    owned = owned_fragments()
+    for info, lines in README_BLOCKS:
+        if info != 'sh' or any(f in line for f in owned for line in lines):
+            continue
+        run_block(lines)
 
 
 def _unavailable(line: str, setup: str) -> str:

@@ -9,7 +9,7 @@ from cop_balance_tools.analysis import compute_metrics, load_series
 
 from helpers import assert_targets, cop_from_recorded_wrenches, read_independently
 
-BAGS = Path(__file__).resolve().parents[1] / 'bags'
+BAGS = Path(__file__).resolve().parents[2] / 'bags'
 
 
 @pytest.fixture(scope='module')

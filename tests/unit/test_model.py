@@ -157,7 +157,7 @@ def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
     import re
     from pathlib import Path
     import yaml
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     text = (root / 'config' / 'cop_balance.yaml').read_text()
     g = yaml.safe_load(text)['cop_balance_controller']['ros__parameters']
     poles = sorted(closed_loop_poles(linearize(MODEL, 0.0), g['kp'], g['kd'], g['kf']),
@@ -187,7 +187,7 @@ def test_gains_command_prints_the_shipped_gains(capsys, args, config, node):
     out = capsys.readouterr().out
     printed = yaml.safe_load('\n'.join(line for line in out.splitlines()
                                        if not line.startswith('#')))[node]['ros__parameters']
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     shipped = yaml.safe_load((root / 'config' / config).read_text())[node]['ros__parameters']
     assert {k: printed[k] for k in ('kp', 'kd', 'kf')} == \
         {k: shipped[k] for k in ('kp', 'kd', 'kf')}

@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_loop_closes_across_two_network_namespaces(tmp_path):

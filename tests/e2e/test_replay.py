@@ -16,7 +16,7 @@ from cop_balance_tools.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_TYPES
 from robots import description_params
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BAGS = ROOT / 'bags'
 CONTRACT = sorted(TOPIC_TYPES)
 

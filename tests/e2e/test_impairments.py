@@ -248,23 +248,21 @@ def test_same_seed_same_bag(tmp_path):
     assert a['/foot_forces/right_outer'][:n] != c['/foot_forces/right_outer'][:n]
 
 
-def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
-    # The documented command; the targets of the preset (config/realistic.yaml): settle to
-    # 2 mm within 1.0 s after each change, stationary error <= 1.0 mm against the CoP the
-    # controller measured from the cells, no edge unloaded.
+def test_realistic_preset_meets_the_paper_targets_through_the_nodes():
+    # The documented command (docs/sensors.md); the targets of the preset
+    # (config/realistic.yaml): settle to 2 mm within 1.0 s after each change, stationary error
+    # <= 1.0 mm against the CoP the controller measured from the cells, no edge unloaded.
     import json
-    import subprocess
     from pathlib import Path
     import yaml
     from cop_balance_tools.analysis import load_series
-    root = Path(__file__).resolve().parents[1]
+    from doc_pages import run_documented
+    root = Path(__file__).resolve().parents[2]
     preset = yaml.safe_load((root / 'config' / 'realistic.yaml').read_text())
     sim = preset['cop_balance_sim']['ros__parameters']
-    p = subprocess.run([str(root / '.venv' / 'bin' / 'cop-balance'), 'run', '--out',
-                        str(tmp_path), '--params-file', 'config/realistic.yaml'],
-                       cwd=root, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    m = json.loads((tmp_path / 'metrics.json').read_text())
+    stdout = ''.join(run_documented('--out out/realistic --params-file').values())
+    out = root / 'out' / 'realistic'
+    m = json.loads((out / 'metrics.json').read_text())
     assert m['desired_changes'] == 3 and not m['fell'] and not m['edge_lifted']
     # Graded on the recorded cells' CoP (eq. 18, 20 ms mean), not the controller's estimate.
     assert m['cop_source'].startswith('load cells') and m['cop_smoothing_s'] == 0.02
@@ -277,7 +275,7 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
     t = m['true']
     assert t['max_tail_mean_abs_error_mm'] <= t['bias_implied_offset_mm'] + 0.5
     assert t['max_settling_time_s'] <= 1.0 and t['all_settled_within_1s']
-    assert 'true CoP (sim)' in p.stdout and "the cells' bias and scale imply" in p.stdout
+    assert 'true CoP (sim)' in stdout and "the cells' bias and scale imply" in stdout
     # docs/sensors.md's figures of this run, within the run-to-run spread on 2 cores.
     import re
     from doc_pages import doc_text
@@ -301,11 +299,11 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes(tmp_path):
         assert float(said) == pytest.approx(got, abs=0.05)
     # The run was impaired as the file says: the recorded angles are whole encoder counts and
     # the standing cells are noisy.
-    s = load_series(tmp_path / 'bag')
+    s = load_series(out / 'bag')
     rest = s['F'][(s['t_force'] > 0.1) & (s['t_force'] < 0.5)]
     assert np.std(np.diff(rest, axis=0)) > 0.5 * math.sqrt(2) * sim['load_cell_noise_std']
     from cop_balance_tools.bag import read_decoded
-    joints = read_decoded(tmp_path / 'bag', ['/joint_states'])['/joint_states']
+    joints = read_decoded(out / 'bag', ['/joint_states'])['/joint_states']
     q = np.array([msg.position for _, msg in joints[:500]])
     counts = q / sim['encoder_resolution']
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)

@@ -10,31 +10,30 @@ stationary error within 0.5 mm of what the cells' bias and scale imply.
 
 from pathlib import Path
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from doc_pages import doc_table
+from doc_pages import doc_table, run_documented
 
 from cop_balance_controller.model import cop_step_response, linearize
 from cop_balance_controller.plants import PLANTS
 from cop_balance_msgs_py.description import load_file
 
-ROOT = Path(__file__).resolve().parents[1]
-COP_BALANCE = str(Path(sys.executable).parent / 'cop-balance')
+ROOT = Path(__file__).resolve().parents[2]
 PLANT = PLANTS['double_support']
 
 
+@pytest.fixture(scope='module')
+def section5_runs():
+    """docs/sensors.md's block: both stances through the nodes, as written (out/section5_*)."""
+    run_documented('--out out/section5_open')
+    return {stance: ROOT / 'out' / f'section5_{stance}' for stance in ('open', 'parallel')}
+
+
 @pytest.mark.parametrize('stance', ['open', 'parallel'])
-def test_section5_robot_balances_with_real_sensors(tmp_path, stance):
-    out = tmp_path / stance
-    p = subprocess.run([COP_BALANCE, 'run', '--out', str(out), '--params-file',
-                        'config/realistic.yaml', '--params-file',
-                        f'config/section5_{stance}.yaml'],
-                       cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+def test_section5_robot_balances_with_real_sensors(section5_runs, stance):
+    out = section5_runs[stance]
     m = json.loads((out / 'metrics.json').read_text())
     assert m['robot'] == f'section5_{stance}'
     assert m['desired_changes'] == 3 and not m['fell'] and not m['edge_lifted']

@@ -12,7 +12,7 @@ from cop_balance_tools.scene import frontal_points
 
 from robots import MODEL, ROBOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 
 

@@ -1,10 +1,8 @@
 """The baseline laws (cop_balance_controller.baselines): their pieces against the model they are
-built from, their safety, their linearized loop, and `cop-balance compare` through the nodes."""
+built from, their safety, their linearized loop (through the nodes: test_compare.py)."""
 
-import json
 import math
 from pathlib import Path
-import subprocess
 
 import numpy as np
 import pytest
@@ -19,7 +17,7 @@ from cop_balance_controller.plants import PLANTS
 
 from robots import controller_params, MODEL, ROBOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT = 0.001
 POSTURES = NominalPostures(MODEL)
 
@@ -190,36 +188,6 @@ def test_baselines_have_the_safety_of_law_26(cls):
 def test_upright_model_refuses_the_baselines():
     with pytest.raises(ValueError, match='not available for the upright model'):
         PLANTS['upright'].law({'law': 'joint_trajectory'})
-
-
-def test_compare_runs_every_law_through_the_nodes(tmp_path):
-    # One run per law end to end (the nominal scenario, 5 s: two changes of P_d), the
-    # documented command; the baselines meet settle <= 1.0 s and steady <= 2 mm there, so a
-    # bad number elsewhere is the disturbance (issue of the comparison).
-    out = tmp_path / 'cmp'
-    p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'compare', '-o', str(out),
-                        '--scenarios', 'nominal', '--duration', '5'], cwd=ROOT,
-                       capture_output=True, text=True, timeout=900)
-    assert p.returncode == 0, p.stdout + p.stderr
-    rows = json.loads((out / 'comparison.json').read_text())
-    assert [r['law'] for r in rows] == list(PLANTS['double_support'].LAWS)
-    for r in rows:
-        assert set(r) >= {'law', 'scenario', 'settle_s', 'steady_mm', 'max_excursion_mm',
-                          'fell', 'min_edge_force_N', 'effort_rms_Nm'}
-        assert not r['fell'] and r['settle_s'] <= 1.0 and r['steady_mm'] <= 2.0, r
-        assert r['effort_rms_Nm'] > 0.0 and r['min_edge_force_N'] > 0.1
-        m = json.loads((out / r['law'] / 'nominal' / 'metrics.json').read_text())
-        assert m['desired_changes'] == 2
-        log = (out / r['law'] / 'nominal' / 'logs' / 'cop_balance_controller.log').read_text()
-        assert f'law {r["law"]}' in log
-    assert (out / 'comparison.png').stat().st_size > 10000
-    # A baseline's bag replays into a fresh controller with the run's scenario file: the law
-    # (its plan clock, its damping state) is a function of the recorded samples.
-    run = out / 'zmp_stabilizer' / 'nominal'
-    p = subprocess.run([str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check',
-                        str(run / 'bag'), '--params-file', str(run / 'scenario.yaml')],
-                       cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0 and 'OK' in p.stdout, p.stdout + p.stderr
 
 
 def test_body_mass_scale_makes_the_simulated_body_heavier():
