@@ -1,6 +1,6 @@
 """The two physics engines and the headless studies, measured side by side in one run:
 
-* cross-engine agreement (headless; the nodes give the same within 1 %, tests/test_study.py):
+* cross-engine agreement (headless; the nodes give the same within 1 %, tests/e2e/test_study.py):
   phi plateaus, settling times and stationary errors of pybullet and MuJoCo for the paper
   scenario, F_x = +/-0.1 M g and the slope;
 * pybullet's solver iterations: the smallest count whose results are within 1 % of 200's;
@@ -105,6 +105,7 @@ def study_throughput() -> None:
 
 def node_rates(pairs: int) -> None:
     from cop_balance_tools.commands.run import run_scenario
+    from cop_balance_tools.resolve import resolve
     rates = {'pybullet': [], 'mujoco': []}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
@@ -113,7 +114,7 @@ def node_rates(pairs: int) -> None:
                 d.mkdir()
                 pf = d / 'p.yaml'
                 pf.write_text(f'cop_balance_sim:\n  ros__parameters:\n    engine: {engine}\n')
-                _, stats = run_scenario(d, d / 'bag', 10.0, [pf], quiet=True)
+                _, stats = run_scenario(d, d / 'bag', 10.0, resolve([pf]), quiet=True)
                 rates[engine].append(stats['real_time_factor'])
     p, j = rates['pybullet'], rates['mujoco']
     print(f'lockstep through the nodes, recording: pybullet {" / ".join(f"{x:.2f}" for x in p)}'

@@ -70,6 +70,7 @@ def _run(out: Path, name: str, params: dict, tag: str, trajectory: dict = None):
     or the exception of a run that did not finish."""
     from cop_balance_tools.analysis import write_report
     from cop_balance_tools.commands.run import run_scenario
+    from cop_balance_tools.resolve import resolve
     d = out / f'{name}_{tag}'
     if d.exists():
         shutil.rmtree(d)
@@ -80,7 +81,7 @@ def _run(out: Path, name: str, params: dict, tag: str, trajectory: dict = None):
         doc['cop_balance_trajectory'] = {'ros__parameters': trajectory}
     pf.write_text(yaml.safe_dump(doc))
     try:
-        bag, _ = run_scenario(d, d / 'bag', 10.0, [pf], quiet=True)
+        bag, _ = run_scenario(d, d / 'bag', 10.0, resolve([pf]), quiet=True)
         m = write_report(bag, d)
     except (RuntimeError, TimeoutError) as exc:  # a run that did not finish: a fall
         return exc
@@ -164,7 +165,7 @@ def predictions() -> dict:
     from cop_balance_controller.plants import PLANTS
     from cop_balance_sim.robots import default_robot
     from cop_balance_tools.commands.gains import controller_values
-    values = controller_values([ROOT / 'config' / 'cop_balance.yaml'])
+    values = controller_values()
     return PLANTS['double_support'].limits(values, default_robot())
 
 

@@ -33,7 +33,7 @@ def upright_params(**kw) -> UprightParams:
     override)."""
     from cop_balance_msgs_py import NODE_CONTROLLER
     from cop_balance_tools.headless import parameter_values
-    from cop_balance_tools.launcher import config_dir
+    from cop_balance_tools.resolve import config_dir
     values = parameter_values([config_dir() / 'upright.yaml'])[NODE_CONTROLLER]
     return build(UprightParams, {**values, **kw}, l=kw.get('l', UPRIGHT.l),
                  ankle_effort_limit=kw.get('ankle_effort_limit', UPRIGHT.effort_limits[0]))

@@ -17,17 +17,14 @@ import numpy as np
 from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
 
 
-def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = None) -> dict:
-    """{node: values} of sim, controller and trajectory for these files over the defaults,
-    then ``overrides`` ({node: {name: value}})."""
-    from cop_balance_controller.controller_params import PARAMS as CTRL
-    from cop_balance_controller.trajectory_node import PARAMS as TRAJ
-    from cop_balance_sim.sim_params import PARAMS as SIM
-    from cop_balance_tools.launcher import config_dir, node_values
-    files = [config_dir() / 'cop_balance.yaml', *params_files]
-    out = {NODE_SIM: node_values(SIM, NODE_SIM, files),
-           NODE_CONTROLLER: node_values(CTRL, NODE_CONTROLLER, files),
-           NODE_TRAJECTORY: node_values(TRAJ, NODE_TRAJECTORY, files)}
+def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = None,
+                     robot_file=None) -> dict:
+    """{node: values} of sim, controller and trajectory for these files over the defaults
+    (resolve.resolve, as ``cop-balance run`` resolves them; ``robot_file`` as ``run
+    --robot``), then ``overrides`` ({node: {name: value}})."""
+    from cop_balance_tools.resolve import resolve
+    setup = resolve(params_files, robot_file, sim=False)
+    out = {node: setup.values(node) for node in (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY)}
     for node, values in (overrides or {}).items():
         out[node].update(values)
     return out

@@ -24,24 +24,6 @@ MODULES = {
 }
 
 
-def config_dir() -> Path:
-    """config/ of the source tree, else the installed share/cop_balance_tools/config."""
-    env = os.environ.get('COP_BALANCE_CONFIG_DIR')
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve().parents[2] / 'config'
-    if (here / 'cop_balance.yaml').exists():
-        return here
-    share = Path(sys.prefix) / 'share' / 'cop_balance_tools' / 'config'
-    if (share / 'cop_balance.yaml').exists():
-        return share
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('cop_balance_tools')) / 'config'
-    except Exception:
-        raise FileNotFoundError('cannot find config/cop_balance.yaml (set COP_BALANCE_CONFIG_DIR)')
-
-
 def ros_environment(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     """The environment for the nodes: the caller's, with local-only discovery unless the user
     chose a range (a lab network never sees a simulated robot), and the project's Fast DDS
@@ -118,24 +100,6 @@ def description_params(directory, text: str) -> Path:
     path.write_text(yaml.safe_dump({node: {'ros__parameters': {'robot_description': text}}
                                     for node in (NODE_CONTROLLER, NODE_MARKERS)}))
     return path
-
-
-def file_params(files: Sequence, node: str) -> dict:
-    """The parameters these ROS parameter files give ``node``, as rcl applies them: file after
-    file, in each the ``/**`` section, then the node's (``NODE`` or ``/NODE``); later wins."""
-    import yaml
-    values = {}
-    for f in files:
-        doc = yaml.safe_load(Path(f).read_text()) or {}
-        for section in ('/**', node, '/' + node):
-            values.update((doc.get(section) or {}).get('ros__parameters') or {})
-    return values
-
-
-def node_values(specs, node: str, files: Sequence) -> dict:
-    """A node's parameter values: its declared defaults (``specs``, ParamSpec), then what the
-    files give it (:func:`file_params`)."""
-    return {**{s.name: s.default for s in specs}, **file_params(files, node)}
 
 
 def in_namespace(params_file, ns: str, directory) -> Path:

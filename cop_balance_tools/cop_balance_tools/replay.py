@@ -230,7 +230,8 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
     from cop_balance_msgs_py import qualified
     from cop_balance_tools.analysis import bag_namespace, bag_robot, group_by_stamp
-    from cop_balance_tools.launcher import config_dir, description_params, ros_environment
+    from cop_balance_tools.launcher import description_params, ros_environment
+    from cop_balance_tools.resolve import resolve
     import shutil
     import tempfile
 
@@ -291,7 +292,9 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     # The description's parameter file lives as long as the check (removed in the finally).
     scratch = tempfile.mkdtemp(prefix='cop_balance_replay_')
     description = description_params(scratch, robot.text)
-    files = [config_dir() / 'cop_balance.yaml'] + list(params_files) + [description]
+    # The files as a run resolves them (the sim's sections do not matter: no sim here).
+    setup = resolve(params_files, sim=False)
+    files = [setup.defaults, *setup.user_files, description]
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
     args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \

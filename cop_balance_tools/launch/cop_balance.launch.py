@@ -7,16 +7,18 @@ sim time and exits (``exit_at_end``), and the launch shuts down with it: the oth
 SIGINT, the recorder closes the bag and writes its metadata. ``duration:=0`` runs until Ctrl-C.
 The sim starts when the wait_matched node has seen controller and recorder match (the bag holds
 every sample from the first, as with `cop-balance run`).
-Every node gets config/cop_balance.yaml, then ``params_file`` if one is given, as `cop-balance
-run` hands them its files. Like `cop-balance run`, it gives the nodes the project's Fast DDS
+Every node gets config/cop_balance.yaml, then ``params_file`` if one is given, resolved as
+`cop-balance run` resolves them (cop_balance_tools.resolve; with ``robot``, the gains and the
+    [robot:=ROBOT.urdf] [duration:=S]
 profile unless the environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's
 URDF goes to the sim as its file and to the controller and markers node as their
-robot_description text, as launch files hand it to ros2_control (default: the shipped biped).
+robot_description text, as launch files hand it to ros2_control (default: the parameters'
+robot, the shipped biped).
 """
 
 import os
+from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, OpaqueFunction,
                             RegisterEventHandler, SetEnvironmentVariable)
@@ -25,39 +27,45 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
+                                 NODE_TRAJECTORY)
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
+from cop_balance_tools.resolve import resolve
 
 
 def _nodes(context):
-    config = os.path.join(get_package_share_directory('cop_balance_tools'), 'config',
-                          'cop_balance.yaml')
+    # One resolution of the run, as `cop-balance run` makes it (cop_balance_tools.resolve):
+    # config/cop_balance.yaml, the run's own parameters for a given robot (its URDF, gains and
+    # schedule designed for it where the files set none), then params_file.
     extra = LaunchConfiguration('params_file').perform(context)
-    files = [config] + ([extra] if extra else [])
     robot = LaunchConfiguration('robot').perform(context)
-    with open(robot) as f:
-        description = f.read()
-    sim = Node(package='cop_balance_sim', executable='sim_node', name='cop_balance_sim',
+    setup = resolve([extra] if extra else [], robot or None,
+                    log=lambda note: print(f'[cop_balance.launch.py] {note}'))
+    description = setup.robot.text
+
+    def parameters(node, **more):
+        return [str(s) if isinstance(s, Path) else s for s in setup.node_sources(node)] + \
+            ([more] if more else [])
+    sim = Node(package='cop_balance_sim', executable='sim_node', name=NODE_SIM,
                output='screen',
-               parameters=files + [{'robot_description_file': robot,
-                                    'max_sim_time': float(
-                                        LaunchConfiguration('duration').perform(context)),
-                                    'exit_at_end': True,
-                                    'min_subscribers': 3, 'min_clock_subscribers': 3,
-                                    'min_truth_subscribers': 1}])
+               parameters=parameters(NODE_SIM, max_sim_time=float(
+                   LaunchConfiguration('duration').perform(context)), exit_at_end=True,
+                   min_subscribers=3, min_clock_subscribers=3, min_truth_subscribers=1))
     waiter = Node(package='cop_balance_tools', executable='wait_matched',
-                  name='cop_balance_wait_matched', output='screen', parameters=files)
+                  name='cop_balance_wait_matched', output='screen',
+                  parameters=parameters('cop_balance_wait_matched'))
     return [
-        Node(package='cop_balance_tools', executable='recorder_node',
-             name='cop_balance_recorder', output='screen',
-             parameters=files + [{'bag_path': LaunchConfiguration('bag').perform(context)}]),
-        Node(package='cop_balance_tools', executable='markers_node',
-             name='cop_balance_markers', output='screen',
-             parameters=files + [{'robot_description': description}]),
+        Node(package='cop_balance_tools', executable='recorder_node', name=NODE_RECORDER,
+             output='screen', parameters=parameters(
+                 NODE_RECORDER, bag_path=LaunchConfiguration('bag').perform(context))),
+        Node(package='cop_balance_tools', executable='markers_node', name=NODE_MARKERS,
+             output='screen', parameters=parameters(NODE_MARKERS,
+                                                    robot_description=description)),
         Node(package='cop_balance_controller', executable='controller_node',
-             name='cop_balance_controller', output='screen',
-             parameters=files + [{'robot_description': description}]),
+             name=NODE_CONTROLLER, output='screen',
+             parameters=parameters(NODE_CONTROLLER, robot_description=description)),
         Node(package='cop_balance_controller', executable='trajectory_node',
-             name='cop_balance_trajectory', output='screen', parameters=files),
+             name=NODE_TRAJECTORY, output='screen', parameters=parameters(NODE_TRAJECTORY)),
         # The sim starts once the recorder will record every sample from the first
         # (cop_balance_tools.wait_matched; as `cop-balance run` waits).
         waiter,
@@ -69,7 +77,6 @@ def _nodes(context):
 
 
 def generate_launch_description():
-    urdf = os.path.join(get_package_share_directory('cop_balance_sim'), 'urdf', 'cop_biped.urdf')
     profile = [] if any(os.environ.get(v) for v in PROFILE_VARIABLES) else [
         SetEnvironmentVariable(PROFILE_VARIABLES[0], str(FASTDDS_PROFILE))]
     return LaunchDescription(profile + [
@@ -79,8 +86,9 @@ def generate_launch_description():
                               description='bag directory the recorder creates'),
         DeclareLaunchArgument('duration', default_value='10.0',
                               description='sim time to run [s]; 0: until Ctrl-C'),
-        DeclareLaunchArgument('robot', default_value=urdf,
-                              description='the robot\'s URDF (its model must match the '
-                                          'parameters\' model)'),
+        DeclareLaunchArgument('robot', default_value='',
+                              description='the robot\'s URDF, with gains and schedule designed '
+                                          'for it where the files set none (default: the '
+                                          'parameters\' robot, the shipped biped)'),
         OpaqueFunction(function=_nodes),
     ])

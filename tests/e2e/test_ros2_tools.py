@@ -78,19 +78,25 @@ def _node_cmdlines(marker: str) -> dict:
     return found
 
 
-def test_ros2_launch_until_ctrl_c_hands_each_node_its_files_once(workspace, tmp_path):
+def test_ros2_launch_until_ctrl_c_hands_each_node_what_run_hands_it(workspace, tmp_path):
     """duration:=0 runs until Ctrl-C; every node is started with config/cop_balance.yaml once
-    (then the params_file, as cop-balance run layers its files); Ctrl-C ends the launch and the
-    recorder closes its bag with metadata."""
+    (then the params_file); each node's parameters, as `ros2 param dump` shows them, are what
+    `cop-balance run` hands it for the same files and robot (its node_files: for another robot
+    the gains and schedule designed for it); Ctrl-C ends the launch and the recorder closes
+    its bag with metadata."""
     import signal
     import time
+    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
+    from cop_balance_tools.commands.run import node_files
+    from cop_balance_tools.resolve import file_params, resolve
     bag = tmp_path / 'bag'
     extra = tmp_path / 'extra.yaml'
     extra.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
-        'kf': 700.0}}}))
+        'cop_margin': 0.006}}}))
+    robot = ROOT / 'config' / 'robots' / 'heavy_biped.urdf'
     script = (f'. {VENV_BIN}/activate && . {workspace}/install/setup.sh && exec ros2 launch '
               f'cop_balance_tools cop_balance.launch.py bag:={bag} duration:=0 '
-              f'params_file:={extra}')
+              f'params_file:={extra} robot:={robot}')
     proc = subprocess.Popen(['bash', '-c', script], cwd=workspace, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
@@ -110,7 +116,15 @@ def test_ros2_launch_until_ctrl_c_hands_each_node_its_files_once(workspace, tmp_
             defaults = [f for f in files if f.endswith('/cop_balance.yaml')]
             assert len(defaults) == 1, (name, files)
             assert files.index(defaults[0]) < files.index(str(extra)), (name, files)
-        time.sleep(3.0)                     # it runs: no end of its own with duration 0
+        run_files = node_files(resolve([extra], robot), tmp_path)
+        for node in (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY):
+            p = in_workspace(workspace, f'ros2 param dump /{node}', timeout=120)
+            assert p.returncode == 0, p.stdout + p.stderr
+            got = yaml.safe_load(p.stdout)[f'/{node}']['ros__parameters']
+            want = file_params(run_files, node)
+            assert 'kp' in want or node != NODE_CONTROLLER       # designed for the robot
+            assert {k: got.get(k) for k in want} == want, node
+        assert proc.poll() is None          # it runs: no end of its own with duration 0
         assert proc.poll() is None
         proc.send_signal(signal.SIGINT)     # Ctrl-C
         out, _ = proc.communicate(timeout=90)

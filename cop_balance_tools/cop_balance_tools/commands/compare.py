@@ -41,6 +41,7 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
     """One law on one scenario through the nodes: its row and CoP series."""
     from cop_balance_tools.analysis import cell_series, load_series, write_report
     from cop_balance_tools.commands.run import run_scenario
+    from cop_balance_tools.resolve import resolve
     d = out / law / scenario
     if d.exists():
         raise FileExistsError(f'{d} exists already; choose another -o or remove it')
@@ -51,7 +52,7 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
                                   'cop_balance_controller': {'ros__parameters': {'law': law}}}))
     row = {'law': law, 'scenario': scenario}
     try:
-        bag, _ = run_scenario(d, d / 'bag', duration, [*params_files, pf], quiet=True)
+        bag, _ = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]), quiet=True)
         m = write_report(bag, d, title=f'{law}, {scenario}')
         s = load_series(bag)
     except (RuntimeError, TimeoutError) as exc:   # a run that did not finish (a node left)
@@ -116,13 +117,9 @@ def figure(traces, laws_run, scenarios, path: Path) -> None:
 
 
 def cmd_compare(args) -> int:
-    from cop_balance_msgs_py import NODE_SIM
-    from cop_balance_msgs_py.description import load_file
-    from cop_balance_sim.robots import DEFAULT_ROBOTS
-    from cop_balance_tools.commands.run import param_of
+    from cop_balance_tools.resolve import resolve
     # The robot the sim loads (a params file may name another; its gains are then its own).
-    robot = load_file(param_of([Path(f) for f in args.params_file], NODE_SIM,
-                               'robot_description_file') or DEFAULT_ROBOTS['double_support'])
+    robot = resolve(args.params_file).robot
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     names = args.laws or laws()

@@ -16,9 +16,10 @@ LOOP_OPTIONS = ('sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_
 
 
 def controller_values(files=()) -> dict:
-    """The controller's parameter values: the declared defaults, then the params files."""
-    from cop_balance_tools.launcher import node_values
-    return node_values(PARAMS, NODE_CONTROLLER, files)
+    """The controller's parameter values as ``cop-balance run`` gives them (resolve.resolve:
+    the declared defaults, config/cop_balance.yaml, then the params files)."""
+    from cop_balance_tools.resolve import resolve
+    return resolve(files, sim=False).values(NODE_CONTROLLER)
 
 
 def cmd_gains(args) -> int:

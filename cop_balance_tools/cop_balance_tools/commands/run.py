@@ -8,8 +8,8 @@ import struct
 import sys
 import time
 
-from cop_balance_tools.launcher import (config_dir, file_params, node_args, Process,
-                                        ros_environment, wait_recorder_matched, wait_until)
+from cop_balance_tools.launcher import (node_args, Process, ros_environment,
+                                        wait_recorder_matched, wait_until)
 
 
 def _round(value, digits):
@@ -67,83 +67,42 @@ def _print_metrics(m) -> None:
               f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")
 
 
-def sim_cell_errors(params_files):
-    """(bias, scale error) of the sim's load cells these parameter files (over
-    config/cop_balance.yaml) give."""
+def sim_cell_errors(setup):
+    """(bias, scale error) of the sim's load cells in this run (resolve.RunSetup)."""
     from cop_balance_msgs_py import NODE_SIM
-    from cop_balance_tools.headless import parameter_values
-    v = parameter_values(params_files)[NODE_SIM]
+    v = setup.values(NODE_SIM)
     return v['load_cell_bias'], v['load_cell_scale_error']
 
 
-def param_of(files, node: str, key: str, default=None):
-    """The value of parameter ``key`` a node gets from these parameter files, or ``default``."""
-    return file_params(files, node).get(key, default)
-
-
-def robot_setup(robot_file, user_files, log=print):
-    """For ``run --robot``: the parameters of a run on that robot (a standard parameter
-    file's content): the model and the URDF for sim and controller, and
-    what the user's parameter files do not set - gains designed for it (the plant's pole
-    rule) and the paper's schedule scaled to its support polygon - logged."""
-    from cop_balance_controller.plants import format_pole, PLANTS
-    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
-    from cop_balance_msgs_py.description import load_file
-    robot = load_file(robot_file)
-    plant = PLANTS[robot.model]
-    controller = {'model': robot.model}
-    trajectory = {}
-    if not any(param_of(user_files, NODE_CONTROLLER, k) is not None for k in ('kp', 'kd', 'kf')):
-        pole, (kp, kd, kf) = plant.default_gains(robot)
-        poles = plant.stability({'kp': kp, 'kd': kd, 'kf': kf}, robot, 0.0).poles
-        log(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple pole at '
-            f'-{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
-            f'{", ".join(format_pole(z) for z in poles)})')
-        controller.update(kp=kp, kd=kd, kf=kf)
-    if param_of(user_files, NODE_TRAJECTORY, 'schedule_positions') is None:
-        times, positions = plant.schedule(robot)
-        log(f'schedule for {robot.name}: P_d = {list(positions)} m at t = {list(times)} s '
-            '(the paper\'s, scaled to its support polygon)')
-        trajectory.update(schedule_times=list(times), schedule_positions=list(positions))
-    params = {NODE_SIM: {'model': robot.model,
-                         'robot_description_file': str(Path(robot_file).resolve())},
-              NODE_CONTROLLER: controller}
-    if trajectory:
-        params[NODE_TRAJECTORY] = trajectory
-    return {k: {'ros__parameters': v} for k, v in params.items()}
-
-
-def model_of(files, node: str = '') -> str:
-    """The `model` parameter a node (default the controller) gets from these parameter files
-    (last wins; `/**` sections count for every node)."""
-    import yaml
-    from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT, NODE_CONTROLLER
-    node = node or NODE_CONTROLLER
-    model = MODEL_DOUBLE_SUPPORT
-    for f in files:
-        doc = yaml.safe_load(Path(f).read_text()) or {}
-        for key in ('/**', node, '/' + node):
-            value = ((doc.get(key) or {}).get('ros__parameters') or {}).get('model')
-            if value is not None:
-                model = value
-    return model
+def node_files(setup, out: Path) -> list:
+    """The parameter files ``run`` hands every node, in order: config/cop_balance.yaml, the
+    run's own parameters (``run --robot``'s: OUT/robot_params.yaml, written here, the file
+    replay-check of the bag takes as --params-file), the user's files. The launch file hands
+    its nodes the same (resolve.RunSetup.node_sources; tests/e2e/test_ros2_tools.py)."""
+    files = [setup.defaults, *setup.user_files]
+    if setup.own:
+        import yaml
+        robot_params = Path(out) / 'robot_params.yaml'
+        robot_params.write_text(yaml.safe_dump(setup.own_document()))
+        files.insert(1, robot_params)
+    return files
 
 
 #: nice value of the nodes off the lockstep loop (recorder, trajectory) in `run`.
 BACKGROUND_NICE = 10
 
 
-def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool = False,
+def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False,
                  timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
                  background_nice: int = BACKGROUND_NICE, sim: bool = True,
-                 robot_file=None, namespace: str = '/', markers: bool = True):
+                 namespace: str = '/', markers: bool = True):
     """Start recorder, controller, trajectory and the sim (which waits for their
     subscriptions; the controller waits for the robot description the sim publishes); run to
     ``duration`` s of sim time; stop them all; returns the bag path and timing figures.
 
-    ``robot_file``: the robot's URDF (default the model's shipped one), with gains and schedule
-    for it where the parameter files set none (:func:`robot_setup`). ``namespace``: all four
-    nodes and their topics (and /clock) in it.
+    ``setup``: the run's parameters and robot (resolve.resolve: the parameter files, and with
+    ``run --robot`` the robot's URDF with gains and schedule designed for it where the files set
+    none). ``namespace``: all four nodes and their topics (and /clock) in it.
 
     Without ``sim`` (a hardware driver is running already): recorder and controller first;
     once both have matched the driver's sensor streams and the controller commands (its first
@@ -168,39 +127,20 @@ def run_scenario(out: Path, bag: Path, duration: float, params_files, gui: bool 
     out.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         raise FileExistsError(f'bag {bag} exists already; choose another --bag or remove it')
-    files = [config_dir() / 'cop_balance.yaml'] + [Path(f) for f in params_files]
-    for f in files:
-        if not f.is_file():
-            raise FileNotFoundError(f'parameter file {f} not found')
+    files = node_files(setup, out)
+    if setup.own and not quiet:
+        print(f'parameters of this robot: {files[1]}')
     over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: [],
             NODE_MARKERS: []}
-    if robot_file:
-        import yaml
-        params = robot_setup(robot_file, [Path(f) for f in params_files],
-                             log=(lambda *_: None) if quiet else print)
-        # The run's own parameters go to OUT/robot_params.yaml, after the defaults and before
-        # the user's files (replay-check of the bag takes it as --params-file).
-        robot_params = out / 'robot_params.yaml'
-        robot_params.write_text(yaml.safe_dump(params))
-        files.insert(1, robot_params)
-        if not quiet:
-            print(f'parameters of this robot: {robot_params}')
-    model = model_of(files)
+    model = setup.model
     # The controller gets the description the sim loads as a parameter (as launch files hand
     # it to ros2_control), so it is subscribed before the sim starts; without --robot and
     # without a sim it reads the driver's robot_description topic.
-    if sim or robot_file:
-        from cop_balance_msgs_py.description import load_file
-        from cop_balance_sim.robots import DEFAULT_ROBOTS
+    if sim or setup.robot_file:
         from cop_balance_tools.launcher import description_params
-        path = param_of(files, NODE_SIM, 'robot_description_file') or DEFAULT_ROBOTS[model]
-        description = description_params(log_dir_of(out), load_file(path).text)
+        description = description_params(log_dir_of(out), setup.robot.text)
         over[NODE_CONTROLLER].append(f'__params:={description}')
         over[NODE_MARKERS].append(f'__params:={description}')
-    if sim and model_of(files, NODE_SIM) != model:
-        raise ValueError(f'the parameter files give the controller model {model!r} but the sim '
-                         f'model {model_of(files, NODE_SIM)!r}: set both (config/upright.yaml '
-                         'does)')
     streams = model_streams(model)
     ns = normalize_namespace(namespace)
     log_dir = log_dir_of(out)
@@ -503,11 +443,12 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
 def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
-    _, stats = run_scenario(out, bag, args.duration, args.params_file, gui=args.gui,
-                            quiet=args.quiet,
+    from cop_balance_tools.resolve import resolve
+    setup = resolve(args.params_file, args.robot, sim=not args.no_sim,
+                    log=None if args.quiet else print)
+    _, stats = run_scenario(out, bag, args.duration, setup, gui=args.gui, quiet=args.quiet,
                             record=not args.no_record, background_nice=args.background_nice,
-                            markers=not args.no_markers,
-                            sim=not args.no_sim, robot_file=args.robot,
+                            markers=not args.no_markers, sim=not args.no_sim,
                             namespace=args.namespace)
     if args.no_record:
         print(json.dumps(stats))
@@ -515,7 +456,7 @@ def cmd_run(args) -> int:
     from cop_balance_tools.analysis import write_report
     metrics = write_report(bag, out, title=args.title, extra={'loop': stats},
                            smoothing=args.smoothing, cell_errors=None if args.no_sim
-                           else sim_cell_errors(args.params_file))
+                           else sim_cell_errors(setup))
     _print_metrics(metrics)
     print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
     return 0

@@ -1,0 +1,86 @@
+"""One resolution of a run (cop_balance_tools.resolve): what each node gets from the parameter
+files and, with a robot, from what is designed for it; the same whether `cop-balance run`
+hands it as files or the launch file as its ``parameters=`` list."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from cop_balance_controller.plants import PLANTS
+from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
+from cop_balance_msgs_py.description import load_file
+from cop_balance_tools.commands.run import node_files
+from cop_balance_tools.resolve import file_params, resolve
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / 'config'
+HEAVY = CONFIG / 'robots' / 'heavy_biped.urdf'
+NODES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY)
+
+
+def launch_values(sources, node):
+    """What launch_ros does with a Node's ``parameters=`` list: a file applies its sections
+    for the node, a dict applies to the node itself; later entries win."""
+    return file_params([s if isinstance(s, Path) else {node: {'ros__parameters': s}}
+                        for s in sources], node)
+
+
+def gains_file(tmp_path):
+    f = tmp_path / 'gains.yaml'
+    f.write_text(yaml.safe_dump({NODE_CONTROLLER: {'ros__parameters': {'kp': 90.0}}}))
+    return f
+
+
+@pytest.mark.parametrize('case', ['shipped', 'realistic', 'robot', 'robot_and_gains',
+                                  'upright'])
+def test_run_and_launch_hand_each_node_the_same_parameters(case, tmp_path):
+    files, robot = {'shipped': ([], None), 'realistic': ([CONFIG / 'realistic.yaml'], None),
+                    'robot': ([], HEAVY), 'robot_and_gains': ([gains_file(tmp_path)], HEAVY),
+                    'upright': ([CONFIG / 'upright.yaml'], None)}[case]
+    setup = resolve(files, robot)
+    run_files = node_files(setup, tmp_path)
+    for node in NODES:
+        expected = file_params(run_files, node)
+        assert launch_values(setup.node_sources(node), node) == expected, node
+        assert setup.params(node) == expected, node
+    if robot:
+        # replay-check takes the run's own parameters from OUT/robot_params.yaml.
+        assert run_files[1] == tmp_path / 'robot_params.yaml'
+
+
+def test_a_robot_gets_gains_and_schedule_designed_for_it_where_the_files_set_none(tmp_path):
+    robot = load_file(HEAVY)
+    plant = PLANTS[robot.model]
+    notes = []
+    setup = resolve([], HEAVY, log=notes.append)
+    _, (kp, kd, kf) = plant.default_gains(robot)
+    ctrl = setup.values(NODE_CONTROLLER)
+    # The design beats config/cop_balance.yaml's gains (the paper robot's), which come before.
+    assert (ctrl['kp'], ctrl['kd'], ctrl['kf']) == (kp, kd, kf)
+    times, positions = plant.schedule(robot)
+    assert setup.values(NODE_TRAJECTORY)['schedule_positions'] == list(positions)
+    assert setup.values(NODE_SIM)['robot_description_file'] == str(HEAVY.resolve())
+    assert setup.robot.name == 'heavy_biped' and len(notes) == 2
+    assert notes[0].startswith('gains designed for heavy_biped: kp=')
+    # A user's file that sets a gain: nothing designed, the user's gains stand.
+    setup = resolve([gains_file(tmp_path)], HEAVY)
+    assert setup.values(NODE_CONTROLLER)['kp'] == 90.0
+    assert 'kp' not in setup.own[NODE_CONTROLLER]
+
+
+def test_without_a_robot_the_parameters_name_it():
+    assert resolve().robot.name == 'cop_biped'
+    assert resolve([CONFIG / 'upright.yaml']).robot.model == 'upright'
+    assert resolve().own == {} and resolve().notes == ()
+
+
+def test_bad_setups_are_refused_with_the_reason(tmp_path):
+    with pytest.raises(FileNotFoundError, match='missing.yaml'):
+        resolve([tmp_path / 'missing.yaml'])
+    half = tmp_path / 'half.yaml'
+    half.write_text(yaml.safe_dump({NODE_SIM: {'ros__parameters': {'model': 'upright'}}}))
+    with pytest.raises(ValueError, match="sim model 'upright'"):
+        resolve([half])
+    # Against a driver (no sim) the sim's section does not matter.
+    assert resolve([half], sim=False).model == 'double_support'
