@@ -1,6 +1,7 @@
 """The manual: the README and the ``docs/`` pages its "Where to read on" table links, in that
 order (the order the doc test runs their commands in), and what tests read from them."""
 
+import os
 from pathlib import Path
 import re
 import signal
@@ -139,10 +140,9 @@ def run_block(lines: List[str], timeout: float = 900.0) -> Dict[str, str]:
                 log = tempfile.TemporaryFile('w+')
                 background.append((line, log, subprocess.Popen(
                     ['bash', '-c', 'exec ' + command[:-1]], cwd=ROOT, text=True,
-                    stdout=log, stderr=subprocess.STDOUT)))
+                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True)))
                 continue
-            proc = subprocess.run(['bash', '-c', command], cwd=ROOT, capture_output=True,
-                                  text=True, timeout=timeout)
+            proc = _run_line(command, timeout)
             check_output(line, proc)
             outputs[line] = proc.stdout
             for bg_line, log, bg in background:
@@ -150,6 +150,35 @@ def run_block(lines: List[str], timeout: float = 900.0) -> Dict[str, str]:
     finally:
         _stop(background)
     return outputs
+
+
+def _run_line(command: str, timeout: float) -> subprocess.CompletedProcess:
+    """One foreground line in bash, in a process group of its own: whatever ends the test
+    (its time limit, a failure) ends the line's processes with it - `cop-balance` starts node
+    processes, which would go on in this ROS domain and cross the next test's."""
+    proc = subprocess.Popen(['bash', '-c', command], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except BaseException:
+        _end_group(proc)
+        raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+
+
+def _end_group(proc) -> None:
+    """SIGINT to the process group (a terminal's Ctrl-C), SIGKILL after 30 s."""
+    for sig, wait in ((signal.SIGINT, 30.0), (signal.SIGKILL, 10.0)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def run_documented(fragment: str, timeout: float = 900.0) -> Dict[str, str]:
@@ -173,8 +202,7 @@ def _stop(background) -> None:
         try:
             proc.wait(timeout=60)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            _end_group(proc)
         out = _read(log)
         log.close()
         if proc.returncode != 0 or 'Traceback' in out:

@@ -9,14 +9,19 @@ import pytest
 
 from cop_balance_controller.plants import PLANTS
 from doc_pages import doc_table, run_documented
+from helpers import assert_targets
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
+# 21 runs of 10 s through the nodes in lockstep: 5-10 min on 2 cores, longer than the suite's
+# per-test limit (pytest.ini).
+@pytest.mark.timeout(1800)
 def test_compare_runs_every_law_through_the_nodes():
     # The documented command (docs/laws.md): every law in every scenario through the nodes,
     # lockstep and seeded. The baselines meet settle <= 1.0 s and steady <= 2 mm in the nominal
-    # scenario (two changes of P_d in its 5 s), so a bad number elsewhere is the disturbance.
+    # scenario (the paper's three changes of P_d in 10 s), so a bad number elsewhere is the
+    # disturbance.
     run_documented('cop-balance compare -o out/compare')
     out = ROOT / 'out' / 'compare'
     rows = json.loads((out / 'comparison.json').read_text())
@@ -32,8 +37,13 @@ def test_compare_runs_every_law_through_the_nodes():
             assert not r['fell'] and r['settle_s'] <= 1.0 and r['steady_mm'] <= 2.0, r
             assert r['min_edge_force_N'] > 0.1
             m = json.loads((out / r['law'] / 'nominal' / 'metrics.json').read_text())
-            assert m['desired_changes'] == 2
+            assert m['desired_changes'] == 3
     assert (out / 'comparison.png').stat().st_size > 10000
+    # The paper's law meets the paper's targets under the disturbances the sim models (these
+    # runs are the conditions of Fig. 4 and beyond: F_x = +/-0.1 M g, +0.2 M g, a slope).
+    for scenario in ('nominal', 'fx_+0.1Mg', 'fx_-0.1Mg', 'fx_+0.2Mg', 'slope_+0.05'):
+        assert_targets(json.loads((out / 'cop_feedback' / scenario / 'metrics.json')
+                                  .read_text()))
     # docs/laws.md's table is what the command measures (lockstep and seeded: the same
     # figures up to the trajectory's timing on a loaded machine, a few ms of settling, 0.1 mm
     # where the error is large).
