@@ -28,7 +28,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
-                                 NODE_TRAJECTORY)
+                                 NODE_TRAJECTORY, NODE_WAIT_MATCHED)
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 from cop_balance_tools.resolve import resolve
 
@@ -52,8 +52,8 @@ def _nodes(context):
                    LaunchConfiguration('duration').perform(context)), exit_at_end=True,
                    min_subscribers=3, min_clock_subscribers=3, min_truth_subscribers=1))
     waiter = Node(package='cop_balance_tools', executable='wait_matched',
-                  name='cop_balance_wait_matched', output='screen',
-                  parameters=parameters('cop_balance_wait_matched'))
+                  name=NODE_WAIT_MATCHED, output='screen',
+                  parameters=parameters(NODE_WAIT_MATCHED))
     return [
         Node(package='cop_balance_tools', executable='recorder_node', name=NODE_RECORDER,
              output='screen', parameters=parameters(

@@ -56,14 +56,22 @@ def test_colcon_build_installs_executables(tmp_path):
 
 
 def test_launch_file_starts_the_installed_nodes():
-    # ros2 launch is not installable here, so the launch file is read instead of run: every
-    # Node it starts is an executable its package installs, under the contract's node name.
+    # The launch file read (tests/e2e/test_ros2_tools.py runs it with the genuine ros2 launch):
+    # every Node it starts is an executable its package installs, under the contract's node
+    # name (the contract's constant, not a second spelling of it).
     import ast
+    import cop_balance_msgs_py
     from cop_balance_msgs_py import NODE_NAMES, NODE_WAIT_MATCHED
     src = (ROOT / 'cop_balance_tools' / 'launch' / 'cop_balance.launch.py').read_text()
-    nodes = [{k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
+
+    def value(node):
+        if isinstance(node, ast.Name) and node.id.startswith('NODE_'):
+            return getattr(cop_balance_msgs_py, node.id)
+        return node.value if isinstance(node, ast.Constant) else None
+    nodes = [{k.arg: value(k.value) for k in call.keywords}
              for call in ast.walk(ast.parse(src))
              if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node']
+    assert all(isinstance(n['name'], str) and n['name'] for n in nodes), nodes
     assert sorted(n['name'] for n in nodes) == sorted(NODE_NAMES + (NODE_WAIT_MATCHED,))
     for n in nodes:
         assert n['executable'] in PACKAGES[n['package']], n
