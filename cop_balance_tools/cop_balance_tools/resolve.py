@@ -125,23 +125,23 @@ def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
     notes: List[str] = []
-    own: Dict[str, dict] = {}
     if robot_file:
         robot = load_file(robot_file)
         own = _designed_for(robot, Path(robot_file), user, notes)
-    setup = RunSetup(defaults, user, own, None, Path(robot_file) if robot_file else None, ())
-    if not robot_file:
+    else:
         from cop_balance_sim.robots import DEFAULT_ROBOTS
-        robot = load_file(setup.params(NODE_SIM).get('robot_description_file')
-                          or DEFAULT_ROBOTS[setup.model])
-    setup = RunSetup(defaults, user, own, robot, setup.robot_file, tuple(notes))
+        own, files = {}, [defaults, *user]
+        model = file_params(files, NODE_CONTROLLER).get('model', MODEL_DOUBLE_SUPPORT)
+        robot = load_file(file_params(files, NODE_SIM).get('robot_description_file')
+                          or DEFAULT_ROBOTS[model])
+    setup = RunSetup(defaults, user, own, robot, Path(robot_file) if robot_file else None,
+                     tuple(notes))
     sim_model = setup.params(NODE_SIM).get('model', MODEL_DOUBLE_SUPPORT)
     if sim and sim_model != setup.model:
         raise ValueError(f'the parameter files give the controller model {setup.model!r} but '
                          f'the sim model {sim_model!r}: set both (config/upright.yaml does)')
-    for note in notes:
-        if log is not None:
-            log(note)
+    for note in notes if log is not None else ():
+        log(note)
     return setup
 
 
