@@ -162,11 +162,11 @@ def sweep(out: Path, name: str, predicted: dict) -> dict:
 
 
 def predictions() -> dict:
-    from cop_balance_controller.plants import PLANTS
+    from cop_balance_controller.plants import Hardware, PLANTS
     from cop_balance_sim.robots import default_robot
     from cop_balance_tools.commands.gains import controller_values
-    values = controller_values()
-    return PLANTS['double_support'].limits(values, default_robot())
+    plant, robot, values = PLANTS['double_support'], default_robot(), controller_values()
+    return plant.limits(plant.law_params(values, robot), Hardware.of(values), robot)
 
 
 def table(results, predicted) -> str:

@@ -139,17 +139,18 @@ class JointTrajectoryLaw(CopBalanceController):
         return cls(params, model)
 
     @staticmethod
-    def loop_gains(values, model: BipedModel, at: float) -> Tuple[float, float, float, float]:
+    def loop_gains(params: ControllerParams, model: BipedModel,
+                   at: float) -> Tuple[float, float, float, float]:
         """The linearized loop is law (26)'s with K_p = K, K_d = D_phi and no CoP term: the
         feed-forward G(phi_ref) cancels the nominal gravity at the reference, not its
         slope."""
-        J2 = servo_j2(model, at, values['ankle_mode'])
-        return values['joint_kp'] * J2, values['joint_kd'] * J2, 0.0, 0.0
+        J2 = servo_j2(model, at, params.ankle_mode)
+        return params.joint_kp * J2, params.joint_kd * J2, 0.0, 0.0
 
     @staticmethod
-    def gains_text(values) -> str:
-        return (f'joint gains joint_kp={values["joint_kp"]} joint_kd={values["joint_kd"]}, '
-                f'move_time={values["move_time"]}')
+    def gains_text(params: ControllerParams) -> str:
+        return (f'joint gains joint_kp={params.joint_kp} joint_kd={params.joint_kd}, '
+                f'move_time={params.move_time}')
 
     def set_params(self, params: ControllerParams) -> None:
         """New parameters between steps; the posture correction is kept (capped)."""
@@ -254,19 +255,20 @@ class ZmpStabilizerLaw(JointTrajectoryLaw):
     ``integral`` is delta [rad], capped at ``max_correction``."""
 
     @staticmethod
-    def loop_gains(values, model: BipedModel, at: float) -> Tuple[float, float, float, float]:
+    def loop_gains(params: ControllerParams, model: BipedModel,
+                   at: float) -> Tuple[float, float, float, float]:
         """Linearized, tau_phi = (K + dG) delta - K phi - D_phi phi_dot and delta_dot =
         (W / D)(P_ref - P) - delta / T at the weight W: law (26)'s loop with K_f = (K + dG)
         W / D and an integral leaking at 1 / T."""
-        K, D_phi, _, _ = JointTrajectoryLaw.loop_gains(values, model, at)
+        K, D_phi, _, _ = JointTrajectoryLaw.loop_gains(params, model, at)
         dG = linearize(model, at)['dG']
         W = model.total_mass * model.g
-        return K, D_phi, (K + dG) * W / values['zmp_damping'], 1.0 / values['zmp_time_constant']
+        return K, D_phi, (K + dG) * W / params.zmp_damping, 1.0 / params.zmp_time_constant
 
     @staticmethod
-    def gains_text(values) -> str:
-        return (JointTrajectoryLaw.gains_text(values) + f', damping control zmp_damping='
-                f'{values["zmp_damping"]} zmp_time_constant={values["zmp_time_constant"]}')
+    def gains_text(params: ControllerParams) -> str:
+        return (JointTrajectoryLaw.gains_text(params) + f', damping control zmp_damping='
+                f'{params.zmp_damping} zmp_time_constant={params.zmp_time_constant}')
 
     def _correction(self, dt: float, P_ref: float, P_cop: float, F_all: float) -> float:
         p = self.params

@@ -56,13 +56,8 @@ from std_msgs.msg import Float64MultiArray, String
 from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.episodes import Episodes
 from cop_balance_controller.law import INVALID_INPUT, LOW_LOAD, OK
-from cop_balance_controller.plants import format_pole, PLANTS
+from cop_balance_controller.plants import format_pole, Hardware, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
-
-
-#: What the stability check depends on besides the law's own parameters: the hardware's
-#: delays and lag.
-HARDWARE_PARAMS = ('sensor_delay', 'command_delay', 'actuator_time_constant')
 
 
 class ControllerNode(Node):
@@ -221,13 +216,13 @@ class ControllerNode(Node):
         old = self._params
         # What the loop's stability depends on: the law's parameters (gains, filters, the law),
         # the hardware's delays and lag.
-        loop = (params, tuple(values[k] for k in HARDWARE_PARAMS))
+        loop = (params, Hardware.of(values))
         if old is None or loop != self._loop or \
                 values['allow_unstable_gains'] != self._allow_unstable:
             at = self._operating_point
-            report = self.plant.stability(values, self.robot, at)
+            report = self.plant.stability(*loop, self.robot, at)
             where = f'{self.plant.coordinate}={at:.4f} rad'
-            gains = self.plant.law(values).gains_text(values)
+            gains = self.plant.law(values).gains_text(params)
             if report.max_real >= 0.0 and not values['allow_unstable_gains']:
                 raise ValueError(
                     f'{gains} make the linearized loop unstable at {where}: pole '

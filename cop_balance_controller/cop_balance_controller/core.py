@@ -270,13 +270,15 @@ class CopBalanceController(IntegralLaw):
         return cls(params, observer_model(model))
 
     @staticmethod
-    def loop_gains(values, model, at: float) -> Tuple[float, float, float, float]:
+    def loop_gains(params: ControllerParams, model,
+                   at: float) -> Tuple[float, float, float, float]:
         """(K_p, K_d, K_f, integral leak) of the linearized loop with law (26)."""
-        return values['kp'], values['kd'], values['kf'], 0.0
+        return params.kp, params.kd, params.kf, 0.0
 
     @staticmethod
-    def gains_text(values) -> str:
-        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
+    def gains_text(params: ControllerParams) -> str:
+        """The gains, for the node's stability log line."""
+        return f'gains kp={params.kp} kd={params.kd} kf={params.kf}'
 
     def _configure(self, params: ControllerParams) -> None:
         self._cop_limit = params.cop_limit()

@@ -27,6 +27,22 @@ from cop_balance_controller.model import (BipedModel, controllability_determinan
 
 
 @dataclass(frozen=True)
+class Hardware:
+    """What the robot puts between the law and itself, for the stability check: the
+    controller node's parameters of these names (:meth:`of`)."""
+
+    sensor_delay: float            # sensor transport delay [s]
+    command_delay: float           # delay before a command acts [s]
+    actuator_time_constant: float  # the actuators' first-order lag [s]
+    nominal_rate_hz: float         # the sample rate [Hz] (its hold: about dt/2 of delay)
+
+    @classmethod
+    def of(cls, values: Mapping) -> 'Hardware':
+        """From the controller's parameter values (by name)."""
+        return build(cls, values)
+
+
+@dataclass(frozen=True)
 class Stability:
     """Poles of the linearized closed loop for one gain set [1/s] and a note for the log."""
 
@@ -154,24 +170,30 @@ class DoubleSupport:
         lin, lin0 = linearize(model, at), linearize(model, 0.0)
         return {**lin, 'M0': lin0['M'], 'dG0': lin0['dG']}
 
-    @staticmethod
-    def loop_dynamics(values: Mapping) -> LoopDynamics:
-        """The delays, lag and filters the parameter values give (absent keys: none)."""
-        rate = values.get('nominal_rate_hz', 0.0)
-        return LoopDynamics(**{k: float(values.get(k, 0.0)) for k in (
-            'sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_filter_hz',
-            'velocity_filter_hz', 'observer_pole')}, dt=1.0 / rate if rate else 0.0)
+    def _loop(self, params: ControllerParams, hardware: Hardware, model: BipedModel,
+              at: float) -> Tuple[Tuple[float, float, float], LoopDynamics]:
+        """The law's loop gains (K_p, K_d, K_f) at sway ``at`` and the dynamics around them:
+        the hardware's delays, lag and sample hold, the law's filters and integral leak."""
+        *gains, leak = self.LAWS[params.law].loop_gains(params, model, at)
+        rate = hardware.nominal_rate_hz
+        return gains, LoopDynamics(
+            sensor_delay=hardware.sensor_delay, command_delay=hardware.command_delay,
+            actuator_time_constant=hardware.actuator_time_constant,
+            cop_filter_hz=params.cop_filter_hz, velocity_filter_hz=params.velocity_filter_hz,
+            observer_pole=params.observer_pole, dt=1.0 / rate if rate else 0.0,
+            integral_leak=leak)
 
-    def stability(self, values: Mapping, robot, at: float) -> Stability:
-        """Poles of the linearized closed loop (eqs. 42-43 with law 26) at sway ``at`` [rad]
-        with the delays (Pade), actuator lag and filters of the parameter values; the
-        controllability determinant of eq. (45) and the loop's margins (with the sample hold's
-        dt/2 too: the poles leave it out, so a loop without delays has its 3 poles)."""
+    def stability(self, params: ControllerParams, hardware: Hardware, robot,
+                  at: float) -> Stability:
+        """Poles of the linearized closed loop (eqs. 42-43 with the law of ``params``, eq. 26
+        for the paper's) at sway ``at`` [rad] with the hardware's delays (Pade) and actuator
+        lag and the law's filters; the controllability determinant of eq. (45) and the loop's
+        margins (with the sample hold's dt/2 too: the poles leave it out, so a loop without
+        delays has its 3 poles)."""
         from dataclasses import replace
         model = self.reduced_model(robot)
         lin = self.loop_model(model, at)
-        *gains, leak = self.law(values).loop_gains(values, model, at)
-        dyn = replace(self.loop_dynamics(values), integral_leak=leak)
+        gains, dyn = self._loop(params, hardware, model, at)
         poles = loop_poles(lin, *gains, replace(dyn, dt=0.0))
         det = controllability_determinant(lin)
         m = margins(lin, *gains, dyn)
@@ -179,14 +201,12 @@ class DoubleSupport:
                          f'controllability determinant (eq. 45) {det:.4g}; '
                          f'{format_margins(m)}', m)
 
-    def limits(self, values: Mapping, robot) -> Dict[str, float]:
-        """Where the linear loop (with the values' other delays, lag and filters and the sample
-        hold) turns unstable: the sensor delay [s] and the actuator time constant [s]."""
-        from dataclasses import replace
+    def limits(self, params: ControllerParams, hardware: Hardware, robot) -> Dict[str, float]:
+        """Where the linear loop (with the other delays, lag and filters and the sample hold)
+        turns unstable: the sensor delay [s] and the actuator time constant [s]."""
         model = self.reduced_model(robot)
+        gains, dyn = self._loop(params, hardware, model, 0.0)
         lin = self.loop_model(model, 0.0)
-        *gains, leak = self.law(values).loop_gains(values, model, 0.0)
-        dyn = replace(self.loop_dynamics(values), integral_leak=leak)
         return {f: stability_limit(lin, *gains, dyn, f)
                 for f in ('sensor_delay', 'actuator_time_constant')}
 
@@ -287,11 +307,13 @@ class Upright:
         """A = M g (eq. 2 without external force), L, I, l."""
         return robot.M * G, robot.L, robot.I, robot.l
 
-    def stability(self, values: Mapping, robot, at: float) -> Stability:
+    def stability(self, params: upright.UprightParams, hardware: Hardware, robot,
+                  at: float) -> Stability:
         """Roots of the characteristic polynomial (theorem of section 2, A = M g) and
-        conditions (5)-(7); the loop is linear in theta, so ``at`` does not matter."""
+        conditions (5)-(7); the loop is linear in theta, so ``at`` does not matter, and the
+        theorem's loop has no delays (``hardware`` is not in it)."""
         A, L, I, l_ = self._body(robot)
-        r = upright.theorem_report(A, L, I, l_, values['kp'], values['kd'], values['kf'])
+        r = upright.theorem_report(A, L, I, l_, params.kp, params.kd, params.kf)
         held = ', '.join(f'({k}) {"holds" if v else "violated"}'
                          for k, v in r['conditions'].items())
         return Stability(tuple(complex(z) for z in r['poles']), f'theorem conditions {held}')

@@ -112,9 +112,9 @@ class UprightController(IntegralLaw):
     """
 
     @staticmethod
-    def gains_text(values) -> str:
-        """The gains of the parameter values, for the node's stability log line."""
-        return f'gains kp={values["kp"]} kd={values["kd"]} kf={values["kf"]}'
+    def gains_text(params: UprightParams) -> str:
+        """The gains, for the node's stability log line."""
+        return f'gains kp={params.kp} kd={params.kd} kf={params.kf}'
 
     def _configure(self, params: UprightParams) -> None:
         self._cop_limit = max(params.l - params.cop_margin, 0.0)

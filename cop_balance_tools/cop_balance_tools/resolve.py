@@ -149,16 +149,21 @@ def _designed_for(robot, robot_file: Path, user: Sequence[Path], notes: List[str
     """``run --robot``'s own parameters: the model and the URDF for sim and controller, and
     what the user's files do not set - gains designed for the robot (the plant's pole rule)
     and the paper's schedule scaled to its support polygon - with a note of each design."""
-    from cop_balance_controller.plants import format_pole, PLANTS
+    from cop_balance_controller.plants import format_pole, Hardware, PLANTS
     plant = PLANTS[robot.model]
     controller = {'model': robot.model}
     if not any(file_params(user, NODE_CONTROLLER).get(k) is not None for k in ('kp', 'kd', 'kf')):
         pole, (kp, kd, kf) = plant.default_gains(robot)
-        poles = plant.stability({'kp': kp, 'kd': kd, 'kf': kf}, robot, 0.0).poles
+        controller.update(kp=kp, kd=kd, kf=kf)
+        # The loop the controller will check: its values with these gains (the user's files
+        # over the declared defaults; config/cop_balance.yaml sets only gains and sim time).
+        values = {**node_values(node_specs()[NODE_CONTROLLER], NODE_CONTROLLER, user),
+                  **controller}
+        poles = plant.stability(plant.law_params(values, robot), Hardware.of(values), robot,
+                                0.0).poles
         notes.append(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple '
                      f'pole at -{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
                      f'{", ".join(format_pole(z) for z in poles)})')
-        controller.update(kp=kp, kd=kd, kf=kf)
     own = {NODE_SIM: {'model': robot.model,
                       'robot_description_file': str(robot_file.resolve())},
            NODE_CONTROLLER: controller}

@@ -13,7 +13,7 @@ from cop_balance_controller.core import cop_from_corners, jacobian
 from cop_balance_controller.law import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import (configuration, cop, generalized_gravity, linearize,
                                           mass_matrix)
-from cop_balance_controller.plants import PLANTS
+from cop_balance_controller.plants import Hardware, PLANTS
 
 from robots import controller_params, MODEL, ROBOT
 
@@ -154,8 +154,9 @@ def test_stabilizer_loop_gains_are_its_linearized_dynamics():
     d_row = -(W / Dz) * (np.array([a, 0.0, 0.0]) + c * acc) - np.array([0.0, 0.0, 1.0 / T])
     A = np.array([[0.0, 1.0, 0.0], acc, d_row])
     direct = sorted(np.linalg.eigvals(A), key=lambda z: (z.real, z.imag))
-    values = {**p.__dict__, 'ankle_mode': 'distribute'}
-    reported = sorted(PLANTS['double_support'].stability(values, ROBOT, 0.0).poles,
+    no_hardware = Hardware(sensor_delay=0.0, command_delay=0.0, actuator_time_constant=0.0,
+                           nominal_rate_hz=0.0)
+    reported = sorted(PLANTS['double_support'].stability(p, no_hardware, ROBOT, 0.0).poles,
                       key=lambda z: (z.real, z.imag))
     np.testing.assert_allclose(direct, reported, rtol=1e-6)
 

@@ -9,7 +9,7 @@ import pytest
 
 from cop_balance_controller import model as mdl
 from cop_balance_controller.core import CopBalanceController, observer_model, SwayObserver
-from cop_balance_controller.plants import PLANTS
+from cop_balance_controller.plants import Hardware, PLANTS
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
 from robots import controller_params, MODEL, ROBOT
@@ -57,7 +57,8 @@ def test_loop_check_with_the_observer_predicts_the_simulated_delay_limit():
     values = {'kp': KP, 'kd': KD, 'kf': KF, 'cop_filter_hz': 6.0, 'observer_pole': 15.0,
               'sensor_delay': 0.0, 'command_delay': 0.002, 'actuator_time_constant': 0.005,
               'nominal_rate_hz': 1000.0}
-    limit = PLANT.limits(values, ROBOT)['sensor_delay']
+    limit = PLANT.limits(controller_params(**values), Hardware.of(values),
+                         ROBOT)['sensor_delay']
     assert 0.015 < limit < 0.04
 
     def run(delay):

@@ -7,7 +7,7 @@ rounding (the shipped 81.89 / 14.59 / 787.5 of the triple pole at -8 give -8.41 
 import math
 
 from cop_balance_controller.controller_params import PARAMS
-from cop_balance_controller.plants import format_pole, PLANTS
+from cop_balance_controller.plants import format_pole, Hardware, PLANTS
 from cop_balance_msgs_py import NODE_CONTROLLER
 
 #: Options that put real sensors, actuators and filters into the linear loop.
@@ -59,7 +59,8 @@ def cmd_gains(args) -> int:
     for key in LOOP_OPTIONS:
         if getattr(args, key) is not None:
             values[key] = getattr(args, key)
-    report = plant.stability(values, robot, 0.0)
+    loop = (plant.law_params(values, robot), Hardware.of(values))
+    report = plant.stability(*loop, robot, 0.0)
     print(f'# robot {robot.summary()}')
     print(f'# {plant.name}: {plant.describe(robot)}')
     print(f'# design: {how}')
@@ -69,7 +70,7 @@ def cmd_gains(args) -> int:
     if report.max_real >= 0:
         print('# WARNING: unstable closed loop')
     if hasattr(plant, 'limits'):
-        lim = plant.limits(values, robot)
+        lim = plant.limits(*loop, robot)
         print(f'# the linear loop turns unstable at a sensor delay of '
               f'{lim["sensor_delay"] * 1e3:.1f} ms, at an actuator time constant of '
               f'{lim["actuator_time_constant"] * 1e3:.1f} ms (each alone, with the rest as '
