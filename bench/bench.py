@@ -32,9 +32,9 @@ import timeit
 
 import numpy as np
 
-from cop_balance_controller import core
+from cop_balance_controller import cop_feedback
 from cop_balance_controller.controller_params import PARAMS
-from cop_balance_controller.core import CopBalanceController
+from cop_balance_controller.cop_feedback import CopBalanceController
 from cop_balance_controller.model import BipedModel
 from cop_balance_controller.plants import PLANTS
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT
@@ -55,10 +55,10 @@ def pinv_step(params, integral, dt, q, q_dot, F, P_d):
     P = float(corners @ F / F.sum())
     integral = integral + (P_d - P) * dt
     tau_phi = -params.kd * phi_dot + params.kp * (params.phi_desired - phi) + params.kf * integral
-    J = core.jacobian(theta, params.L, params.l_B)
+    J = cop_feedback.jacobian(theta, params.L, params.l_B)
     m = params.ankle_margin * params.l_f
-    tau, _ = core.distribute_pinv(tau_phi, J, params.ankle_mode, m * (F[0] + F[1]),
-                                  m * (F[2] + F[3]))
+    tau, _ = cop_feedback.distribute_pinv(tau_phi, J, params.ankle_mode, m * (F[0] + F[1]),
+                                          m * (F[2] + F[3]))
     return sign * np.clip(tau, -params.hip_effort_limit, params.hip_effort_limit), integral
 
 
@@ -153,13 +153,13 @@ def run_system(duration, record=True, executor='events', nice=None, profile=None
 def bench_replay(rate):
     """Play bags/paper_fx0 (contract topics) into a recorder; (delivered, sent, p50, p99 ms)."""
     import signal
-    from cop_balance_tools.bag import read_decoded, read_messages
+    from cop_balance_tools.bags.bag import read_decoded, read_messages
     from cop_balance_msgs_py import STATUS_RECORDER, TOPIC_DIAGNOSTICS, TOPIC_TYPES
     root = Path(__file__).resolve().parents[1]
     bag = root / 'bags' / 'paper_fx0'
     topics = sorted(TOPIC_TYPES)
     out = Path(tempfile.mkdtemp(prefix='cop_bench_play_')) / 'bag'
-    rec = subprocess.Popen([sys.executable, '-m', 'cop_balance_tools.recorder_node',
+    rec = subprocess.Popen([sys.executable, '-m', 'cop_balance_tools.nodes.recorder_node',
                             '--ros-args', '-p', f'bag_path:={out}'],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

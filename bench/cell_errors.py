@@ -30,8 +30,8 @@ def main() -> int:
     ap.add_argument('--draws', type=int, default=1000)
     ap.add_argument('--seed', type=int, default=1)
     args = ap.parse_args()
-    from cop_balance_tools.analysis import bias_implied_offset, compute_metrics
-    from cop_balance_tools.headless import parameter_values, run
+    from cop_balance_tools.reports.analysis import bias_implied_offset, compute_metrics
+    from cop_balance_tools.runs.headless import parameter_values, run
     values = parameter_values([ROOT / 'config' / 'realistic.yaml'], {'cop_balance_sim': {
         'load_cell_bias': [0.0] * 4, 'load_cell_scale_error': [0.0] * 4}})
     s = run(values, 10.0)

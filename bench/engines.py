@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def metrics(sim: dict, duration: float = 10.0) -> dict:
-    from cop_balance_tools.headless import run_metrics
+    from cop_balance_tools.runs.headless import run_metrics
     return run_metrics([], duration, {'cop_balance_sim': sim})
 
 
@@ -86,7 +86,7 @@ def headless_speed(iterations: int) -> None:
 
 
 def study_throughput() -> None:
-    from cop_balance_tools.study import run_local, tasks_of
+    from cop_balance_tools.runs.study import run_local, tasks_of
     gains = [60.0 + 5.0 * k for k in range(16)]
     spec = {'duration': 10.0, 'grid': {'cop_balance_controller.kp': gains},
             'base': {'cop_balance_sim': {'ros__parameters': {'engine': 'mujoco'}}}}
@@ -105,7 +105,7 @@ def study_throughput() -> None:
 
 def node_rates(pairs: int) -> None:
     from cop_balance_tools.commands.run import run_scenario
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     rates = {'pybullet': [], 'mujoco': []}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):

@@ -56,7 +56,7 @@ def passes(m: dict) -> bool:
 
 
 def run(sim: dict, design: str, duration: float = 10.0) -> dict:
-    from cop_balance_tools.headless import run_metrics
+    from cop_balance_tools.runs.headless import run_metrics
     ctrl = dict(DESIGNS[design])
     if 'sensor_delay' in sim:        # the controller's stability check knows the hardware
         ctrl['sensor_delay'] = sim['sensor_delay']

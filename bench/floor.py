@@ -158,7 +158,7 @@ def main() -> int:
     ap.add_argument('--steps', type=int, default=5000)
     ap.add_argument('--duration', type=float, default=10.0)
     args = ap.parse_args()
-    from cop_balance_tools.launcher import ros_environment
+    from cop_balance_tools.runs.launcher import ros_environment
     os.environ.update(ros_environment())
     if args.role == 'answer':
         return answer()

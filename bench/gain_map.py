@@ -40,7 +40,7 @@ def main() -> int:
     from cop_balance_controller.model import linearize
     from cop_balance_controller.plants import DoubleSupport
     from cop_balance_sim.robots import default_robot
-    from cop_balance_tools.study import run_study
+    from cop_balance_tools.runs.study import run_study
     robot = default_robot()
     lin = linearize(DoubleSupport.reduced_model(robot), 0.0)
     reach = robot.x_f + 0.8 * robot.l_f        # ankle_margin 0.8 (config/cop_balance.yaml)

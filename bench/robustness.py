@@ -68,9 +68,9 @@ SMALL_STEP = {'schedule_times': [0.0, 0.5], 'schedule_positions': [0.0, 0.02]}
 def _run(out: Path, name: str, params: dict, tag: str, trajectory: dict = None):
     """One 10 s run through the nodes with these sim (and trajectory) parameters: its metrics,
     or the exception of a run that did not finish."""
-    from cop_balance_tools.analysis import write_report
+    from cop_balance_tools.reports.analysis import write_report
     from cop_balance_tools.commands.run import run_scenario
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     d = out / f'{name}_{tag}'
     if d.exists():
         shutil.rmtree(d)

@@ -8,7 +8,7 @@ predicted (linearized loop) vs simulated (pybullet) outcome and rate. Prints a M
 import argparse
 import sys
 
-from cop_balance_tools.upright_study import table
+from cop_balance_tools.runs.upright_study import table
 
 
 def main() -> int:

@@ -26,7 +26,7 @@
 #
 # What the controller needs for it (tests/e2e/test_impairments.py runs this file through the
 # nodes; docs/sensors.md gives the figures):
-# - observer_pole 15: phi and phi_dot from the sway observer (cop_balance_controller.core.
+# - observer_pole 15: phi and phi_dot from the sway observer (cop_balance_controller.cop_feedback.
 #   SwayObserver: the reduced model driven by the commanded tau_phi, corrected by the
 #   encoders' phi) instead of the encoders through a low-pass. The counts (0.38 mrad) and
 #   their finite-difference rate (0.38 rad/s per count at 1 kHz) reach tau_phi through K_p and

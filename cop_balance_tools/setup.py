@@ -7,7 +7,8 @@ package_name = 'cop_balance_tools'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=[package_name, package_name + '.commands'],
+    packages=[package_name] + [f'{package_name}.{sub}' for sub in (
+        'commands', 'nodes', 'bags', 'reports', 'runs', 'robot_tools')],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -23,9 +24,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'recorder_node = cop_balance_tools.recorder_node:main',
-            'markers_node = cop_balance_tools.markers_node:main',
-            'wait_matched = cop_balance_tools.wait_matched:main',
+            'recorder_node = cop_balance_tools.nodes.recorder_node:main',
+            'markers_node = cop_balance_tools.nodes.markers_node:main',
+            'wait_matched = cop_balance_tools.nodes.wait_matched:main',
             'cop-balance = cop_balance_tools.cli:main',
         ],
     },

@@ -3,7 +3,7 @@ Fast DDS profile for the in-process ones too (as cop-balance run sets it)."""
 
 import os
 
-from cop_balance_tools.launcher import ros_environment
+from cop_balance_tools.runs.launcher import ros_environment
 
 os.environ.update(ros_environment())
 if 'COP_BALANCE_TEST_DOMAIN' not in os.environ:

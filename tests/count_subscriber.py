@@ -11,7 +11,7 @@ import json
 import signal
 import sys
 
-from cop_balance_tools.replay import message_class
+from cop_balance_tools.bags.replay import message_class
 from cop_balance_msgs_py import TOPIC_TYPES
 import rclpy
 from rclpy.node import Node

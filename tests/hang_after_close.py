@@ -6,7 +6,7 @@ import time
 
 from rclpy.node import Node
 
-from cop_balance_tools import recorder_node
+from cop_balance_tools.nodes import recorder_node
 
 
 def _never_returns(self):

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cop_balance_controller.core import CopBalanceController
+from cop_balance_controller.cop_feedback import CopBalanceController
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_OFFSET, JOINT_SIGN, TOPIC_COP_MEASURED,
                                  TOPIC_FOOT_FORCES)
 from cop_balance_sim.backend import PybulletBackend, SimConfig

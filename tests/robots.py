@@ -2,7 +2,7 @@
 (cop_balance_sim/urdf, written from config/robots/*.yaml), none written here."""
 
 from cop_balance_controller.controller_params import PARAMS
-from cop_balance_controller.core import ControllerParams
+from cop_balance_controller.cop_feedback import ControllerParams
 from cop_balance_controller.model import BipedModel
 from cop_balance_controller.upright import UprightParams
 from cop_balance_msgs_py.paramspec import build, defaults
@@ -32,8 +32,8 @@ def upright_params(**kw) -> UprightParams:
     """UprightParams of config/upright.yaml over the declared defaults (keyword arguments
     override)."""
     from cop_balance_msgs_py import NODE_CONTROLLER
-    from cop_balance_tools.headless import parameter_values
-    from cop_balance_tools.resolve import config_dir
+    from cop_balance_tools.runs.headless import parameter_values
+    from cop_balance_tools.runs.resolve import config_dir
     values = parameter_values([config_dir() / 'upright.yaml'])[NODE_CONTROLLER]
     return build(UprightParams, {**values, **kw}, l=kw.get('l', UPRIGHT.l),
                  ankle_effort_limit=kw.get('ankle_effort_limit', UPRIGHT.effort_limits[0]))
@@ -54,6 +54,6 @@ def description_params(model: str = 'double_support') -> str:
     """A parameter file giving the controller the shipped robot's description, as launch files
     hand ``robot_description`` to it (for controller processes started without a sim)."""
     import tempfile
-    from cop_balance_tools.launcher import description_params
+    from cop_balance_tools.runs.launcher import description_params
     text = (ROBOT if model == 'double_support' else UPRIGHT).text
     return str(description_params(tempfile.mkdtemp(prefix=f'cop_balance_test_{model}_'), text))

@@ -2,7 +2,7 @@
 
 import os
 
-from cop_balance_tools.study import run_task
+from cop_balance_tools.runs.study import run_task
 
 
 def crash_or_run(task: dict) -> dict:

@@ -33,8 +33,9 @@ from typing import Sequence, Tuple
 
 import numpy as np
 
-from cop_balance_controller.core import (ControllerParams, cop_from_corners, observer_model,
-                                         CopBalanceController, distribute, jacobian, sway)
+from cop_balance_controller.cop_feedback import (ControllerParams, cop_from_corners,
+                                                 CopBalanceController, distribute, jacobian,
+                                                 observer_model, sway)
 from cop_balance_controller.law import clamp, LOW_LOAD, OK, StepResult
 from cop_balance_controller.model import (BipedModel, configuration, cop, generalized_gravity,
                                           linearize, mass_matrix)

@@ -1,4 +1,4 @@
-"""ROS 2 node around the CoP balance core: messages -> arrays -> core.step -> messages.
+"""ROS 2 node around the balance laws' core: messages -> arrays -> the law's step -> messages.
 
 Subscribes /joint_states (matched by joint name) and the four /foot_forces/* wrenches, groups
 them into samples by stamp (each load-cell message to the nearest joint-state stamp within
@@ -25,7 +25,7 @@ on /diagnostics with its level and reason):
 * effort limits cutting the torques: integral held (conditional integration), WARN.
 
 Every (re)start - the first sample, after low load, after safe mode, after a driver time-base
-change - initializes the integral from the measured joint efforts (core.restart_from).
+change - initializes the integral from the measured joint efforts (the law's restart_from).
 """
 
 import math

@@ -345,7 +345,7 @@ class LoopDynamics:
     actuator_time_constant: float = 0.0  # [s]
     cop_filter_hz: float = 0.0           # [Hz]
     velocity_filter_hz: float = 0.0      # [Hz]
-    #: Triple pole of the law's sway observer [1/s] (core.SwayObserver; 0: none).
+    #: Triple pole of the law's sway observer [1/s] (cop_feedback.SwayObserver; 0: none).
     observer_pole: float = 0.0
     dt: float = 0.0                      # [s]
     #: The law's integral leaks at this rate [1/s] (0: a pure integral; a damping control's
@@ -386,9 +386,9 @@ def _transfer(A: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
 
 def observer_law_parts(lin: Dict[str, float], kp: float, kd: float, kf: float,
                        dyn: LoopDynamics):
-    """C(s) = (num, den) of law (26) on the sway observer's estimate (core.SwayObserver, its
-    gains from the model at phi = 0: ``lin['M0']``, ``lin['dG0']``, else the operating point's
-    ``lin``): u = -C(s) phi
+    """C(s) = (num, den) of law (26) on the sway observer's estimate
+    (cop_feedback.SwayObserver, its gains from the model at phi = 0: ``lin['M0']``,
+    ``lin['dG0']``, else the operating point's ``lin``): u = -C(s) phi
     with the observer fed the measured phi and the law's own u, and the integral of -P where
     P = (a + c s^2) phi (through the CoP filter)."""
     M, dG, a, c = lin['M'], lin['dG'], lin['a'], lin['c']

@@ -19,7 +19,8 @@ from cop_balance_msgs_py.paramspec import build, ParamSpec
 
 from cop_balance_controller import upright
 from cop_balance_controller.baselines import JointTrajectoryLaw, ZmpStabilizerLaw
-from cop_balance_controller.core import (ANKLE_MODES, ControllerParams, CopBalanceController)
+from cop_balance_controller.cop_feedback import (ANKLE_MODES, ControllerParams,
+                                                 CopBalanceController)
 from cop_balance_controller.law import BalanceLaw
 from cop_balance_controller.model import (BipedModel, controllability_determinant,
                                           design_gains, linearize, loop_poles, LoopDynamics,

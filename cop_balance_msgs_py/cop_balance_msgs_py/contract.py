@@ -37,7 +37,8 @@ NODE_TRAJECTORY = 'cop_balance_trajectory'
 NODE_RECORDER = 'cop_balance_recorder'
 NODE_MARKERS = 'cop_balance_markers'
 NODE_NAMES = (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY, NODE_RECORDER, NODE_MARKERS)
-#: The launch file's gate before the sim (cop_balance_tools.wait_matched), not a scenario node.
+#: The launch file's gate before the sim (cop_balance_tools.nodes.wait_matched), not a scenario
+#: node.
 NODE_WAIT_MATCHED = 'cop_balance_wait_matched'
 
 #: Joint order of /effort_controller/commands (ros2_control JointGroupEffortController order).

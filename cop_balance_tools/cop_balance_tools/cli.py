@@ -20,12 +20,12 @@ import sys
 
 from rclpy.executors import ExternalShutdownException
 
-from cop_balance_tools import param_client
-from cop_balance_tools.bag import BagError
+from cop_balance_tools.robot_tools import param_client
+from cop_balance_tools.bags.bag import BagError
 from cop_balance_tools.commands import (animate, bags, compare, driver, gains, robots, run,
                                         study)
-from cop_balance_tools.launcher import ros_environment
-from cop_balance_tools.param_client import ParamError
+from cop_balance_tools.runs.launcher import ros_environment
+from cop_balance_tools.robot_tools.param_client import ParamError
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,7 +8,7 @@ SIGINT, the recorder closes the bag and writes its metadata. ``duration:=0`` run
 The sim starts when the wait_matched node has seen controller and recorder match (the bag holds
 every sample from the first, as with `cop-balance run`).
 Every node gets config/cop_balance.yaml, then ``params_file`` if one is given, resolved as
-`cop-balance run` resolves them (cop_balance_tools.resolve; with ``robot``, the gains and the
+`cop-balance run` resolves them (cop_balance_tools.runs.resolve; with ``robot``, the gains and the
     [robot:=ROBOT.urdf] [duration:=S]
 profile unless the environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's
 URDF goes to the sim as its file and to the controller and markers node as their
@@ -30,11 +30,11 @@ from launch_ros.actions import Node
 from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, NODE_SIM,
                                  NODE_TRAJECTORY, NODE_WAIT_MATCHED)
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
-from cop_balance_tools.resolve import resolve
+from cop_balance_tools.runs.resolve import resolve
 
 
 def _nodes(context):
-    # One resolution of the run, as `cop-balance run` makes it (cop_balance_tools.resolve):
+    # One resolution of the run, as `cop-balance run` makes it (cop_balance_tools.runs.resolve):
     # config/cop_balance.yaml, the run's own parameters for a given robot (its URDF, gains and
     # schedule designed for it where the files set none), then params_file.
     extra = LaunchConfiguration('params_file').perform(context)
@@ -67,7 +67,7 @@ def _nodes(context):
         Node(package='cop_balance_controller', executable='trajectory_node',
              name=NODE_TRAJECTORY, output='screen', parameters=parameters(NODE_TRAJECTORY)),
         # The sim starts once the recorder will record every sample from the first
-        # (cop_balance_tools.wait_matched; as `cop-balance run` waits).
+        # (cop_balance_tools.nodes.wait_matched; as `cop-balance run` waits).
         waiter,
         RegisterEventHandler(OnProcessExit(target_action=waiter, on_exit=[sim])),
         # The scenario's end is the sim's: then every other node is stopped (SIGINT).

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cop_balance_controller.model import bodies, configuration
-from cop_balance_tools.scene import frontal_points
+from cop_balance_tools.reports.scene import frontal_points
 
 from robots import MODEL, ROBOT
 

@@ -15,7 +15,7 @@ import pytest
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 
-from cop_balance_tools.bag import bag_info, read_messages
+from cop_balance_tools.bags.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_COP_DESIRED
 from cop_balance_msgs_py.qos import STATUS_QOS
 from fault_tools import report, spin_until, stop, write_report
@@ -30,7 +30,7 @@ def _report():
 
 
 def recorder(bag, log, *params, preexec_fn=None, topics=TOPIC_COP_DESIRED):
-    args = [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
+    args = [sys.executable, '-m', 'cop_balance_tools.nodes.recorder_node', '--ros-args',
             '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=false',
             '-p', f'topics:=[{topics}]']
     for p in params:
@@ -343,7 +343,7 @@ def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
     # timeout, SIGKILL) on a recorder whose teardown never ends: its bag is complete, so run
     # warns instead of failing; a recorder that hangs before its bag is closed still fails.
     from cop_balance_msgs_py import NODE_RECORDER
-    from cop_balance_tools import launcher
+    from cop_balance_tools.runs import launcher
     from cop_balance_tools.commands.run import _check_stopped
     monkeypatch.setitem(launcher.MODULES, NODE_RECORDER, 'hang_after_close')
     env = launcher.ros_environment(dict(os.environ))

@@ -208,7 +208,7 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
     # Effort limits just above the holding torques (hips 0.49 N m, ankles 0.40 N m at
     # P_d = +/-0.04 m, from bags/paper_fx0) cut the transients of both weight shifts: the
     # integral must not wind up, so the CoP settles like an unsaturated run.
-    from cop_balance_tools.bag import read_decoded
+    from cop_balance_tools.bags.bag import read_decoded
     import json
     import numpy as np
     import subprocess

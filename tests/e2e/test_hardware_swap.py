@@ -15,8 +15,8 @@ import sys
 import numpy as np
 import pytest
 
-from cop_balance_tools.analysis import compute_metrics, load_series
-from cop_balance_tools.bag import bag_info
+from cop_balance_tools.reports.analysis import compute_metrics, load_series
+from cop_balance_tools.bags.bag import bag_info
 
 ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from cop_balance_controller.core import CopBalanceController
+from cop_balance_controller.cop_feedback import CopBalanceController
 from cop_balance_controller.law import LowPass
 from cop_balance_controller.model import (closed_loop_poles, linearize, loop_poles,
                                           LoopDynamics, margins, stability_limit)
@@ -214,11 +214,11 @@ def _noisy_bag(tmp_path, name: str, seed: int):
     import subprocess
     import sys
     from cop_balance_msgs_py import CORNER_NAMES
-    from cop_balance_tools.bag import read_messages
+    from cop_balance_tools.bags.bag import read_messages
     from fault_tools import node_process, stop
     bag = tmp_path / name
     topics = ['/joint_states'] + [f'/foot_forces/{c}' for c in CORNER_NAMES]
-    rec = node_process('cop_balance_tools.recorder_node', f'bag_path:={bag}',
+    rec = node_process('cop_balance_tools.nodes.recorder_node', f'bag_path:={bag}',
                        f'topics:={topics!r}', 'use_sim_time:=false')
     cmd = subprocess.Popen([sys.executable, '-c', COMMANDER, '500'])
     sim = node_process('cop_balance_sim.sim_node', 'min_subscribers:=2',
@@ -255,7 +255,7 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes():
     import json
     from pathlib import Path
     import yaml
-    from cop_balance_tools.analysis import load_series
+    from cop_balance_tools.reports.analysis import load_series
     from doc_pages import run_documented
     root = Path(__file__).resolve().parents[2]
     preset = yaml.safe_load((root / 'config' / 'realistic.yaml').read_text())
@@ -302,7 +302,7 @@ def test_realistic_preset_meets_the_paper_targets_through_the_nodes():
     s = load_series(out / 'bag')
     rest = s['F'][(s['t_force'] > 0.1) & (s['t_force'] < 0.5)]
     assert np.std(np.diff(rest, axis=0)) > 0.5 * math.sqrt(2) * sim['load_cell_noise_std']
-    from cop_balance_tools.bag import read_decoded
+    from cop_balance_tools.bags.bag import read_decoded
     joints = read_decoded(out / 'bag', ['/joint_states'])['/joint_states']
     q = np.array([msg.position for _, msg in joints[:500]])
     counts = q / sim['encoder_resolution']

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cop_balance_msgs_py.description import load_file
-from cop_balance_tools.scene import scene
+from cop_balance_tools.reports.scene import scene
 
 from robots import ROBOT, URDF
 
@@ -99,7 +99,7 @@ def test_a_run_records_markers_that_draw_each_recorded_sample(tmp_path):
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
     from visualization_msgs.msg import Marker, MarkerArray
-    from cop_balance_tools.bag import read_messages
+    from cop_balance_tools.bags.bag import read_messages
     out = tmp_path / 'run'
     p = subprocess.run([COP_BALANCE, 'run', '--duration', '3', '--quiet', '--out', str(out),
                         '--params-file', str(ROOT / 'config' / 'fx_0.1Mg.yaml')], cwd=ROOT,

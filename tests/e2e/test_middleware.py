@@ -9,7 +9,7 @@ import subprocess
 import sys
 import time
 
-from cop_balance_tools.launcher import ros_environment
+from cop_balance_tools.runs.launcher import ros_environment
 from cop_balance_msgs_py.qos import FASTDDS_PROFILE, PROFILE_VARIABLES
 
 # A reliable reader in one process, a reliable writer in another that publishes a burst of 100

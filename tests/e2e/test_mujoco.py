@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from cop_balance_sim.mujoco_backend import MujocoBackend
-from cop_balance_tools.headless import run_metrics
+from cop_balance_tools.runs.headless import run_metrics
 
 from doc_pages import run_documented
 from robots import ROBOT, WEIGHT

@@ -199,7 +199,7 @@ def test_shipped_parameter_file_sets_only_what_the_deployment_changes():
     # config/cop_balance.yaml is no second copy of the defaults: each value it sets is a
     # declared parameter of its node that differs from the declared default, one the node
     # designs when unset (the paper's gains), or rclpy's use_sim_time.
-    from cop_balance_tools.paramdoc import node_specs
+    from cop_balance_tools.reports.paramdoc import node_specs
     specs = {node: {s.name: s for s in declared} for node, declared in node_specs()}
     cfg = yaml.safe_load((ROOT / 'config' / 'cop_balance.yaml').read_text())
     for node, section in cfg.items():
@@ -230,7 +230,7 @@ def test_law_parameters_are_the_declared_ones_without_defaults_of_their_own():
     # description.
     import dataclasses
     from cop_balance_controller.controller_params import PARAMS
-    from cop_balance_controller.core import ControllerParams
+    from cop_balance_controller.cop_feedback import ControllerParams
     from cop_balance_controller.upright import UprightParams
     declared = {s.name for s in PARAMS}
     derived = {'joint_sign', 'joint_offset', 'x_f', 'l_f', 'L', 'l_B', 'l'}
@@ -251,9 +251,9 @@ def test_physical_constants_are_declared_once():
 
 
 def test_parameter_tables_are_generated_from_the_declarations():
-    # docs/parameters.md's tables are what cop_balance_tools.paramdoc makes of the specs now
-    # (rewrite them with `python -m cop_balance_tools.paramdoc docs/parameters.md`).
-    from cop_balance_tools.paramdoc import embedded, tables
+    # docs/parameters.md's tables are what cop_balance_tools.reports.paramdoc makes of the specs
+    # now (rewrite them with `python -m cop_balance_tools.reports.paramdoc docs/parameters.md`).
+    from cop_balance_tools.reports.paramdoc import embedded, tables
     page = (ROOT / 'docs' / 'parameters.md').read_text()
     assert embedded(page), 'docs/parameters.md has no generated parameter tables'
     assert embedded(page) == tables(), 'docs/parameters.md: parameter tables out of date'
@@ -265,9 +265,9 @@ def test_parameters_page_lists_every_declared_parameter():
     from cop_balance_controller.controller_params import PARAMS as CTRL
     from cop_balance_controller.trajectory_node import PARAMS as TRAJ
     from cop_balance_sim.sim_params import PARAMS as SIM
-    from cop_balance_tools.recorder_node import PARAMS as REC
-    from cop_balance_tools.markers_node import PARAMS as MARK
-    from cop_balance_tools.wait_matched import PARAMS as WAIT
+    from cop_balance_tools.nodes.recorder_node import PARAMS as REC
+    from cop_balance_tools.nodes.markers_node import PARAMS as MARK
+    from cop_balance_tools.nodes.wait_matched import PARAMS as WAIT
     section = (ROOT / 'docs' / 'parameters.md').read_text()
     named = set(re.findall(r'`([a-zA-Z_][a-zA-Z0-9_]*)`', section))
     missing = [s.name for specs in (CTRL, TRAJ, SIM, REC, MARK, WAIT) for s in specs

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from cop_balance_tools.bag import bag_info, read_messages
+from cop_balance_tools.bags.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_TYPES
 from robots import description_params
 
@@ -71,7 +71,7 @@ def test_play_while_recording_gives_same_messages(tmp_path):
             for st in deserialize_message(bytes(data), DiagnosticArray).status)
     bag2 = tmp_path / 'rerecorded'
     rec = subprocess.Popen(
-        [sys.executable, '-m', 'cop_balance_tools.recorder_node', '--ros-args',
+        [sys.executable, '-m', 'cop_balance_tools.nodes.recorder_node', '--ros-args',
          '-p', f'bag_path:={bag2}', '-p', 'use_sim_time:=true'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -219,7 +219,7 @@ def test_sqlite3_bag_info_and_play(tmp_path):
     # A rosbag2 sqlite3 bag (the other storage of ros2 bag record), written with rosbags from
     # the first second of the sample bag: info reads it, play publishes every message of it.
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from cop_balance_tools.bag import typestore
+    from cop_balance_tools.bags.bag import typestore
     src = list(read_messages(BAGS / 'paper_fx0', ['/cop/measured', '/joint_states']))
     src = [m for m in src if m[2] < 1_000_000_000]
     bag = tmp_path / 'sqlite_bag'
@@ -325,7 +325,7 @@ def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
     # pairs each command with the state (stamp) published after it, so only that sample goes
     # uncompared and every other command still matches to 1e-9 N m (paired by position, all
     # 1500 after it would be compared with their neighbour's command).
-    from cop_balance_tools.bag import BagWriter
+    from cop_balance_tools.bags.bag import BagWriter
     src = BAGS / 'paper_fx0'
     out = tmp_path / 'lost_command'
     writer = BagWriter(out)
@@ -363,7 +363,7 @@ def test_replay_check_pairs_by_the_command_in_the_state_when_topics_arrive_out_o
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    from cop_balance_tools.bag import BagWriter
+    from cop_balance_tools.bags.bag import BagWriter
     from cop_balance_msgs_py import JOINT_NAMES
     out = tmp_path / 'late_commands'
     writer = BagWriter(out)
@@ -400,8 +400,8 @@ def test_replay_check_names_samples_whose_controller_state_the_bag_lacks(tmp_pat
     # start and of 20 in the middle (a recording that missed them): the fresh controller, fed
     # only the samples with a state, cannot reproduce the rest (MISMATCH), and the check says
     # where the states are missing. Expected counts: those dropped here.
-    from cop_balance_tools.bag import BagWriter
-    from cop_balance_tools.replay import header_stamp_ns
+    from cop_balance_tools.bags.bag import BagWriter
+    from cop_balance_tools.bags.replay import header_stamp_ns
     out = tmp_path / 'lost_states'
     writer = BagWriter(out)
     for topic, msgtype, t, data in read_messages(BAGS / 'paper_fx0'):

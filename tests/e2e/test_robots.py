@@ -17,7 +17,7 @@ from cop_balance_controller.model import BipedModel, configuration
 from cop_balance_msgs_py import CORNER_NAMES, JOINT_OFFSET, JOINT_SIGN
 from cop_balance_msgs_py.description import DescriptionError, load, load_file
 from cop_balance_sim.backend import PybulletBackend, SimConfig
-from cop_balance_tools.robot import urdf_from_file
+from cop_balance_tools.robot_tools.urdf_writer import urdf_from_file
 
 from doc_pages import run_documented
 from robots import ROBOT, UPRIGHT, UPRIGHT_URDF, URDF
@@ -46,7 +46,7 @@ def test_robot_urdf_command_reproduces_the_shipped_simulation(tmp_path):
     subprocess.run([COP_BALANCE, 'robot', 'urdf', str(ROBOTS / 'cop_biped.yaml'), '-o',
                     str(out)], check=True, capture_output=True, cwd=ROOT)
     from robots import controller_params
-    from cop_balance_controller.core import CopBalanceController
+    from cop_balance_controller.cop_feedback import CopBalanceController
 
     def run(robot):
         b = PybulletBackend(SimConfig(), robot)
@@ -271,7 +271,7 @@ def test_two_robots_in_namespaces_on_one_network():
     # behind them fell more than the history depth behind (a CI bag held 3692 of 4001 joint
     # states).
     import tempfile
-    from cop_balance_tools.bag import bag_info, read_decoded
+    from cop_balance_tools.bags.bag import bag_info, read_decoded
     temp = Path(tempfile.gettempdir())
     temp_before = set(temp.glob('cop_balance_ns_*'))
     outs = run_documented('--namespace /robot1 --out out/robot1')
@@ -356,7 +356,7 @@ def test_namespaced_names_for_check_driver_param_and_play(tmp_path):
     # A sim in /r3 (real time, streaming at once, as hardware): check-driver and param find it
     # by its namespaced names. play republishes the sample bag's robot topics into /r4.
     # The real-time preset's sections moved into /r3 (as run --namespace moves them).
-    from cop_balance_tools.launcher import in_namespace, ros_environment
+    from cop_balance_tools.runs.launcher import in_namespace, ros_environment
     env = ros_environment()
     preset = in_namespace(ROOT / 'config' / 'realtime.yaml', '/r3', tmp_path)
     sim = subprocess.Popen([sys.executable, '-m', 'cop_balance_sim.sim_node', '--ros-args',

@@ -88,7 +88,7 @@ def test_ros2_launch_until_ctrl_c_hands_each_node_what_run_hands_it(workspace, t
     import time
     from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
     from cop_balance_tools.commands.run import node_files
-    from cop_balance_tools.resolve import file_params, resolve
+    from cop_balance_tools.runs.resolve import file_params, resolve
     bag = tmp_path / 'bag'
     extra = tmp_path / 'extra.yaml'
     extra.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
@@ -148,7 +148,7 @@ def test_ros2_run_param_node_and_topic_against_the_controller(workspace, tmp_pat
     range, a read-only parameter) with the reason, applies a valid value, describes, dumps and
     loads; ros2 node and ros2 topic see its name and the contract topics."""
     import time
-    from cop_balance_tools.launcher import description_params
+    from cop_balance_tools.runs.launcher import description_params
     desc = description_params(tmp_path, (ROOT / 'cop_balance_sim' / 'cop_balance_sim' / 'urdf'
                                          / 'cop_biped.urdf').read_text())
     script = (f'. {VENV_BIN}/activate && . {workspace}/install/setup.sh && exec ros2 run '
@@ -215,7 +215,7 @@ def test_ros2_run_of_each_executable_and_ros2_topic_on_the_streams(workspace, tm
     contract streams while it runs; the CLI through ``ros2 run`` reports the bag."""
     import re
     import signal
-    from cop_balance_tools.launcher import description_params
+    from cop_balance_tools.runs.launcher import description_params
     listed = in_workspace(workspace, 'ros2 pkg executables', timeout=60).stdout.split('\n')
     executables = sorted(line.strip() for line in listed if line.startswith('cop_balance'))
     assert executables == sorted([

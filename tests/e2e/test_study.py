@@ -1,5 +1,5 @@
-"""Headless runs and studies (cop_balance_tools.headless, .study): the headless loop against the
-nodes, the spec, and studies on a process pool and on a Dask LocalCluster with runs that raise
+"""Headless runs and studies (cop_balance_tools.runs.headless, .study): the headless loop against
+the nodes, the spec, and studies on a process pool and on a Dask LocalCluster with runs that raise
 and workers that die."""
 
 import csv
@@ -9,9 +9,9 @@ import subprocess
 
 import pytest
 
-from cop_balance_tools.headless import run_metrics
-from cop_balance_tools.study import (load_spec, run_dask, run_local, run_study, SpecError,
-                                     tasks_of)
+from cop_balance_tools.runs.headless import run_metrics
+from cop_balance_tools.runs.study import (load_spec, run_dask, run_local, run_study,
+                                          SpecError, tasks_of)
 
 ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')

@@ -32,11 +32,11 @@ def test_loop_closes_across_two_network_namespaces(tmp_path):
     # every sample in the bag has its four corner forces and a command for it (the
     # controller's state; the sample the controller was answering when it stopped may have
     # none, nor be among the analysed).
-    from cop_balance_tools.analysis import load_series
+    from cop_balance_tools.reports.analysis import load_series
     s = load_series(out / 'bag')
     scheduled = int(np.sum(s['t_force'] >= s['t_des'][0]))
     assert 6000 <= scheduled <= 6100, (scheduled, m['samples'])
-    from cop_balance_tools.bag import bag_info
+    from cop_balance_tools.bags.bag import bag_info
     counts = {t['topic']: t['count'] for t in bag_info(out / 'bag')['topics']}
     n = counts['/joint_states']
     assert n - 1 <= counts['/cop_balance_controller/state'] <= n

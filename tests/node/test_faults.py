@@ -12,7 +12,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from cop_balance_controller.core import jacobian
+from cop_balance_controller.cop_feedback import jacobian
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 from robots import ROBOT
 from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, KP, node_process,

@@ -8,7 +8,7 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from cop_balance_tools.launcher import ros_environment
+from cop_balance_tools.runs.launcher import ros_environment
 from fault_tools import report, write_report
 
 TALKER = '''

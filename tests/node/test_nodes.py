@@ -15,9 +15,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cop_balance_controller.controller_node import ControllerNode
-from cop_balance_controller.core import CopBalanceController
-from cop_balance_tools.bag import read_messages
-from cop_balance_tools.recorder_node import RecorderNode
+from cop_balance_controller.cop_feedback import CopBalanceController
+from cop_balance_tools.bags.bag import read_messages
+from cop_balance_tools.nodes.recorder_node import RecorderNode
 from cop_balance_controller.trajectory_node import TrajectoryNode
 from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_SIGN,
                                  NODE_CONTROLLER, TOPIC_CLOCK, TOPIC_COMMANDS,
@@ -105,7 +105,7 @@ def test_controller_computes_once_per_complete_sample(controller, ros):
     assert spin_until(ros, lambda: len(h.commands) >= 1)
     # One command, the complete sample's (below): the incomplete one produced none.
     assert len(h.commands) == 1 and node.assembler.dropped_incomplete == 1
-    # First sample: dt = 1 / nominal_rate_hz = 1 ms, integral 0.01 * 0.001 (see test_core).
+    # First sample: dt = 1 / nominal_rate_hz = 1 ms, integral 0.01 * 0.001 (see test_cop_feedback).
     np.testing.assert_allclose(h.commands[0], expected_command(0.01), rtol=1e-12)
     assert spin_until(ros, lambda: len(h.cops) == 1 and len(h.states) == 1)
     assert h.cops[0].point.x == pytest.approx(0.0, abs=1e-15)
@@ -405,7 +405,7 @@ def test_matched_endpoints_on_diagnostics_and_the_start_waits_for_them(controlle
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, STATUS_CONTROLLER,
                                      STATUS_RECORDER, TOPIC_DIAGNOSTICS)
-    from cop_balance_tools.launcher import wait_recorder_matched
+    from cop_balance_tools.runs.launcher import wait_recorder_matched
     node, harness = controller
 
     def spin():

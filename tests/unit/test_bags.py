@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from cop_balance_tools.analysis import compute_metrics, load_series
+from cop_balance_tools.reports.analysis import compute_metrics, load_series
 
 from helpers import assert_targets, cop_from_recorded_wrenches, read_independently
 
@@ -52,7 +52,7 @@ def test_report_flags_an_edge_lifting_off(tmp_path):
     # The same series with the left inner edge unloaded for 10 samples (its load moved to the
     # left outer edge, so the totals and the CoP stay plausible): the foot stands on one edge.
     import numpy as np
-    from cop_balance_tools.analysis import plot
+    from cop_balance_tools.reports.analysis import plot
     s = load_series(BAGS / 'paper_fx0')
     s['F'] = s['F'].copy()
     s['F'][5000:5010, 3] += s['F'][5000:5010, 2]

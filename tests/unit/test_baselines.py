@@ -9,7 +9,7 @@ import pytest
 
 from cop_balance_controller.baselines import (JointTrajectoryLaw, NominalPostures, Quintic,
                                               servo_j2, ZmpStabilizerLaw)
-from cop_balance_controller.core import cop_from_corners, jacobian
+from cop_balance_controller.cop_feedback import cop_from_corners, jacobian
 from cop_balance_controller.law import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import (configuration, cop, generalized_gravity, linearize,
                                           mass_matrix)

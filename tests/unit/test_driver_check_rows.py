@@ -5,7 +5,7 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from cop_balance_msgs_py import CORNER_NAMES, JOINT_NAMES
-from cop_balance_tools.driver_check import _check_streams, Check, print_table
+from cop_balance_tools.robot_tools.driver_check import _check_streams, Check, print_table
 
 PERIOD_NS = 1_000_000      # 1 kHz
 WEIGHT_N = 20.0            # a robot of about 2 kg standing (synthetic)

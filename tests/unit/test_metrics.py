@@ -11,8 +11,8 @@ import pytest
 from cop_balance_controller.plants import PLANTS
 from cop_balance_msgs_py.description import cell_cop, load_file
 from cop_balance_sim.robots import DEFAULT_ROBOTS
-from cop_balance_tools.analysis import (cells_cop, compute_metrics, smooth, SMOOTHING,
-                                        TOLERANCE)
+from cop_balance_tools.reports.analysis import (cells_cop, compute_metrics, smooth,
+                                                SMOOTHING, TOLERANCE)
 
 ROBOT = load_file(DEFAULT_ROBOTS['double_support'])
 DT = 0.001

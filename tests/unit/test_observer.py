@@ -1,4 +1,4 @@
-"""The sway observer (core.SwayObserver) and its place in the linear loop check
+"""The sway observer (cop_feedback.SwayObserver) and its place in the linear loop check
 (model.observer_law_parts): the algebra against direct evaluation, the separation principle,
 and what it is for - a smooth rate from quantized angles - on a simulated linear plant."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cop_balance_controller import model as mdl
-from cop_balance_controller.core import CopBalanceController, observer_model, SwayObserver
+from cop_balance_controller.cop_feedback import CopBalanceController, observer_model, SwayObserver
 from cop_balance_controller.plants import Hardware, PLANTS
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
@@ -53,7 +53,7 @@ def test_loop_check_with_the_observer_predicts_the_simulated_delay_limit():
     puts the sensor-delay limit at about 25 ms. The simulated robot (headless loop, sensors ideal
     but for the delay; measured once: decaying at 18 ms, growing at 25 ms, falling at 30 ms)
     agrees within 20 %: it balances at 0.6 of the limit and does not at 1.2 of it."""
-    from cop_balance_tools.headless import run_metrics
+    from cop_balance_tools.runs.headless import run_metrics
     values = {'kp': KP, 'kd': KD, 'kf': KF, 'cop_filter_hz': 6.0, 'observer_pole': 15.0,
               'sensor_delay': 0.0, 'command_delay': 0.002, 'actuator_time_constant': 0.005,
               'nominal_rate_hz': 1000.0}
@@ -126,7 +126,7 @@ def test_bumpless_restart_with_the_observer():
     F = [12.0, 12.0, 12.0, 12.0]
     r = law.step(0.001, q, [0.0] * 4, F, 0.0)
     J = law.theta(q)
-    from cop_balance_controller.core import jacobian
+    from cop_balance_controller.cop_feedback import jacobian
     Jv = jacobian(J, p.L, p.l_B)
     tau_phi_measured = sum(Jv[i] * JOINT_SIGN[i] * tau_q[i] for i in range(4))
     assert r.coordinate_rate == pytest.approx(0.0, abs=1e-9)

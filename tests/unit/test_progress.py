@@ -1,8 +1,8 @@
-"""The progress bar of study, compare and replay-check (cop_balance_tools.progress)."""
+"""The progress bar of study, compare and replay-check (cop_balance_tools.runs.progress)."""
 
 import io
 
-from cop_balance_tools.progress import Progress
+from cop_balance_tools.runs.progress import Progress
 
 
 class Tty(io.StringIO):

@@ -1,4 +1,4 @@
-"""One resolution of a run (cop_balance_tools.resolve): what each node gets from the parameter
+"""One resolution of a run (cop_balance_tools.runs.resolve): what each node gets from the parameter
 files and, with a robot, from what is designed for it; the same whether `cop-balance run`
 hands it as files or the launch file as its ``parameters=`` list."""
 
@@ -11,7 +11,7 @@ from cop_balance_controller.plants import PLANTS
 from cop_balance_msgs_py import NODE_CONTROLLER, NODE_SIM, NODE_TRAJECTORY
 from cop_balance_msgs_py.description import load_file
 from cop_balance_tools.commands.run import node_files
-from cop_balance_tools.resolve import file_params, resolve
+from cop_balance_tools.runs.resolve import file_params, resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'

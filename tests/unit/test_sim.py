@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from cop_balance_controller import core
+from cop_balance_controller import cop_feedback
 from cop_balance_controller.model import equilibrium_phi, linearize
 from cop_balance_msgs_py import JOINT_NAMES, JOINT_SIGN
 from cop_balance_sim.backend import PybulletBackend, SimConfig, URDF_PATH
@@ -43,7 +43,7 @@ def test_static_weight_and_corner_forces(backend):
     assert F.sum() == pytest.approx(WEIGHT, rel=0.002)
     assert F[0] + F[1] == pytest.approx(WEIGHT / 2, rel=0.01)
     assert F[2] + F[3] == pytest.approx(WEIGHT / 2, rel=0.01)
-    P, _ = core.cop_from_corners(*F, MODEL.x_f, MODEL.l_f)
+    P, _ = cop_feedback.cop_from_corners(*F, MODEL.x_f, MODEL.l_f)
     assert abs(P) < 5e-4
     assert backend.total_mass == pytest.approx(ROBOT.total_mass)
 
@@ -85,11 +85,11 @@ def test_virtual_work_in_simulation(backend):
         return 0.5 * (th[0] - th[3]) - phi0
 
     def along(th):
-        J = np.array(core.jacobian(th, MODEL.L, MODEL.l_B))
+        J = np.array(cop_feedback.jacobian(th, MODEL.L, MODEL.l_B))
         return J * 0.1 / J.dot(J)
 
     def null(th):
-        J = np.array(core.jacobian(th, MODEL.L, MODEL.l_B))
+        J = np.array(cop_feedback.jacobian(th, MODEL.L, MODEL.l_B))
         v = np.array([0.0, 1.0, 1.0, 0.0])
         v -= J * J.dot(v) / J.dot(J)
         return v * 0.1 / np.linalg.norm(v) * np.linalg.norm(along(th))
@@ -165,7 +165,7 @@ def test_higher_kf_shortens_rise_time_as_linear_model_predicts():
 
     b = PybulletBackend(SimConfig())
     params = dict(kp=kp, kd=kd)
-    ctrl = core.CopBalanceController(controller_params(kf=kf, **params))
+    ctrl = cop_feedback.CopBalanceController(controller_params(kf=kf, **params))
     obs = b.observe()
     t_log, P_log = [], []
     for k in range(6500):
@@ -189,7 +189,7 @@ def test_equilibrium_torque_matches_model():
     # At a static CoP of +0.04 m the generalized force the controller settles on equals the
     # model's G(phi) (eq. 36 at rest) within 2 %.
     b = PybulletBackend(SimConfig())
-    ctrl = core.CopBalanceController(controller_params())
+    ctrl = cop_feedback.CopBalanceController(controller_params())
     obs = b.observe()
     tau, phi = [], []
     for k in range(2500):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cop_balance_controller.core import INVALID_INPUT, LOW_LOAD, OK
+from cop_balance_controller.cop_feedback import INVALID_INPUT, LOW_LOAD, OK
 from cop_balance_controller.model import upright_characteristic_polynomial, upright_conditions
 from cop_balance_controller.upright import (cop_heel_toe, load_amplitude, theta_f, upright_gains,
                                             UprightController)

@@ -3,7 +3,7 @@
 
 def cmd_animate(args) -> int:
     from pathlib import Path
-    from cop_balance_tools.animate import animate
+    from cop_balance_tools.reports.animate import animate
     bag = Path(args.bag)
     if not (bag / 'metadata.yaml').exists():
         raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')

@@ -5,7 +5,7 @@ import sys
 
 
 def cmd_info(args) -> int:
-    from cop_balance_tools.bag import bag_info
+    from cop_balance_tools.bags.bag import bag_info
     info = bag_info(args.bag)
     print(f"bag {info['path']}: {info['storage']} (rosbag2 v{info['version']}), "
           f"{info['messages']} messages, {info['duration_s']:.3f} s from "
@@ -18,8 +18,8 @@ def cmd_info(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from cop_balance_tools.analysis import load_series, plot
-    from cop_balance_tools.bag import check_bag_path
+    from cop_balance_tools.reports.analysis import load_series, plot
+    from cop_balance_tools.bags.bag import check_bag_path
     bag = check_bag_path(args.bag)
     out = Path(args.output or bag.parent / (bag.name + '.png'))
     plot(load_series(bag, args.robot), out, title=args.title or str(bag))
@@ -28,7 +28,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_play(args) -> int:
-    from cop_balance_tools.replay import play
+    from cop_balance_tools.bags.replay import play
     stats = play(args.bag, rate=args.rate, topics=args.topics, loop=args.loop, start=args.start,
                  clock=args.clock, wait_subscribers=args.wait_subscribers,
                  namespace=args.namespace, ack_timeout=args.ack_timeout)
@@ -43,7 +43,7 @@ def cmd_play(args) -> int:
 
 
 def cmd_replay_check(args) -> int:
-    from cop_balance_tools.replay import replay_check
+    from cop_balance_tools.bags.replay import replay_check
     r = replay_check(args.bag, args.params_file, tolerance=args.tolerance,
                      robot_file=args.robot, progress=not args.quiet)
     print(f"replayed {r['samples']} samples into a fresh controller ({r['compared']} with a "
@@ -64,7 +64,7 @@ def cmd_replay_check(args) -> int:
 
 
 def cmd_bag_recover(args) -> int:
-    from cop_balance_tools.bag import recover_bag
+    from cop_balance_tools.bags.bag import recover_bag
     r = recover_bag(args.bag)
     print(f"recovered {args.bag}: {r['messages']} messages on {len(r['counts'])} topics, up to "
           f"t = {r['end_ns'] * 1e-9:.3f} s; the original is kept as *.mcap.unrecovered")

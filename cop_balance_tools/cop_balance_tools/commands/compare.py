@@ -39,9 +39,9 @@ def laws():
 
 def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_files) -> dict:
     """One law on one scenario through the nodes: its row and CoP series."""
-    from cop_balance_tools.analysis import cell_series, load_series, write_report
+    from cop_balance_tools.reports.analysis import cell_series, load_series, write_report
     from cop_balance_tools.commands.run import run_scenario
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     d = out / law / scenario
     if d.exists():
         raise FileExistsError(f'{d} exists already; choose another -o or remove it')
@@ -117,7 +117,7 @@ def figure(traces, laws_run, scenarios, path: Path) -> None:
 
 
 def cmd_compare(args) -> int:
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     # The robot the sim loads (a params file may name another; its gains are then its own).
     robot = resolve(args.params_file).robot
     out = Path(args.output)
@@ -125,7 +125,7 @@ def cmd_compare(args) -> int:
     names = args.laws or laws()
     scenarios = args.scenarios or list(SCENARIOS)
     rows, traces = [], {}
-    from cop_balance_tools.progress import Progress
+    from cop_balance_tools.runs.progress import Progress
     total, k = len(names) * len(scenarios), 0
     bar = Progress(total, 'runs')
     for sc in scenarios:

@@ -4,7 +4,7 @@
 def cmd_check_driver(args) -> int:
     from cop_balance_msgs_py.description import load_file
     from cop_balance_sim.robots import default_robot
-    from cop_balance_tools.driver_check import check_driver, print_table
+    from cop_balance_tools.robot_tools.driver_check import check_driver, print_table
     robot = load_file(args.robot) if args.robot else default_robot()
     mass = args.mass if args.mass is not None else robot.total_mass
     checks = check_driver(duration=args.duration, rate_hz=args.rate, mass_kg=mass,

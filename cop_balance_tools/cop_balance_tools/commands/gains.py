@@ -18,7 +18,7 @@ LOOP_OPTIONS = ('sensor_delay', 'command_delay', 'actuator_time_constant', 'cop_
 def controller_values(files=()) -> dict:
     """The controller's parameter values as ``cop-balance run`` gives them (resolve.resolve:
     the declared defaults, config/cop_balance.yaml, then the params files)."""
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     return resolve(files, sim=False).values(NODE_CONTROLLER)
 
 

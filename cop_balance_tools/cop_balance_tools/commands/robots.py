@@ -5,7 +5,7 @@ from pathlib import Path
 
 def cmd_urdf(args) -> int:
     from cop_balance_msgs_py.description import load
-    from cop_balance_tools.robot import urdf_from_file
+    from cop_balance_tools.robot_tools.urdf_writer import urdf_from_file
     text = urdf_from_file(args.dims)
     robot = load(text)          # what is written must be a usable description
     Path(args.output).write_text(text)

@@ -8,8 +8,8 @@ import struct
 import sys
 import time
 
-from cop_balance_tools.launcher import (node_args, Process, ros_environment,
-                                        wait_recorder_matched, wait_until)
+from cop_balance_tools.runs.launcher import (node_args, Process, ros_environment,
+                                             wait_recorder_matched, wait_until)
 
 
 def _round(value, digits):
@@ -137,7 +137,7 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
     # it to ros2_control), so it is subscribed before the sim starts; without --robot and
     # without a sim it reads the driver's robot_description topic.
     if sim or setup.robot_file:
-        from cop_balance_tools.launcher import description_params
+        from cop_balance_tools.runs.launcher import description_params
         description = description_params(log_dir_of(out), setup.robot.text)
         over[NODE_CONTROLLER].append(f'__params:={description}')
         over[NODE_MARKERS].append(f'__params:={description}')
@@ -443,7 +443,7 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
 def cmd_run(args) -> int:
     out = Path(args.out)
     bag = Path(args.bag) if args.bag else out / 'bag'
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     setup = resolve(args.params_file, args.robot, sim=not args.no_sim,
                     log=None if args.quiet else print)
     _, stats = run_scenario(out, bag, args.duration, setup, gui=args.gui, quiet=args.quiet,
@@ -453,7 +453,7 @@ def cmd_run(args) -> int:
     if args.no_record:
         print(json.dumps(stats))
         return 0
-    from cop_balance_tools.analysis import write_report
+    from cop_balance_tools.reports.analysis import write_report
     metrics = write_report(bag, out, title=args.title, extra={'loop': stats},
                            smoothing=args.smoothing, cell_errors=None if args.no_sim
                            else sim_cell_errors(setup))
@@ -463,7 +463,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from cop_balance_tools.analysis import write_report
+    from cop_balance_tools.reports.analysis import write_report
     bag = Path(args.bag)
     if not (bag / 'metadata.yaml').exists():
         raise FileNotFoundError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
@@ -513,7 +513,7 @@ def add_parser(sub) -> None:
 
 
 def _smoothing_argument(parser) -> None:
-    from cop_balance_tools.analysis import SMOOTHING
+    from cop_balance_tools.reports.analysis import SMOOTHING
     parser.add_argument('--smoothing', type=float, default=SMOOTHING, metavar='S',
                         help='the metrics grade the CoP of the recorded load cells after a '
                              f'trailing moving mean over S seconds (default {SMOOTHING:g}; 0: '

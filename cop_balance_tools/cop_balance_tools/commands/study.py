@@ -4,7 +4,7 @@ from pathlib import Path
 
 
 def cmd_study(args) -> int:
-    from cop_balance_tools.study import run_study
+    from cop_balance_tools.runs.study import run_study
     if args.workers is not None and args.workers < 1:
         raise ValueError('--workers must be >= 1')
     rows = run_study(args.spec, Path(args.output), workers=args.workers,

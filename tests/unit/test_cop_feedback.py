@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from cop_balance_controller import core
-from cop_balance_controller.core import (ControllerParams, CopBalanceController, INVALID_INPUT,
-                                         LOW_LOAD, OK)
+from cop_balance_controller import cop_feedback
+from cop_balance_controller.cop_feedback import (ControllerParams, CopBalanceController,
+                                                 INVALID_INPUT, LOW_LOAD, OK)
 from cop_balance_controller.model import configuration
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 
@@ -26,21 +26,22 @@ def q_from_theta(theta):
 def test_cop_eq18_hand_example():
     # x_f = 0.1, l_f = 0.03; corners at -0.13, -0.07, +0.07, +0.13 m.
     # P = (-10*0.13 - 20*0.07 + 30*0.07 + 40*0.13) / 100 = 4.6 / 100 = 0.046 m; F_all = 100 N.
-    P, F_all = core.cop_from_corners(10.0, 20.0, 30.0, 40.0, 0.1, 0.03)
+    P, F_all = cop_feedback.cop_from_corners(10.0, 20.0, 30.0, 40.0, 0.1, 0.03)
     assert F_all == pytest.approx(100.0)
     assert P == pytest.approx(0.046, abs=1e-12)
 
 
 def test_cop_eq18_limits():
     # Equal loads: CoP at the origin; all load on the left outer edge: CoP at x_f + l_f.
-    assert core.cop_from_corners(5, 5, 5, 5, 0.097, 0.03)[0] == pytest.approx(0.0, abs=1e-15)
-    assert core.cop_from_corners(0, 0, 0, 7, 0.097, 0.03)[0] == pytest.approx(0.127)
-    assert core.cop_from_corners(7, 0, 0, 0, 0.097, 0.03)[0] == pytest.approx(-0.127)
+    assert cop_feedback.cop_from_corners(5, 5, 5, 5, 0.097, 0.03)[0] == \
+        pytest.approx(0.0, abs=1e-15)
+    assert cop_feedback.cop_from_corners(0, 0, 0, 7, 0.097, 0.03)[0] == pytest.approx(0.127)
+    assert cop_feedback.cop_from_corners(7, 0, 0, 0, 0.097, 0.03)[0] == pytest.approx(-0.127)
 
 
 def test_sway_eq25():
     # phi = (theta_RA - theta_LA) / 2 = (0.15 - 0.05) / 2 = 0.05.
-    phi, phi_dot = core.sway((0.15, 1.7, 1.5, 0.05), (0.4, 0.0, 0.0, -0.2))
+    phi, phi_dot = cop_feedback.sway((0.15, 1.7, 1.5, 0.05), (0.4, 0.0, 0.0, -0.2))
     assert phi == pytest.approx(0.05)
     assert phi_dot == pytest.approx(0.3)
 
@@ -48,7 +49,7 @@ def test_sway_eq25():
 def test_jacobian_matches_notes_table_at_initial_posture():
     # Design notes section 3: numeric d(theta)/d(phi) at theta_RA = 0.05 is
     # [1, 1.21241, -1.21241, -1].
-    J = core.jacobian(MODEL.initial_theta(), MODEL.L, MODEL.l_B)
+    J = cop_feedback.jacobian(MODEL.initial_theta(), MODEL.L, MODEL.l_B)
     assert J == pytest.approx([1.0, 1.21241, -1.21241, -1.0], abs=1e-5)
 
 
@@ -58,7 +59,7 @@ def test_jacobian_against_finite_differences_of_closed_chain():
     h = 1e-6
     for phi in rng.uniform(-0.35, 0.35, size=25):
         J_fd = (configuration(MODEL, phi + h) - configuration(MODEL, phi - h)) / (2 * h)
-        J = core.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
+        J = cop_feedback.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
         np.testing.assert_allclose(J, J_fd, atol=2e-6)
 
 
@@ -75,8 +76,8 @@ def test_virtual_work_eq34(mode):
     # J^T tau must reproduce tau_phi whenever no limit is active.
     rng = np.random.default_rng(42)
     for phi, tau_phi in zip(rng.uniform(-0.3, 0.3, 20), rng.uniform(-3.0, 3.0, 20)):
-        J = core.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
-        tau, limited = core.distribute(tau_phi, J, mode, 1e3, 1e3)
+        J = cop_feedback.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
+        tau, limited = cop_feedback.distribute(tau_phi, J, mode, 1e3, 1e3)
         assert not limited
         assert float(np.dot(J, tau)) == pytest.approx(tau_phi, abs=1e-12)
         if mode == 'free':
@@ -87,22 +88,22 @@ def test_distribute_is_minimum_norm_pinv():
     # Without active limits the result is (J^T)^* tau_phi of eq. (35) with p = 0.
     rng = np.random.default_rng(3)
     for phi, tau_phi in zip(rng.uniform(-0.3, 0.3, 10), rng.uniform(-3.0, 3.0, 10)):
-        J = core.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
+        J = cop_feedback.jacobian(configuration(MODEL, phi), MODEL.L, MODEL.l_B)
         for mode in ('distribute', 'free'):
-            tau, _ = core.distribute(tau_phi, J, mode, 1e3, 1e3)
-            ref, _ = core.distribute_pinv(tau_phi, J, mode, 1e3, 1e3)
+            tau, _ = cop_feedback.distribute(tau_phi, J, mode, 1e3, 1e3)
+            ref, _ = cop_feedback.distribute_pinv(tau_phi, J, mode, 1e3, 1e3)
             np.testing.assert_allclose(tau, ref, atol=1e-12)
 
 
 def test_ankle_limit_uses_null_space():
     # Ankle limit 0.01 N m, far below the minimum-norm ankle share of tau_phi = 2 N m
     # (2 * 1 / |J|^2 ~ 0.4 N m): the ankles are clipped, J^T tau still equals tau_phi.
-    J = core.jacobian(configuration(MODEL, 0.1), MODEL.L, MODEL.l_B)
-    tau, limited = core.distribute(2.0, J, 'distribute', 0.01, 0.02)
+    J = cop_feedback.jacobian(configuration(MODEL, 0.1), MODEL.L, MODEL.l_B)
+    tau, limited = cop_feedback.distribute(2.0, J, 'distribute', 0.01, 0.02)
     assert limited
     assert abs(tau[0]) == pytest.approx(0.01) and abs(tau[3]) == pytest.approx(0.02)
     assert float(np.dot(J, tau)) == pytest.approx(2.0, abs=1e-12)
-    ref, limited_ref = core.distribute_pinv(2.0, J, 'distribute', 0.01, 0.02)
+    ref, limited_ref = cop_feedback.distribute_pinv(2.0, J, 'distribute', 0.01, 0.02)
     assert limited_ref
     np.testing.assert_allclose(tau, ref, atol=1e-9)
 
@@ -129,7 +130,7 @@ def test_controller_step_hand_computed():
     assert r.P_cop == pytest.approx(0.0, abs=1e-15)
     assert r.integral == pytest.approx(1e-5)
     assert r.generalized_force == pytest.approx(0.01, rel=1e-9)
-    J = core.jacobian(MODEL.initial_theta(), MODEL.L, MODEL.l_B)
+    J = cop_feedback.jacobian(MODEL.initial_theta(), MODEL.L, MODEL.l_B)
     # Minimum-norm: tau_theta = J * tau_phi / |J|^2 ; efforts in URDF signs.
     expected = [j * 0.01 / float(np.dot(J, J)) * s for j, s in zip(J, JOINT_SIGN)]
     np.testing.assert_allclose(r.tau, expected, rtol=1e-9)
@@ -158,8 +159,8 @@ def test_a_tared_cell_reading_slightly_below_zero_is_a_reading():
     c = CopBalanceController(params())
     r = c.step(0.001, q, [0.0] * 4, [-0.3, 12.0, 12.0, 12.0], 0.0)
     assert r.status == OK
-    assert r.P_cop == pytest.approx(core.cop_from_corners(-0.3, 12.0, 12.0, 12.0, MODEL.x_f,
-                                                          MODEL.l_f)[0])
+    assert r.P_cop == pytest.approx(cop_feedback.cop_from_corners(
+        -0.3, 12.0, 12.0, 12.0, MODEL.x_f, MODEL.l_f)[0])
     assert c.step(0.001, q, [0.0] * 4, [-1.5, 12.0, 12.0, 12.0], 0.0).status == INVALID_INPUT
     strict = CopBalanceController(params(min_corner_force=0.0))
     assert strict.step(0.001, q, [0.0] * 4, [-0.3, 12, 12, 12], 0.0).status == INVALID_INPUT
@@ -269,7 +270,7 @@ def test_core_imports_no_ros():
     import ast
     import inspect
     import cop_balance_controller.law as law
-    for module in (core, law, __import__('cop_balance_controller.model', fromlist=['x'])):
+    for module in (cop_feedback, law, __import__('cop_balance_controller.model', fromlist=['x'])):
         tree = ast.parse(inspect.getsource(module))
         names = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
                  for a in n.names}

@@ -22,7 +22,7 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     """{node: values} of sim, controller and trajectory for these files over the defaults
     (resolve.resolve, as ``cop-balance run`` resolves them; ``robot_file`` as ``run
     --robot``), then ``overrides`` ({node: {name: value}})."""
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.runs.resolve import resolve
     setup = resolve(params_files, robot_file, sim=False)
     out = {node: setup.values(node) for node in (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY)}
     for node, values in (overrides or {}).items():
@@ -99,7 +99,7 @@ def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
 def run_metrics(params_files: Sequence = (), duration: float = 10.0,
                 overrides: Dict[str, dict] = None) -> dict:
     """The report's metrics of a headless run, and its real-time factor."""
-    from cop_balance_tools.analysis import compute_metrics
+    from cop_balance_tools.reports.analysis import compute_metrics
     values = parameter_values(params_files, overrides)
     s = run(values, duration)
     sim = values[NODE_SIM]

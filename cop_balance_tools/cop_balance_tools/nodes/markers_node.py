@@ -1,6 +1,6 @@
 """Publishes the robot as a visualization_msgs/MarkerArray on cop_balance/markers (WORLD_FRAME)
 for RViz and Foxglove, drawn from what a robot's driver publishes too - /joint_states and the
-four /foot_forces/* - not from simulator truth (cop_balance_tools.scene):
+four /foot_forces/* - not from simulator truth (cop_balance_tools.reports.scene):
 
 * ``links``: the legs and the body (hip to hip) as a line list - ankle, hip, hip, hip, hip,
   ankle; ``feet``: the sole boxes of the description; ``support_polygon``: their outline;
@@ -40,8 +40,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cop_balance_tools.recorder_node import detach_time_source
-from cop_balance_tools.scene import scene
+from cop_balance_tools.nodes.recorder_node import detach_time_source
+from cop_balance_tools.reports.scene import scene
 
 PARAMS = (
     ParamSpec('rate_hz', 30.0, 'markers per second of the sensor streams\' time', 'Hz',
@@ -178,7 +178,7 @@ class MarkersNode(Node):
         self._next_ns = (stamp // self.period_ns + 1) * self.period_ns
 
     def markers(self, sc, stamp) -> MarkerArray:
-        """The MarkerArray of scene ``sc`` (cop_balance_tools.scene.Scene)."""
+        """The MarkerArray of scene ``sc`` (cop_balance_tools.reports.scene.Scene)."""
         scale = self.table.values['force_scale']
         out = MarkerArray()
         if self.published == 0:

@@ -34,7 +34,7 @@ from cop_balance_msgs_py import (NODE_SIM, qualified, STATE_JOINT_DESIRED, STATU
                                  TOPIC_ROBOT_DESCRIPTION, TOPIC_TRUE_COP)
 from cop_balance_msgs_py.description import load, load_file
 
-from cop_balance_tools.bag import BagError, bag_info, read_decoded
+from cop_balance_tools.bags.bag import BagError, bag_info, read_decoded
 from cop_balance_controller.controller_params import STAMP_TOLERANCE
 from cop_balance_controller.plants import plant_of_state
 

@@ -42,7 +42,7 @@ def main(args=None) -> int:
         time.sleep(0.02)
         if not rclpy.ok():
             raise ExternalShutdownException()
-    from cop_balance_tools.launcher import wait_recorder_matched
+    from cop_balance_tools.runs.launcher import wait_recorder_matched
     try:
         t0 = time.monotonic()
         wait_recorder_matched(node, lambda t: qualified(t, ns), [], spin, timeout=timeout,

@@ -26,7 +26,7 @@ def config_dir() -> Path:
     env = os.environ.get('COP_BALANCE_CONFIG_DIR')
     if env:
         return Path(env)
-    here = Path(__file__).resolve().parents[2] / 'config'
+    here = Path(__file__).resolve().parents[3] / 'config'
     if (here / 'cop_balance.yaml').exists():
         return here
     share = Path(sys.prefix) / 'share' / 'cop_balance_tools' / 'config'

@@ -73,8 +73,8 @@ def simulate(g: GainSet, duration: float = 8.0, delta: float = 0.01, F_x: float 
     (settled there, zero torque, bumpless start); stops early once |theta - theta_f| > 0.15 rad
     or an end load falls below 2 % of the total (the foot would tip: the linear model ends
     there)."""
-    from cop_balance_tools.headless import parameter_values, run
-    from cop_balance_tools.resolve import config_dir
+    from cop_balance_tools.runs.headless import parameter_values, run
+    from cop_balance_tools.runs.resolve import config_dir
     th_f = theta_f(M, G, F_x, F_y)
     values = parameter_values([config_dir() / 'upright.yaml'], {
         NODE_SIM: {'theta0': th_f + delta, 'external_force_x': F_x, 'external_force_y': F_y},

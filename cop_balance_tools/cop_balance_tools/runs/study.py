@@ -1,4 +1,4 @@
-"""Parameter studies: many headless runs (:mod:`cop_balance_tools.headless`) over a grid or a
+"""Parameter studies: many headless runs (:mod:`cop_balance_tools.runs.headless`) over a grid or a
 random sample of parameters, on a local process pool or a Dask distributed cluster.
 
 A SPEC (YAML)::
@@ -25,7 +25,7 @@ from typing import Callable, Dict, List, Sequence
 
 import yaml
 
-from cop_balance_tools.progress import Progress
+from cop_balance_tools.runs.progress import Progress
 
 #: The report's metrics in a study row (analysis.compute_metrics: of the load cells' CoP, the
 #: true_ ones of the sim's true CoP), then the run's speed.
@@ -88,7 +88,7 @@ def overrides_of(task: dict) -> Dict[str, dict]:
 
 def run_task(task: dict) -> dict:
     """The row of one task (never raises: an error is the row's ``error``)."""
-    from cop_balance_tools.headless import run_metrics
+    from cop_balance_tools.runs.headless import run_metrics
     row = {'index': task['index'], **task['values']}
     try:
         m = run_metrics(task['params_files'], task['duration'], overrides_of(task))

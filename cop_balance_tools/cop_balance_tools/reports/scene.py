@@ -16,7 +16,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from cop_balance_controller.core import cop_from_corners
+from cop_balance_controller.cop_feedback import cop_from_corners
 
 Point = Tuple[float, float, float]
 

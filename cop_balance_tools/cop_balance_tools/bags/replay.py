@@ -20,7 +20,7 @@ from typing import Dict, List, Optional, Sequence
 from cop_balance_msgs_py import TOPIC_CLOCK
 from cop_balance_msgs_py.qos import CLOCK_QOS
 
-from cop_balance_tools.bag import BagError, offered_qos, read_messages
+from cop_balance_tools.bags.bag import BagError, offered_qos, read_messages
 
 
 def message_class(msgtype: str):
@@ -133,7 +133,7 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
     qos = offered_qos(bag)
     if namespace is not None:
         from cop_balance_msgs_py import normalize_namespace
-        from cop_balance_tools.analysis import bag_namespace
+        from cop_balance_tools.reports.analysis import bag_namespace
         old = bag_namespace(bag).rstrip('/') + '/'
         new = normalize_namespace(namespace).rstrip('/') + '/'
 
@@ -229,9 +229,9 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                                      TOPIC_JOINT_STATES)
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
     from cop_balance_msgs_py import qualified
-    from cop_balance_tools.analysis import bag_namespace, bag_robot, group_by_stamp
-    from cop_balance_tools.launcher import description_params, ros_environment
-    from cop_balance_tools.resolve import resolve
+    from cop_balance_tools.reports.analysis import bag_namespace, bag_robot, group_by_stamp
+    from cop_balance_tools.runs.launcher import description_params, ros_environment
+    from cop_balance_tools.runs.resolve import resolve
     import shutil
     import tempfile
 
@@ -325,7 +325,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
                    and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
         desired = PointStamped()
         last = None
-        from cop_balance_tools.progress import Progress
+        from cop_balance_tools.runs.progress import Progress
         bar = Progress(n, 'samples') if progress else None
         for k, stamp in enumerate(stamps):
             P_d = used_desired[stamp]

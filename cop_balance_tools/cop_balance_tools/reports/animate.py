@@ -3,7 +3,7 @@ angles and load cells (so a hardware bag animates too), with the measured and th
 the four corner forces, the sway phi and the time, above the CoP trace.
 
 The links come from the robot description in the bag, placed as the markers place them
-(cop_balance_tools.scene).
+(cop_balance_tools.reports.scene).
 """
 
 from pathlib import Path
@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from cop_balance_msgs_py import FORCE_ARROW_SCALE as FORCE_SCALE
-from cop_balance_tools.scene import frontal_points
+from cop_balance_tools.reports.scene import frontal_points
 
 
 def _at(t_s: np.ndarray, values: np.ndarray, t: float):
@@ -27,7 +27,7 @@ def animate(bag, path, fps: float = 30.0, speed: float = 1.0, robot_file=None) -
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from cop_balance_tools.analysis import load_series
+    from cop_balance_tools.reports.analysis import load_series
     path = Path(path)
     if path.suffix not in ('.gif', '.mp4'):
         raise ValueError(f'{path}: the animation is written as .gif or .mp4')

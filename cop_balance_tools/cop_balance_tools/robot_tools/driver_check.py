@@ -239,7 +239,7 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
     # Samples: the load cells stamped within the tolerance of the joint states, as the
     # controller groups them. ros2_control stamps each broadcaster microseconds apart, and each
     # skips a message now and then (the controller drops those samples and counts them).
-    from cop_balance_tools.analysis import group_by_stamp
+    from cop_balance_tools.reports.analysis import group_by_stamp
     anchors = np.array(streams[TOPIC_JOINT_STATES], dtype=np.int64)
     lo = max(min(st) for st in streams.values() if st) if all(streams.values()) else 0
     hi = min(max(st) for st in streams.values() if st) if all(streams.values()) else 0

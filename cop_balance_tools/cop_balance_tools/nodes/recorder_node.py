@@ -50,7 +50,7 @@ from rclpy.time import Time
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from cop_balance_tools.bag import BagWriter, known_type, qos_from_rclpy
+from cop_balance_tools.bags.bag import BagWriter, known_type, qos_from_rclpy
 
 PARAMS = (
     ParamSpec('bag_path', '', 'directory of the bag to create (must not exist)',

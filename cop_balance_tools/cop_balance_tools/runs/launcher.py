@@ -16,11 +16,11 @@ from cop_balance_msgs_py import (NODE_CONTROLLER, NODE_MARKERS, NODE_RECORDER, N
                                  NODE_TRAJECTORY)
 
 MODULES = {
-    NODE_MARKERS: 'cop_balance_tools.markers_node',
+    NODE_MARKERS: 'cop_balance_tools.nodes.markers_node',
     NODE_SIM: 'cop_balance_sim.sim_node',
     NODE_CONTROLLER: 'cop_balance_controller.controller_node',
     NODE_TRAJECTORY: 'cop_balance_controller.trajectory_node',
-    NODE_RECORDER: 'cop_balance_tools.recorder_node',
+    NODE_RECORDER: 'cop_balance_tools.nodes.recorder_node',
 }
 
 
