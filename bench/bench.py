@@ -37,7 +37,7 @@ from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.cop_feedback import CopBalanceController
 from cop_balance_controller.model import BipedModel
 from cop_balance_controller.plants import PLANTS
-from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN, MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN, PLANT_DOUBLE_SUPPORT
 from cop_balance_msgs_py.paramspec import defaults
 from cop_balance_sim.robots import default_robot
 
@@ -65,7 +65,7 @@ def pinv_step(params, integral, dt, q, q_dot, F, P_d):
 def bench_core(n=20000, repeat=7):
     robot = default_robot()
     m = BipedModel.from_description(robot)
-    params = PLANTS[MODEL_DOUBLE_SUPPORT].law_params(defaults(PARAMS), robot)
+    params = PLANTS[PLANT_DOUBLE_SUPPORT].law_params(defaults(PARAMS), robot)
     q = [(t - o) / s for t, s, o in zip(m.initial_theta(), JOINT_SIGN, JOINT_OFFSET)]
     q_dot = [0.01, -0.02, 0.02, -0.01]
     F = [12.0, 12.1, 12.3, 12.4]

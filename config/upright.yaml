@@ -2,14 +2,14 @@
 # (cop_balance_sim/urdf/upright_biped.urdf, written from config/robots/cop_upright.yaml).
 # Layer over cop_balance.yaml:
 #   cop-balance run --params-file config/upright.yaml
-# Gains: `cop-balance gains --model upright --pole 4` (triple pole at -4 1/s, A = M g); they
+# Gains: `cop-balance gains --plant upright --pole 4` (triple pole at -4 1/s, A = M g); they
 # satisfy the theorem's conditions (5)-(7).
 cop_balance_sim:
   ros__parameters:
-    model: upright
+    plant: upright
 cop_balance_controller:
   ros__parameters:
-    model: upright
+    plant: upright
     kp: 35.5635               # [N m/rad]
     kd: 6.62492               # [N m s/rad]
     kf: 0.134828              # [m/s] on int (F_H - F_T) dt

@@ -1,7 +1,7 @@
 # The robot of section 4 of Ito et al. (IFAC 2003) (total 5.0 kg); its URDF, the shipped default
 # cop_balance_sim/cop_balance_sim/urdf/cop_biped.urdf, is written from this file:
 #   cop-balance robot urdf config/robots/cop_biped.yaml -o cop_balance_sim/cop_balance_sim/urdf/cop_biped.urdf
-model: double_support
+plant: double_support
 name: cop_biped
 body_mass: 2.5          # M [kg]
 leg_mass: 1.0           # m, each [kg]

@@ -1,7 +1,7 @@
 # A biped about five times heavier (25 kg) and 1.5 times taller than the paper's robot: masses
 # x5, lengths x1.5, effort limits x7.5 (m g L). URDF: config/robots/heavy_biped.urdf, written by
 #   cop-balance robot urdf config/robots/heavy_biped.yaml -o config/robots/heavy_biped.urdf
-model: double_support
+plant: double_support
 name: heavy_biped
 body_mass: 12.5         # M [kg]
 leg_mass: 5.0           # m, each [kg]

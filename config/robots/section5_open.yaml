@@ -5,7 +5,7 @@
 # 4's proportions (body half, legs 1/5 each, feet 1/20 each), each leg's CoG at mid-length.
 # URDF: config/robots/section5_open.urdf, written by
 #   cop-balance robot urdf config/robots/section5_open.yaml -o config/robots/section5_open.urdf
-model: double_support
+plant: double_support
 name: section5_open
 body_mass: 2.5          # M [kg]
 leg_mass: 1.0           # m, each [kg]

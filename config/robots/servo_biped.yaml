@@ -1,7 +1,7 @@
 # A servo-sized biped (1.2 kg, legs 0.16 m), hobby-servo torques. URDF:
 # config/robots/servo_biped.urdf, written by
 #   cop-balance robot urdf config/robots/servo_biped.yaml -o config/robots/servo_biped.urdf
-model: double_support
+plant: double_support
 name: servo_biped
 body_mass: 0.6          # M [kg]
 leg_mass: 0.24          # m, each [kg]

@@ -71,8 +71,7 @@ class ControllerNode(Node):
         for level, text in configure_realtime(v['thread_priority'], v['lock_memory'],
                                               v['cpu_affinity']):
             getattr(self.get_logger(), level)(text)
-        self.plant = PLANTS[v['model']]
-        self.model = self.plant.name
+        self.plant = PLANTS[v['plant']]
         self.streams = self.plant.streams
         self.robot = None
         self._params = self._allow_unstable = self._loop = None
@@ -98,7 +97,7 @@ class ControllerNode(Node):
     def _configure(self, text: str) -> None:
         """Everything that depends on the robot: the derived read-only parameters, the law,
         the streams. Raises ValueError (DescriptionError) naming what is wrong."""
-        robot = load(text, self.model)
+        robot = load(text, self.plant.name)
         derived = self.plant.derived(robot)
         for spec in self.plant.derived_specs:
             self.declare_parameter(spec.name, float(derived[spec.name]), spec.descriptor())

@@ -2,7 +2,7 @@
 own in :mod:`cop_balance_controller.plants` (every model's are declared, so one params file
 serves any model; the ``model`` parameter picks the one in use)."""
 
-from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.contract import PLANT_DOUBLE_SUPPORT
 from cop_balance_msgs_py.paramspec import ParamSpec
 
 from cop_balance_controller.plants import PLANTS
@@ -12,13 +12,13 @@ from cop_balance_controller.plants import PLANTS
 STAMP_TOLERANCE = 0.5
 
 COMMON = (
-    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'the plant model and its law: '
+    ParamSpec('plant', PLANT_DOUBLE_SUPPORT, 'the plant model and its law: '
               + '; '.join(f'{p.name}: {p.__doc__.splitlines()[0]}' for p in PLANTS.values()),
               choices=tuple(PLANTS), read_only=True),
     ParamSpec('law', 'cop_feedback', 'cop_feedback: the paper\'s law (26); joint_trajectory: '
               'joint PD tracking of the nominal model\'s static postures; zmp_stabilizer: that '
               'plus a CoP damping control (double support only)',
-              choices=tuple(PLANTS[MODEL_DOUBLE_SUPPORT].LAWS), read_only=True),
+              choices=tuple(PLANTS[PLANT_DOUBLE_SUPPORT].LAWS), read_only=True),
     # Not set by the parameters: designed from the robot description (a triple pole at
     # -DESIGN_POLE / sqrt(L / g), as `cop-balance run --robot`); the defaults are the paper's
     # gains for the shipped robot, which config/cop_balance.yaml sets.

@@ -2,7 +2,7 @@
 each (no ROS, no string switch elsewhere).
 
 A plant model names its topic set (joints, load cells, state fields: the contract's
-``ModelStreams``), declares its own controller parameters, builds its law (a
+``PlantStreams``), declares its own controller parameters, builds its law (a
 :class:`~cop_balance_controller.law.BalanceLaw`) from the parameter values, checks the stability
 of gains on its linearized closed loop, designs gains, and says how reports label its
 generalized coordinate. ``PLANTS[name]`` is the registry; a new model is one more class here
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import math
 from typing import Dict, Mapping, Sequence, Tuple
 
-from cop_balance_msgs_py.contract import (G, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT, model_streams,
-                                          ModelStreams)
+from cop_balance_msgs_py.contract import (G, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT, plant_streams,
+                                          PlantStreams)
 from cop_balance_msgs_py.paramspec import build, ParamSpec
 
 from cop_balance_controller import upright
@@ -77,8 +77,8 @@ def format_margins(m: Mapping) -> str:
 class DoubleSupport:
     """The frontal five-link biped of sections 3-4: law (26) with the distribution (30)-(35)."""
 
-    name = MODEL_DOUBLE_SUPPORT
-    streams: ModelStreams = model_streams(MODEL_DOUBLE_SUPPORT)
+    name = PLANT_DOUBLE_SUPPORT
+    streams: PlantStreams = plant_streams(PLANT_DOUBLE_SUPPORT)
     coordinate = 'phi'                      # eq. (25)
     coordinate_label = r'sway $\phi$'
     cop_axis = 'CoP x [cm] (+ left)'
@@ -254,8 +254,8 @@ class DoubleSupport:
 class Upright:
     """The sagittal body on one foot of section 2: law (4) / (17)."""
 
-    name = MODEL_UPRIGHT
-    streams: ModelStreams = model_streams(MODEL_UPRIGHT)
+    name = PLANT_UPRIGHT
+    streams: PlantStreams = plant_streams(PLANT_UPRIGHT)
     coordinate = 'theta'
     coordinate_label = r'body lean $\theta$'
     cop_axis = 'CoP x [cm] (+ toe)'
@@ -345,7 +345,7 @@ class Upright:
             return {}
         end = t_force >= t_force[-1] - 0.5
         end_state = t_state >= t_state[-1] - 0.5
-        return {'model': self.name,
+        return {'plant': self.name,
                 'theta_final': float(series['coordinate'][end_state].mean()),
                 'heel_toe_imbalance_final': float(((F[end, 0] - F[end, 1])
                                                    / F_all[end]).mean()),
@@ -361,4 +361,4 @@ def plant_of_state(names: Sequence[str]):
     for plant in PLANTS.values():
         if plant.streams.state_names[0] in names:
             return plant
-    return PLANTS[MODEL_DOUBLE_SUPPORT]
+    return PLANTS[PLANT_DOUBLE_SUPPORT]

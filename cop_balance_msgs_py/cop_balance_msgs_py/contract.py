@@ -23,9 +23,9 @@ __all__ = [
     'SENSOR_TOPICS', 'JOINT_NAMES', 'CORNER_NAMES', 'CORNER_FRAMES', 'WORLD_FRAME',
     'JOINT_SIGN', 'JOINT_OFFSET', 'STATE_JOINT_PHI', 'STATE_JOINT_INTEGRAL',
     'STATE_JOINT_DESIRED',
-    'COMMAND_RATE_HZ', 'FORCE_ARROW_SCALE', 'MODEL_DOUBLE_SUPPORT', 'MODEL_UPRIGHT', 'MODELS',
+    'COMMAND_RATE_HZ', 'FORCE_ARROW_SCALE', 'PLANT_DOUBLE_SUPPORT', 'PLANT_UPRIGHT', 'PLANT_NAMES',
     'UPRIGHT_JOINT_NAMES', 'UPRIGHT_CORNER_NAMES', 'UPRIGHT_CORNER_FRAMES',
-    'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'ModelStreams', 'model_streams',
+    'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'PlantStreams', 'plant_streams',
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
     'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS', 'G',
 
@@ -57,10 +57,10 @@ G = 9.81
 
 #: Models: the frontal-plane double support of sections 3-4 (default) and the sagittal
 #: upright posture of section 2 (one joint 'ankle', heel and toe load cells). Both sim and
-#: controller take it as their read-only `model` parameter.
-MODEL_DOUBLE_SUPPORT = 'double_support'
-MODEL_UPRIGHT = 'upright'
-MODELS = (MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT)
+#: controller take it as their read-only `plant` parameter.
+PLANT_DOUBLE_SUPPORT = 'double_support'
+PLANT_UPRIGHT = 'upright'
+PLANT_NAMES = (PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT)
 #: Upright model: theta = the 'ankle' joint angle (body lean, + towards the toe), effort the
 #: ankle torque; x of /cop/* is then the sagittal CoP from the ankle, + towards the toe (eq. 14).
 UPRIGHT_JOINT_NAMES = ('ankle',)
@@ -163,7 +163,7 @@ def qualified(topic: str, namespace: str = '/') -> str:
     return (ns.rstrip('/') + '/' + relative(topic)) if ns != '/' else '/' + relative(topic)
 
 
-class ModelStreams:
+class PlantStreams:
     """The joints, load cells and state names of one model."""
 
     def __init__(self, joints, corners, frames, state_names) -> None:
@@ -176,19 +176,19 @@ class ModelStreams:
 
 
 #: The topic set of each model.
-MODEL_STREAMS = {
-    MODEL_DOUBLE_SUPPORT: ModelStreams(
+PLANT_STREAMS = {
+    PLANT_DOUBLE_SUPPORT: PlantStreams(
         JOINT_NAMES, CORNER_NAMES, CORNER_FRAMES,
         [STATE_JOINT_PHI, STATE_JOINT_INTEGRAL, STATE_JOINT_DESIRED]),
-    MODEL_UPRIGHT: ModelStreams(
+    PLANT_UPRIGHT: PlantStreams(
         UPRIGHT_JOINT_NAMES, UPRIGHT_CORNER_NAMES, UPRIGHT_CORNER_FRAMES,
         [STATE_JOINT_THETA, STATE_JOINT_FORCE_INTEGRAL, STATE_JOINT_DESIRED]),
 }
 
 
-def model_streams(model: str) -> ModelStreams:
-    """The joints, load cells and state names of ``model`` (ValueError for an unknown one)."""
+def plant_streams(plant: str) -> PlantStreams:
+    """The joints, load cells and state names of ``plant`` (ValueError for an unknown one)."""
     try:
-        return MODEL_STREAMS[model]
+        return PLANT_STREAMS[plant]
     except KeyError:
-        raise ValueError(f'model must be one of {MODELS}, got {model!r}') from None
+        raise ValueError(f'plant must be one of {PLANT_NAMES}, got {plant!r}') from None

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 import xml.etree.ElementTree as ET
 
-from cop_balance_msgs_py.contract import (CORNER_NAMES, G, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT,
+from cop_balance_msgs_py.contract import (CORNER_NAMES, G, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT,
                                           UPRIGHT_CORNER_NAMES)
 
 #: Tolerances of the posture checks [rad] and [m].
@@ -92,7 +92,7 @@ class BipedDescription:
     theta_A0: float    # initial ankle angle [rad]
     x_f: float         # ankle distance from the midpoint of the ankles [m]
     hip_height: float  # hips above the ankles at the initial posture [m]
-    model: str = MODEL_DOUBLE_SUPPORT
+    plant: str = PLANT_DOUBLE_SUPPORT
     #: the feet's collision boxes (right, left): (size, centre in the foot frame) [m], or None
     foot_boxes: Tuple[Optional[Tuple[Tuple[float, float, float], Tuple[float, float, float]]],
                       ...] = (None, None)
@@ -145,7 +145,7 @@ class UprightDescription:
     L: float          # ankle to the body's CoG [m]
     I: float          # body inertia about the ankle [kg m^2]
     l: float          # ankle to heel / toe [m]
-    model: str = MODEL_UPRIGHT
+    plant: str = PLANT_UPRIGHT
     text: str = field(default='', repr=False, compare=False)
 
     @property
@@ -345,18 +345,18 @@ def cell_cop(F: Sequence[float], cell_world_x: Sequence[float]) -> float:
     return sum(f * x for f, x in zip(F, cell_world_x)) / total
 
 
-def load(text: str, model: Optional[str] = None):
+def load(text: str, plant: Optional[str] = None):
     """The description of the robot in the URDF ``text``: a :class:`BipedDescription` or an
-    :class:`UprightDescription` (by its structure; ``model`` requires one)."""
+    :class:`UprightDescription` (by its structure; ``plant`` requires one)."""
     name, links, joints, control = _parse(text)
     root = _root(links, joints)
     n_rev = len([j for j in joints.values() if j.type in ('revolute', 'continuous')])
-    found = MODEL_UPRIGHT if n_rev == 1 else MODEL_DOUBLE_SUPPORT
-    if model is not None and model != found:
-        need = {MODEL_UPRIGHT: 1, MODEL_DOUBLE_SUPPORT: 4}[model]
-        raise DescriptionError(f'robot {name}: {n_rev} revolute joints, the {model} model needs '
+    found = PLANT_UPRIGHT if n_rev == 1 else PLANT_DOUBLE_SUPPORT
+    if plant is not None and plant != found:
+        need = {PLANT_UPRIGHT: 1, PLANT_DOUBLE_SUPPORT: 4}[plant]
+        raise DescriptionError(f'robot {name}: {n_rev} revolute joints, the {plant} model needs '
                                f'{need}')
-    if found == MODEL_UPRIGHT:
+    if found == PLANT_UPRIGHT:
         return _upright(name, links, joints, control, root, text)
     return _biped(name, links, joints, control, root, text)
 

@@ -17,14 +17,14 @@ import math
 import os
 from typing import Optional, Sequence, Tuple
 
-from cop_balance_msgs_py.contract import G, MODEL_DOUBLE_SUPPORT
+from cop_balance_msgs_py.contract import G, PLANT_DOUBLE_SUPPORT
 from cop_balance_msgs_py.description import BipedDescription, load_file
 
 from cop_balance_sim.interface import Disturbances, Observation, SimBackend  # noqa: F401
 from cop_balance_sim.robots import DEFAULT_ROBOTS
 from cop_balance_sim.overlay import GuiOverlay, overlay_lines
 
-URDF_PATH = DEFAULT_ROBOTS[MODEL_DOUBLE_SUPPORT]
+URDF_PATH = DEFAULT_ROBOTS[PLANT_DOUBLE_SUPPORT]
 
 
 @dataclass(frozen=True)

@@ -4,14 +4,14 @@ No pybullet or rclpy import here."""
 
 import os
 
-from cop_balance_msgs_py.contract import MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT
+from cop_balance_msgs_py.contract import PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT
 from cop_balance_msgs_py.description import load_file
 
 URDF_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'urdf')
-DEFAULT_ROBOTS = {MODEL_DOUBLE_SUPPORT: os.path.join(URDF_DIR, 'cop_biped.urdf'),
-                  MODEL_UPRIGHT: os.path.join(URDF_DIR, 'upright_biped.urdf')}
+DEFAULT_ROBOTS = {PLANT_DOUBLE_SUPPORT: os.path.join(URDF_DIR, 'cop_biped.urdf'),
+                  PLANT_UPRIGHT: os.path.join(URDF_DIR, 'upright_biped.urdf')}
 
 
-def default_robot(model: str = MODEL_DOUBLE_SUPPORT):
-    """The description of the shipped robot of ``model``."""
-    return load_file(DEFAULT_ROBOTS[model])
+def default_robot(plant: str = PLANT_DOUBLE_SUPPORT):
+    """The description of the shipped robot of the plant model ``plant``."""
+    return load_file(DEFAULT_ROBOTS[plant])

@@ -41,7 +41,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (model_streams, NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
+from cop_balance_msgs_py import (plant_streams, NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
                                  TOPIC_DIAGNOSTICS, TOPIC_EXTERNAL_FORCE, TOPIC_JOINT_STATES,
                                  TOPIC_ROBOT_DESCRIPTION, TOPIC_TRUE_COP, WORLD_FRAME)
 from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
@@ -77,7 +77,7 @@ class SimNode(Node):
                                                   v['cpu_affinity']):
                 getattr(self.get_logger(), level)(text)
         self.dt = 1.0 / v['rate_hz']
-        self.streams = model_streams(v['model'])
+        self.streams = plant_streams(v['plant'])
         self.robot = robot_of(v)
         self.get_logger().info(f'robot {self.robot.summary()}')
         self.backend = backend_class(v).from_parameters(v, self.dt, v['gui'] or gui,

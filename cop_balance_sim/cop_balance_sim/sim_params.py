@@ -2,7 +2,7 @@
 description they name and the sensor and actuator impairments (the node, headless runs and
 the tools read them here; no rclpy, no engine)."""
 
-from cop_balance_msgs_py import MODEL_DOUBLE_SUPPORT, MODELS
+from cop_balance_msgs_py import PLANT_DOUBLE_SUPPORT, PLANT_NAMES
 from cop_balance_msgs_py.description import load, load_file
 from cop_balance_msgs_py.paramspec import ParamSpec
 from cop_balance_msgs_py.realtime import PARAMS as REALTIME_PARAMS
@@ -17,13 +17,13 @@ def robot_of(values):
     shipped URDF); DescriptionError (a ValueError) when the controller could not use it."""
     text, path = values['robot_description'], values['robot_description_file']
     if not text:
-        text = load_file(path or DEFAULT_ROBOTS[values['model']]).text
-    return load(text, values['model'])
+        text = load_file(path or DEFAULT_ROBOTS[values['plant']]).text
+    return load(text, values['plant'])
 
 
 PARAMS = (
-    ParamSpec('model', MODEL_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
-              'upright: the sagittal body on one foot of section 2', choices=MODELS,
+    ParamSpec('plant', PLANT_DOUBLE_SUPPORT, 'double_support: the frontal biped of sections 3-4; '
+              'upright: the sagittal body on one foot of section 2', choices=PLANT_NAMES,
               read_only=True),
     ParamSpec('theta0', 0.0, 'upright model: initial lean added to the description\'s posture',
               'rad', (-0.5, 0.5), read_only=True),

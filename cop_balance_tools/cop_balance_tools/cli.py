@@ -3,7 +3,7 @@
   cop-balance run [--bag DIR] [--out DIR] [--duration S] [--params-file FILE]... [--gui]
                   [--robot URDF] [--namespace NS] [--no-sim] [--no-record] [--no-markers]
   cop-balance report BAG [-o DIR] [--robot URDF]
-  cop-balance gains [--robot URDF] [--model M] [--pole P | --bandwidth HZ | --q Q Q Q --r R |
+  cop-balance gains [--robot URDF] [--plant NAME] [--pole P | --bandwidth HZ | --q Q Q Q --r R |
                     --gains KP KD KF]
   cop-balance robot urdf DIMS.yaml -o ROBOT.urdf; cop-balance robot check ROBOT.urdf
   cop-balance param list|get|set|dump|load NODE ...

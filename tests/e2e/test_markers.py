@@ -172,7 +172,7 @@ def test_the_foxglove_layout_shows_contract_topics():
     # first entry: contract.STATE_JOINT_PHI), the diagnostics on /diagnostics.
     import json
     import re
-    from cop_balance_msgs_py import model_streams, STATE_JOINT_PHI, TOPIC_TYPES
+    from cop_balance_msgs_py import plant_streams, STATE_JOINT_PHI, TOPIC_TYPES
     layout = json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text())
     panels = layout['configById']
 
@@ -188,7 +188,7 @@ def test_the_foxglove_layout_shows_contract_topics():
     for path in paths:
         topic = re.match(r'(/[\w/]+)\.', path).group(1)
         assert topic in TOPIC_TYPES, path
-    assert model_streams('double_support').state_names[0] == STATE_JOINT_PHI
+    assert plant_streams('double_support').state_names[0] == STATE_JOINT_PHI
     assert {'/cop_balance_controller/state.position[0]',
             '/cop_balance_controller/state.effort[0]', '/cop/desired.point.x',
             '/cop/measured.point.x'} == set(paths)

@@ -36,7 +36,7 @@ def test_robot_stands_on_its_feet_with_its_weight():
 def test_upright_model_has_no_mujoco_backend():
     from cop_balance_sim.engines import backend_class
     with pytest.raises(ValueError, match='no upright model'):
-        backend_class({'engine': 'mujoco', 'model': 'upright'})
+        backend_class({'engine': 'mujoco', 'plant': 'upright'})
 
 
 SCENARIOS = {'nominal': {}, 'fx_+0.1Mg': {'external_force_x': 0.1 * ROBOT.M * 9.81},

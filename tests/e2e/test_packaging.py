@@ -91,7 +91,7 @@ ALLOWED = {
 }
 #: The controller's functional core and the contract's constants and codec import no ROS.
 NO_ROS = [('cop_balance_controller', m) for m in (
-    'core', 'law', 'model', 'upright', 'plants', 'baselines', 'sampling', 'trajectory',
+    'cop_feedback', 'law', 'model', 'upright', 'plants', 'baselines', 'sampling', 'trajectory',
     'controller_params', 'episodes')] + [('cop_balance_msgs_py', m)
                                          for m in ('contract', 'paramspec', 'cdr')]
 
@@ -173,7 +173,7 @@ def test_controller_node_runs_without_the_simulator_and_the_tools(tmp_path):
 ENGINE_FREE = """
 import sys
 from cop_balance_sim import engines, interface, sim_params
-assert issubclass(engines.backend_class({'engine': 'mujoco', 'model': 'double_support'}),
+assert issubclass(engines.backend_class({'engine': 'mujoco', 'plant': 'double_support'}),
                   interface.SimBackend)
 print(sorted(m for m in ('rclpy', 'pybullet') if m in sys.modules))
 """
@@ -189,10 +189,10 @@ def test_backend_interface_registry_and_sim_parameters_import_no_ros_and_no_othe
     from cop_balance_sim.interface import SimBackend
     for engine, models in ENGINES.items():
         for model in models:
-            cls = backend_class({'engine': engine, 'model': model})
+            cls = backend_class({'engine': engine, 'plant': model})
             assert issubclass(cls, SimBackend) and not getattr(cls, '__abstractmethods__')
     with pytest.raises(ValueError, match='engine mujoco has no upright model'):
-        backend_class({'engine': 'mujoco', 'model': 'upright'})
+        backend_class({'engine': 'mujoco', 'plant': 'upright'})
 
 
 def test_shipped_parameter_file_sets_only_what_the_deployment_changes():

@@ -209,7 +209,7 @@ def test_controller_designs_the_gains_of_a_described_robot_the_parameters_leave_
     from cop_balance_controller.plants import PLANTS
     from cop_balance_msgs_py.description import load_file
     robot = load_file(ROBOTS / 'heavy_biped.urdf')
-    plant = PLANTS[robot.model]
+    plant = PLANTS[robot.plant]
     expected = [float(f'{k:.6g}') for k in plant.design(robot, plant.default_pole(robot))]
     code, out, err = _behind_robot_state_publisher(ros, ROBOTS / 'heavy_biped.urdf',
                                                    until_exit=False)

@@ -43,7 +43,7 @@ def test_run_converges_to_theta_f_through_ros(upright_block):
     m = json.loads((out / 'metrics.json').read_text())
     # config/upright_force.yaml: F_x = 0.1 M g, F_y = 0.2 M g -> theta_f = atan2(-4.4145,
     # 44.145 - 8.829) = -0.12435 rad (eq. 3); F_H = F_T within 0.5 % of the load.
-    assert m['model'] == 'upright' and not m['fell']
+    assert m['plant'] == 'upright' and not m['fell']
     assert m['theta_final'] == pytest.approx(theta_f(M, g, 0.1 * M * g, 0.2 * M * g), abs=1e-3)
     assert abs(m['heel_toe_imbalance_final']) <= 0.005
     # The ground carries (M + m) g - F_y (F_y = 0.2 M g, the preset's).
@@ -89,9 +89,9 @@ def test_laws_page_shows_the_conditions_table_the_study_gives(upright_block):
 
 def test_run_refuses_a_sim_and_controller_of_different_models(tmp_path):
     f = tmp_path / 'half.yaml'
-    f.write_text('cop_balance_sim:\n  ros__parameters:\n    model: upright\n')
+    f.write_text('cop_balance_sim:\n  ros__parameters:\n    plant: upright\n')
     r = cli('run', '--out', str(tmp_path / 'run'), '--params-file', str(f), timeout=60)
-    assert r.returncode == 1 and r.stderr.count('\n') == 1 and 'sim model' in r.stderr
+    assert r.returncode == 1 and r.stderr.count('\n') == 1 and 'sim plant' in r.stderr
 
 
 def test_upright_parameters_over_the_services(tmp_path):
@@ -105,7 +105,7 @@ def test_upright_parameters_over_the_services(tmp_path):
                              '--params-file', description_params('upright')],
                             stdout=log, stderr=subprocess.STDOUT)
     try:
-        r = cli('param', 'get', '/cop_balance_controller', 'model', timeout=60)
+        r = cli('param', 'get', '/cop_balance_controller', 'plant', timeout=60)
         assert r.returncode == 0 and 'upright' in r.stdout, r.stdout + r.stderr
         r = cli('param', 'set', '/cop_balance_controller', 'kp', '13.0', timeout=60)
         assert r.returncode != 0 and 'unstable' in r.stdout + r.stderr, r.stdout + r.stderr

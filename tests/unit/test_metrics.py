@@ -38,7 +38,7 @@ def series(P_cells, P_view=None, P_true=None):
     t = np.arange(int(round(DURATION / DT)) + 1) * DT
     t_des = np.array([0.0, T_CHANGE])
     P_des = np.array([0.0, STEP])
-    s = {'robot': ROBOT, 'plant': PLANTS['double_support'], 'model': 'double_support',
+    s = {'robot': ROBOT, 'plant': PLANTS['double_support'],
          't0_ns': np.array(0), 't_des': t_des, 'P_des': P_des,
          't_state': t, 'coordinate': np.zeros_like(t), 'generalized_force': np.zeros_like(t),
          'P_used': np.where(t < T_CHANGE + DT / 2, 0.0, STEP),

@@ -173,7 +173,7 @@ def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
 
 
 @pytest.mark.parametrize('args,config,node', [
-    (['--model', 'upright', '--pole', '4'], 'upright.yaml', 'cop_balance_controller'),
+    (['--plant', 'upright', '--pole', '4'], 'upright.yaml', 'cop_balance_controller'),
     (['--gains', '81.89', '14.59', '787.5'], 'cop_balance.yaml', 'cop_balance_controller'),
 ])
 def test_gains_command_prints_the_shipped_gains(capsys, args, config, node):

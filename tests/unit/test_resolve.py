@@ -51,7 +51,7 @@ def test_run_and_launch_hand_each_node_the_same_parameters(case, tmp_path):
 
 def test_a_robot_gets_gains_and_schedule_designed_for_it_where_the_files_set_none(tmp_path):
     robot = load_file(HEAVY)
-    plant = PLANTS[robot.model]
+    plant = PLANTS[robot.plant]
     notes = []
     setup = resolve([], HEAVY, log=notes.append)
     _, (kp, kd, kf) = plant.default_gains(robot)
@@ -71,7 +71,7 @@ def test_a_robot_gets_gains_and_schedule_designed_for_it_where_the_files_set_non
 
 def test_without_a_robot_the_parameters_name_it():
     assert resolve().robot.name == 'cop_biped'
-    assert resolve([CONFIG / 'upright.yaml']).robot.model == 'upright'
+    assert resolve([CONFIG / 'upright.yaml']).robot.plant == 'upright'
     assert resolve().own == {} and resolve().notes == ()
 
 
@@ -79,8 +79,26 @@ def test_bad_setups_are_refused_with_the_reason(tmp_path):
     with pytest.raises(FileNotFoundError, match='missing.yaml'):
         resolve([tmp_path / 'missing.yaml'])
     half = tmp_path / 'half.yaml'
-    half.write_text(yaml.safe_dump({NODE_SIM: {'ros__parameters': {'model': 'upright'}}}))
-    with pytest.raises(ValueError, match="sim model 'upright'"):
+    half.write_text(yaml.safe_dump({NODE_SIM: {'ros__parameters': {'plant': 'upright'}}}))
+    with pytest.raises(ValueError, match="sim plant 'upright'"):
         resolve([half])
     # Against a driver (no sim) the sim's section does not matter.
-    assert resolve([half], sim=False).model == 'double_support'
+    assert resolve([half], sim=False).plant == 'double_support'
+
+
+@pytest.mark.parametrize('node, name', [(NODE_CONTROLLER, 'kpp'), (NODE_SIM, 'model'),
+                                        (NODE_TRAJECTORY, 'schedule_time')])
+def test_a_parameter_no_node_declares_is_refused_by_name(tmp_path, node, name):
+    # rcl hands a node every parameter of its section and an rclpy node ignores the ones it
+    # did not declare: a misspelt gain or a parameter of another name would run unseen with
+    # its default. Every bring-up resolves its files here, so each names it.
+    f = tmp_path / 'typo.yaml'
+    f.write_text(yaml.safe_dump({node: {'ros__parameters': {name: 1.0, 'use_sim_time': True}}}))
+    with pytest.raises(ValueError, match=f'{node} declares no parameter {name} '):
+        resolve([f], sim=False)
+
+
+def test_every_shipped_parameter_file_sets_only_declared_parameters():
+    for f in sorted(CONFIG.glob('*.yaml')) + sorted((CONFIG / 'studies').glob('*.yaml')):
+        if f.name != 'ros2_control_controllers.yaml' and 'ros__parameters' in f.read_text():
+            resolve([f], sim=False)

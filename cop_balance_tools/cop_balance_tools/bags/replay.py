@@ -298,7 +298,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     # The bag's model; a sensor timeout far beyond any pause of this feeding loop, so that the
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
     args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \
-        ['-p', f'model:={plant.name}', '-p', 'sensor_timeout:=60.0']
+        ['-p', f'plant:={plant.name}', '-p', 'sensor_timeout:=60.0']
     proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
                              *args], env=ros_environment(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)

@@ -28,14 +28,14 @@ def cmd_gains(args) -> int:
     values = controller_values(args.params_file)
     if args.robot:
         robot = load_file(args.robot)
-        if args.model and args.model != robot.model:
-            raise ValueError(f'--model {args.model}, but {args.robot} is a {robot.model} robot')
-        values['model'] = robot.model
+        if args.plant and args.plant != robot.plant:
+            raise ValueError(f'--plant {args.plant}, but {args.robot} is a {robot.plant} robot')
+        values['plant'] = robot.plant
     else:
-        if args.model:
-            values['model'] = args.model
-        robot = default_robot(values['model'])
-    plant = PLANTS[values['model']]
+        if args.plant:
+            values['plant'] = args.plant
+        robot = default_robot(values['plant'])
+    plant = PLANTS[values['plant']]
     if args.gains is not None:
         gains = args.gains
         how = 'given gains (no design)'
@@ -77,14 +77,14 @@ def cmd_gains(args) -> int:
               'given)')
     print(f'{NODE_CONTROLLER}:\n  ros__parameters:')
     if plant.name != PARAMS[0].default:
-        print(f'    model: {plant.name}')
+        print(f'    plant: {plant.name}')
     print(f'    kp: {kp:.6g}\n    kd: {kd:.6g}\n    kf: {kf:.6g}')
     return 0
 
 
 def add_parser(sub) -> None:
     gains = sub.add_parser('gains', help='design K_p, K_d, K_f on the linearized model')
-    gains.add_argument('--model', choices=tuple(PLANTS), default=None,
+    gains.add_argument('--plant', choices=tuple(PLANTS), default=None,
                        help='plant model (default: the params files\' or double_support)')
     gains.add_argument('--params-file', action='append', default=[],
                        help='controller parameters (model, gains) layered over the defaults')

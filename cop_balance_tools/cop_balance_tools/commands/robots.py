@@ -16,7 +16,7 @@ def cmd_urdf(args) -> int:
 def cmd_check(args) -> int:
     from cop_balance_msgs_py.description import load_file
     robot = load_file(args.urdf)
-    print(f'{robot.model} robot {robot.summary()}')
+    print(f'{robot.plant} robot {robot.summary()}')
     print(f'joints {", ".join(robot.joint_names)}; effort limits {robot.effort_limits} N m; '
           f'load cells at {robot.cell_x} m in the foot frames; weight {robot.weight:.3f} N')
     return 0

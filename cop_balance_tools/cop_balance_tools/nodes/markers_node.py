@@ -24,7 +24,7 @@ import math
 import sys
 
 from cop_balance_msgs_py import (COMMAND_RATE_HZ, CORNER_NAMES, FORCE_ARROW_SCALE,
-                                 MODEL_UPRIGHT, NODE_MARKERS, relative, TOPIC_COP_DESIRED,
+                                 PLANT_UPRIGHT, NODE_MARKERS, relative, TOPIC_COP_DESIRED,
                                  TOPIC_EXTERNAL_FORCE, TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES,
                                  TOPIC_MARKERS, TOPIC_ROBOT_DESCRIPTION, WORLD_FRAME)
 from cop_balance_msgs_py.description import DescriptionError, load
@@ -118,7 +118,7 @@ class MarkersNode(Node):
     # -- inputs --------------------------------------------------------------------------
     def _configure(self, text: str) -> None:
         robot = load(text)          # DescriptionError (a ValueError) names what is wrong
-        if robot.model == MODEL_UPRIGHT:
+        if robot.plant == PLANT_UPRIGHT:
             self.get_logger().warning(f'robot {robot.name} is of the upright model: the markers '
                                       'draw the double-support biped only; none published')
             return

@@ -162,7 +162,7 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     st = data.get(TOPIC_CONTROLLER_STATE, [])
     # The plant model the bag was recorded with, by the names of its controller state.
     plant = plant_of_state(list(st[0][1].name) if st else [])
-    out['plant'], out['model'] = plant, plant.name
+    out['plant'] = plant
     key = plant.streams.state_names[0]
     index = [list(m.name).index(key) for _, m in st]
     out['t_state'] = np.array([_stamp(m) for _, m in st])

@@ -1,7 +1,7 @@
 """A URDF from a small YAML of dimensions (``cop-balance robot urdf``), for either model.
 
 Double support (the frontal five-link biped of section 4), every key required (SI units; the
-paper's robot: config/robots/cop_biped.yaml): ``model: double_support``, ``body_mass`` (M),
+paper's robot: config/robots/cop_biped.yaml): ``plant: double_support``, ``body_mass`` (M),
 ``leg_mass`` (m, each), ``foot_mass`` (m_f, each), ``leg_length`` (L, ankle to hip),
 ``leg_com`` (l, ankle to the leg's CoG), ``hip_half_width`` (l_B), ``foot_half_width`` (l_f,
 ankle to a side edge: the load cells), ``initial_ankle_angle`` (theta_A0), ``hip_effort_limit``,
@@ -22,7 +22,7 @@ import math
 from pathlib import Path
 from typing import Dict, Mapping
 
-from cop_balance_msgs_py.contract import CORNER_NAMES, MODEL_DOUBLE_SUPPORT, MODEL_UPRIGHT
+from cop_balance_msgs_py.contract import CORNER_NAMES, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT
 
 RULES = {
     'body box': '2 l_B wide, 2 l_f deep, l_B / 2 high',
@@ -60,13 +60,13 @@ def _inertial(m, com_z, ixx, iyy, izz) -> str:
 
 def _check(dims: Mapping, keys, optional) -> Dict[str, float]:
     missing = [k for k in keys if k not in dims]
-    unknown = [k for k in dims if k not in keys + optional + ('model',)]
+    unknown = [k for k in dims if k not in keys + optional + ('plant',)]
     if missing or unknown:
         raise ValueError(f'robot dimensions: missing {missing}, unknown {unknown}'
                          if missing else f'robot dimensions: unknown keys {unknown}')
     out = {}
     for k, v in dims.items():
-        if k in ('model', 'name'):
+        if k in ('plant', 'name'):
             continue
         try:
             out[k] = float(v)
@@ -208,13 +208,13 @@ def upright_urdf(dims: Mapping) -> str:
 
 
 def urdf_from_dims(dims: Mapping) -> str:
-    model = dims.get('model', MODEL_DOUBLE_SUPPORT)
-    if model == MODEL_DOUBLE_SUPPORT:
+    plant = dims.get('plant', PLANT_DOUBLE_SUPPORT)
+    if plant == PLANT_DOUBLE_SUPPORT:
         return biped_urdf(dims)
-    if model == MODEL_UPRIGHT:
+    if plant == PLANT_UPRIGHT:
         return upright_urdf(dims)
-    raise ValueError(f'robot dimensions: model must be {MODEL_DOUBLE_SUPPORT} or '
-                     f'{MODEL_UPRIGHT}, got {model!r}')
+    raise ValueError(f'robot dimensions: plant must be {PLANT_DOUBLE_SUPPORT} or '
+                     f'{PLANT_UPRIGHT}, got {plant!r}')
 
 
 def urdf_from_file(path) -> str:

@@ -42,12 +42,12 @@ def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
     from cop_balance_sim.engines import backend_class
     from cop_balance_sim.sim_params import impairments_of, robot_of
     sim, ctrl, traj = values[NODE_SIM], values[NODE_CONTROLLER], values[NODE_TRAJECTORY]
-    if sim['model'] != ctrl['model']:
-        raise ValueError(f'the sim model {sim["model"]!r} and the controller model '
-                         f'{ctrl["model"]!r} differ')
+    if sim['plant'] != ctrl['plant']:
+        raise ValueError(f'the sim plant {sim["plant"]!r} and the controller plant '
+                         f'{ctrl["plant"]!r} differ')
     dt = 1.0 / sim['rate_hz']
     robot = robot_of(sim)
-    plant = PLANTS[ctrl['model']]
+    plant = PLANTS[ctrl['plant']]
     n_cells = len(plant.streams.corners)
     backend = backend_class(sim).from_parameters(sim, dt, False, robot)
     try:
@@ -88,7 +88,7 @@ def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
     t, F, effort, P_cop, coord, gforce, P_used, P_true, q = (np.array(c, dtype=float)
                                                              for c in zip(*rows))
     ok = np.isfinite(P_cop)
-    return {'robot': robot, 'plant': plant, 'model': plant.name, 't0_ns': np.array(0),
+    return {'robot': robot, 'plant': plant, 't0_ns': np.array(0),
             't_cop': t[ok], 'P_cop': P_cop[ok],
             't_des': t, 'P_des': np.array([schedule(x) for x in t]),
             't_state': t, 'coordinate': coord, 'generalized_force': gforce, 'P_used': P_used,

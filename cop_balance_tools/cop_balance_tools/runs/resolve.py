@@ -14,7 +14,7 @@ from pathlib import Path
 import sys
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
-from cop_balance_msgs_py import (MODEL_DOUBLE_SUPPORT, NODE_CONTROLLER, NODE_SIM,
+from cop_balance_msgs_py import (PLANT_DOUBLE_SUPPORT, NODE_CONTROLLER, NODE_SIM,
                                  NODE_TRAJECTORY)
 
 #: A parameter file, or a parameter file's content ({node: {'ros__parameters': {...}}}).
@@ -64,6 +64,28 @@ def node_values(specs, node: str, sources: Sequence[Source]) -> dict:
     return {**{s.name: s.default for s in specs}, **file_params(sources, node)}
 
 
+#: Parameters rclpy declares on every node itself.
+RCLPY_PARAMS = ('use_sim_time', 'start_type_description_service')
+
+
+def check_declared(files: Sequence[Path]) -> None:
+    """ValueError naming each parameter a file sets for the sim, the controller or the
+    trajectory node that the node does not declare: rcl hands it over and the node ignores it,
+    so a misspelt gain would run with its default unseen."""
+    specs = node_specs()
+    for source in files:
+        doc = document(source)
+        for node, names in specs.items():
+            declared = {s.name for s in names} | set(RCLPY_PARAMS)
+            for section in (node, '/' + node):
+                given = (doc.get(section) or {}).get('ros__parameters') or {}
+                unknown = sorted(set(given) - declared)
+                if unknown:
+                    raise ValueError(f'{source}: {node} declares no parameter '
+                                     f'{", ".join(unknown)} (its parameters: '
+                                     'docs/parameters.md)')
+
+
 def node_specs() -> Dict[str, tuple]:
     """The parameter declarations of the nodes a run's files configure."""
     from cop_balance_controller.controller_params import PARAMS as CTRL
@@ -107,9 +129,9 @@ class RunSetup:
         return node_values(node_specs()[node], node, self.sources())
 
     @property
-    def model(self) -> str:
+    def plant(self) -> str:
         """The controller's plant model (the sim's must be the same)."""
-        return self.params(NODE_CONTROLLER).get('model', MODEL_DOUBLE_SUPPORT)
+        return self.params(NODE_CONTROLLER).get('plant', PLANT_DOUBLE_SUPPORT)
 
 
 def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
@@ -124,6 +146,7 @@ def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
     for f in (defaults,) + user:
         if not f.is_file():
             raise FileNotFoundError(f'parameter file {f} not found')
+    check_declared((defaults,) + user)
     notes: List[str] = []
     if robot_file:
         robot = load_file(robot_file)
@@ -131,27 +154,27 @@ def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
     else:
         from cop_balance_sim.robots import DEFAULT_ROBOTS
         own, files = {}, [defaults, *user]
-        model = file_params(files, NODE_CONTROLLER).get('model', MODEL_DOUBLE_SUPPORT)
+        plant = file_params(files, NODE_CONTROLLER).get('plant', PLANT_DOUBLE_SUPPORT)
         robot = load_file(file_params(files, NODE_SIM).get('robot_description_file')
-                          or DEFAULT_ROBOTS[model])
+                          or DEFAULT_ROBOTS[plant])
     setup = RunSetup(defaults, user, own, robot, Path(robot_file) if robot_file else None,
                      tuple(notes))
-    sim_model = setup.params(NODE_SIM).get('model', MODEL_DOUBLE_SUPPORT)
-    if sim and sim_model != setup.model:
-        raise ValueError(f'the parameter files give the controller model {setup.model!r} but '
-                         f'the sim model {sim_model!r}: set both (config/upright.yaml does)')
+    sim_plant = setup.params(NODE_SIM).get('plant', PLANT_DOUBLE_SUPPORT)
+    if sim and sim_plant != setup.plant:
+        raise ValueError(f'the parameter files give the controller plant {setup.plant!r} but '
+                         f'the sim plant {sim_plant!r}: set both (config/upright.yaml does)')
     for note in notes if log is not None else ():
         log(note)
     return setup
 
 
 def _designed_for(robot, robot_file: Path, user: Sequence[Path], notes: List[str]) -> dict:
-    """``run --robot``'s own parameters: the model and the URDF for sim and controller, and
+    """``run --robot``'s own parameters: the plant and the URDF for sim and controller, and
     what the user's files do not set - gains designed for the robot (the plant's pole rule)
     and the paper's schedule scaled to its support polygon - with a note of each design."""
     from cop_balance_controller.plants import format_pole, Hardware, PLANTS
-    plant = PLANTS[robot.model]
-    controller = {'model': robot.model}
+    plant = PLANTS[robot.plant]
+    controller = {'plant': robot.plant}
     if not any(file_params(user, NODE_CONTROLLER).get(k) is not None for k in ('kp', 'kd', 'kf')):
         pole, (kp, kd, kf) = plant.default_gains(robot)
         controller.update(kp=kp, kd=kd, kf=kf)
@@ -164,7 +187,7 @@ def _designed_for(robot, robot_file: Path, user: Sequence[Path], notes: List[str
         notes.append(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple '
                      f'pole at -{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
                      f'{", ".join(format_pole(z) for z in poles)})')
-    own = {NODE_SIM: {'model': robot.model,
+    own = {NODE_SIM: {'plant': robot.plant,
                       'robot_description_file': str(robot_file.resolve())},
            NODE_CONTROLLER: controller}
     if file_params(user, NODE_TRAJECTORY).get('schedule_positions') is None:
