@@ -45,6 +45,15 @@ class ParameterTable:
         problems = [r for s in specs if (r := s.check(self.values[s.name]))]
         if problems:
             raise ValueError('invalid parameters: ' + '; '.join(problems))
+        # rcl hands a node every parameter of its section and rclpy keeps the ones the node
+        # did not declare without a word (in Node._parameter_overrides; rclpy 7.1.6 has no
+        # public accessor): a misspelt gain would run with its default unseen. Said once.
+        self.ignored = sorted(set(getattr(node, '_parameter_overrides', {}))
+                              - set(node._parameters))
+        if self.ignored:
+            node.get_logger().warning(
+                f'parameters given to {node.get_name()} that it does not declare, ignored: '
+                f'{", ".join(self.ignored)} (its parameters: ros2 param list)')
         node.add_on_set_parameters_callback(self._on_set)
 
     def set_designed(self, values: Dict[str, Any]) -> None:

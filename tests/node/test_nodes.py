@@ -226,6 +226,27 @@ def test_sim_external_force_parameter_live(sim, ros):
     assert sim.backend.ground_slope == 0.0
 
 
+def test_a_parameter_the_node_does_not_declare_is_said_once(ros, monkeypatch):
+    # rclpy keeps an override the node never declares and says nothing (rcl hands a node its
+    # whole section); the table names it in one WARN at start-up and the node runs on.
+    from rclpy.impl.rcutils_logger import RcutilsLogger
+    said = []
+    monkeypatch.setattr(RcutilsLogger, 'warning',
+                        lambda self, msg, **kw: said.append(msg) or True)
+    node = TrajectoryNode(parameter_overrides=[Parameter('use_sim_time', value=True),
+                                               Parameter('schedule_time', value=[0.0, 1.0])])
+    try:
+        assert node.table.ignored == ['schedule_time']
+        assert [m for m in said if 'schedule_time' in m] == [
+            'parameters given to cop_balance_trajectory that it does not declare, ignored: '
+            'schedule_time (its parameters: ros2 param list)']
+    finally:
+        node.destroy_node()
+    quiet = TrajectoryNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
+    assert quiet.table.ignored == []
+    quiet.destroy_node()
+
+
 def test_trajectory_follows_clock(ros):
     node = TrajectoryNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
     h = Node('test_clock')
