@@ -65,3 +65,26 @@ def test_report_flags_an_edge_lifting_off(tmp_path):
     plot(s, tmp_path / 'cop.png')
     assert (tmp_path / 'cop.png').stat().st_size > 10000
     assert np.all(s['F'] >= 0.0)
+
+
+def test_a_resent_sample_counts_once(monkeypatch):
+    # A lockstep sim that waited resend_period for a command publishes the pending sample
+    # again (same stamp, same values) and the recorder stores both: the cells' series and the
+    # metrics hold it once, as the sim's truth does.
+    from cop_balance_msgs_py import TOPIC_JOINT_STATES, TOPIC_TRUE_COP
+    from cop_balance_msgs_py import TOPIC_FOOT_FORCES as CELLS
+    from cop_balance_tools.reports import analysis
+    before = compute_metrics(load_series(BAGS / 'paper_fx0'))
+    read = analysis.read_contract
+
+    def resent(bag, topics):
+        data = read(bag, topics)
+        for t in (TOPIC_JOINT_STATES, TOPIC_TRUE_COP, *CELLS.values()):
+            if data.get(t):
+                data[t].insert(5001, data[t][5000])
+        return data
+    monkeypatch.setattr(analysis, 'read_contract', resent)
+    after = compute_metrics(load_series(BAGS / 'paper_fx0'))
+    assert after['samples'] == before['samples'] == 10001   # 10 s at 1 kHz and t = 0
+    for key in ('max_settling_time_s', 'max_tail_mean_abs_error_mm', 'min_edge_force_N'):
+        assert after[key] == before[key], key

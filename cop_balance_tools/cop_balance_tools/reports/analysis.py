@@ -174,7 +174,9 @@ def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     names = plant.streams.corners
     corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
     joints = data.get(TOPIC_JOINT_STATES, [])
-    anchors = [_stamp_ns(m) for _, m in (joints or corners[0])]
+    # One sample per stamp: a lockstep sim that waited for a command offers the pending sample
+    # again (same stamp, same values), which the bag holds too.
+    anchors = list(dict.fromkeys(_stamp_ns(m) for _, m in (joints or corners[0])))
     idx, picks = group_by_stamp(anchors, [[_stamp_ns(m) for _, m in c] for c in corners])
     out['t_force'] = (np.asarray(anchors, dtype=np.int64)[idx] - t0) * 1e-9 if len(idx) \
         else np.array([])
