@@ -6,6 +6,7 @@ were computed and with what tau_phi, /diagnostics carries the counters and the l
 into the report that bench/fault_report.py prints.
 """
 
+import signal
 import time
 
 import pytest
@@ -39,7 +40,7 @@ def rig(tmp_path_factory):
         assert spin_until(executor, driver.matched, 30), log.read_text()
         driver.desired(0.0)
         assert spin_until(executor, lambda: len(driver.state_order) > 50), log.read_text()
-        yield executor, driver, log
+        yield executor, driver, log, proc
     finally:
         stop(proc)
         executor.remove_node(driver)
@@ -113,7 +114,7 @@ def inject(executor, driver, fault):
 
 @pytest.mark.parametrize('fault', VALUE_FAULTS)
 def test_bad_value_gives_zero_effort_and_error(rig, fault):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     # A controller that fell behind takes the newest complete sample and skips the older ones
     # (counted as stale, never computed): on a loaded machine the broken sample can be one of
     # them (seen: a KeyError on its stamp). Then it is sent again, at most three times.
@@ -139,16 +140,31 @@ def test_bad_value_gives_zero_effort_and_error(rig, fault):
 
 @pytest.mark.parametrize('fault', sorted(ASSEMBLY_FAULTS))
 def test_unusable_sample_is_rejected_without_command(rig, fault):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     key = ASSEMBLY_FAULTS[fault]
     n_cmd = len(driver.commands)
-    S, before, after, level, messages, normal = inject(executor, driver, fault)
-    assert S not in driver.states           # never computed
-    n = driver.counter(key, after) - driver.counter(key, before)
-    # stamp_backwards: each of the 5 messages is stale. corner_stamp_far: the sample at S is
-    # incomplete (dropped when the next completes); the lone far corner is evicted later.
+    # stamp_backwards: each of the 5 messages is stale when it arrives. A controller that fell
+    # 20 ms behind (seen once in the doc test's run of this matrix on 2 cores) takes it in one
+    # batch with the samples it missed (controller_node._take_waiting), before the newer ones
+    # are handed out: then it is not stale yet but skipped (or dropped, if a corner is still
+    # on its way) with the older ones, never computed. Then it is sent again, at most three
+    # times, as a bad value is.
+    for _ in range(3):
+        S, before, after, level, messages, normal = inject(executor, driver, fault)
+        assert S not in driver.states           # never computed
+        n = driver.counter(key, after) - driver.counter(key, before)
+        if fault != 'stamp_backwards' or n == 5:
+            break
+        behind = sum(driver.counter(k, after) - driver.counter(k, before)
+                     for k in ('skipped_stale_samples', 'dropped_incomplete'))
+        assert n < 5 and behind >= 1, f'{n} stale, {behind} skipped or dropped'
+    # corner_stamp_far: the sample at S is incomplete (dropped when the next completes); the
+    # lone far corner is evicted later.
     expected = {'rejected_stale_stamps': 5, 'dropped_incomplete': 1}.get(key, 1)
-    assert n >= expected if key == 'dropped_incomplete' else n == expected
+    if key == 'dropped_incomplete':
+        assert n >= expected, n
+    else:
+        assert n == expected, n
     later = [driver.states[s][0] for s in driver.state_order if s > S or fault ==
              'all_stamps_far'][-3:]
     assert later == pytest.approx([normal] * 3, rel=1e-9)
@@ -161,8 +177,46 @@ def test_unusable_sample_is_rejected_without_command(rig, fault):
            rejected=n)
 
 
+def test_a_backward_stamp_in_a_backlog_is_never_computed(rig):
+    """The controller frozen (SIGSTOP) while the backward sample and three newer ones are sent:
+    woken, it takes what waits in one batch and acts on the newest complete sample, so the
+    backward one (not older than anything handed out yet) is skipped or dropped with the older
+    ones, or rejected as stale where it arrived after the batch - never computed."""
+    executor, driver, _, proc = rig
+    normal = settle(executor, driver)
+    before = driver.last_diag()
+    n_published = len(driver.published)
+    proc.send_signal(signal.SIGSTOP)
+    try:
+        # Five samples (25 ms) unanswered, so the backward stamp (20 ms back) is newer than
+        # the last one handed out; then it and three more.
+        assert spin_until(executor, lambda: len(driver.published) >= n_published + 5)
+        driver.inject('stamp_backwards')
+        assert spin_until(executor, lambda: driver.injected is not None
+                          and len(driver.published) >= n_published + 9)
+    finally:
+        proc.send_signal(signal.SIGCONT)
+    S, wall = driver.injected, time.monotonic()
+    assert spin_until(executor, lambda: sum(s > S for s in driver.state_order) >= 3)
+    after = diag_after(executor, driver, wall)
+    assert S not in driver.states
+    stale, passed_over = (driver.counter(k, after) - driver.counter(k, before) for k in (
+        'rejected_stale_stamps', 'skipped_stale_samples'))
+    dropped = driver.counter('dropped_incomplete', after) - \
+        driver.counter('dropped_incomplete', before)
+    # Its five messages: each stale, or its sample passed over (skipped or dropped) at least
+    # once with the backlog (the samples sent while frozen were not all computed).
+    assert stale == 5 or passed_over + dropped >= 1, (stale, passed_over, dropped)
+    assert passed_over + dropped >= 1, 'the frozen controller computed every waiting sample'
+    later = [driver.states[s][0] for s in driver.state_order if s > S][-3:]
+    assert later == pytest.approx([normal] * 3, rel=1e-9)
+    report('controller inputs', 'stamp_backwards, controller 45 ms behind', 1,
+           'never computed; skipped with the backlog', True, rejected=stale,
+           skipped=passed_over, dropped=dropped)
+
+
 def test_extra_unknown_joint_is_ignored(rig):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     S, before, after, level, messages, normal = inject(executor, driver, 'extra_joint')
     assert driver.states[S][0] == pytest.approx(normal, rel=1e-9)
     # Ignored: no ERROR, nothing said of the joint, no sample rejected. (A WARN in the window
@@ -175,7 +229,7 @@ def test_extra_unknown_joint_is_ignored(rig):
 
 
 def test_non_finite_desired_cop_is_ignored(rig):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     S, before, after, level, messages, _ = inject(executor, driver, 'desired_nan')
     assert driver.counter('rejected_desired_invalid', after) - \
         driver.counter('rejected_desired_invalid', before) == 1
@@ -186,7 +240,7 @@ def test_non_finite_desired_cop_is_ignored(rig):
 
 
 def test_desired_cop_outside_support_polygon_is_clamped(rig):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     settle(executor, driver)
     wall = time.monotonic()
     n = len(driver.state_order)
@@ -203,7 +257,7 @@ def test_desired_cop_outside_support_polygon_is_clamped(rig):
 
 
 def test_low_load_damps_and_restarts_bumplessly(rig):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     settle(executor, driver)
     driver.echo = True                   # measured effort = what was commanded
     driver.desired(0.02)                 # an error to integrate: the integral moves
@@ -249,7 +303,7 @@ def test_low_load_damps_and_restarts_bumplessly(rig):
 
 @pytest.mark.parametrize('stream', ['left_outer', 'joint_states'])
 def test_stream_stop_enters_safe_mode_and_recovers(rig, stream):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     settle(executor, driver)
     n_cmd = len(driver.commands)
     driver.silent = {stream}
@@ -282,7 +336,7 @@ def test_stream_stop_enters_safe_mode_and_recovers(rig, stream):
 
 
 def test_diagnostics_log_once_per_episode(rig):
-    executor, driver, log = rig
+    executor, driver, log, _ = rig
     settle(executor, driver)
     text0 = log.read_text()
     for _ in range(30):                  # 30 bad samples in a row: one episode
@@ -298,7 +352,7 @@ def test_diagnostics_log_once_per_episode(rig):
 
 
 def test_no_nonfinite_command_was_ever_sent(rig):
-    executor, driver, _ = rig
+    executor, driver, *_ = rig
     settle(executor, driver)
     assert driver.counter('nonfinite_commands') == 0
     assert driver.commands and all(all_finite(c) and len(c) == 4 for _, c in driver.commands)
@@ -308,5 +362,5 @@ def test_no_nonfinite_command_was_ever_sent(rig):
 
 
 def test_controller_log_has_no_traceback(rig):
-    _, _, log = rig
+    _, _, log, _ = rig
     assert 'Traceback' not in log.read_text()
