@@ -61,24 +61,37 @@ def test_sim_refuses_or_clamps_bad_commands(ros, tmp_path):
         assert spin_until(ros, lambda: w.pub_cmd.get_subscription_count() >= 1
                           and len(w.joints) > 10, 30), log.read_text()
 
-        def applied_after(data, n=1):
-            for _ in range(n):
-                w.send(data)
+        good, other = [0.1, -0.2, 0.2, -0.1], [0.05, -0.1, 0.1, -0.05]
+
+        def shows(data):
+            assert spin_until(ros, lambda: w.effort() == pytest.approx(data), 10), w.effort()
+
+        def refused(data, before):
+            """Sends ``data`` 10 times, then a valid command ``after``: every state the sim
+            published until ``after`` shows kept ``before`` (one reliable writer delivers in
+            order, so the bad ones were all taken by then; the sim's log counts them)."""
+            after = other if before == good else good
             k = len(w.joints)
-            assert spin_until(ros, lambda: len(w.joints) > k + 20)
-            return w.effort()
-        good = [0.1, -0.2, 0.2, -0.1]
+            for _ in range(10):
+                w.send(data)
+            w.send(after)
+            shows(after)
+            shown = [e for _, _, e in w.joints[k:]]
+            first = next(i for i, e in enumerate(shown) if e == pytest.approx(after))
+            assert all(e == pytest.approx(before) for e in shown[:first]), shown[:first]
+            return after
         # Until the sim has matched this publisher too (discovery is asymmetric), resend.
         assert spin_until(ros, lambda: w.send(good) or w.effort() == pytest.approx(good), 10)
-        assert applied_after(good) == pytest.approx(good)
-        assert applied_after([1.0, 2.0, 3.0], 10) == pytest.approx(good)    # wrong length
-        assert applied_after([1.0, 2.0, 3.0, 4.0, 5.0], 10) == pytest.approx(good)
-        assert applied_after([math.nan, 0, 0, 0], 10) == pytest.approx(good)  # non-finite
-        assert applied_after([math.inf, 0, 0, 0], 10) == pytest.approx(good)
+        applied = refused([1.0, 2.0, 3.0], good)                        # wrong length
+        applied = refused([1.0, 2.0, 3.0, 4.0, 5.0], applied)
+        applied = refused([math.nan, 0, 0, 0], applied)                 # non-finite
+        applied = refused([math.inf, 0, 0, 0], applied)
         # Beyond the limits: clamped to +/- the URDF limits.
-        assert applied_after([100.0, -100.0, 100.0, -100.0], 10) == \
-            pytest.approx([5.0, -20.0, 20.0, -5.0])
-        assert applied_after(good) == pytest.approx(good)
+        for _ in range(10):
+            w.send([100.0, -100.0, 100.0, -100.0])
+        shows([5.0, -20.0, 20.0, -5.0])
+        w.send(good)
+        shows(good)
         assert all(all_finite(e) for _, _, e in w.joints)
     finally:
         ros.remove_node(w)
