@@ -22,7 +22,8 @@ import struct
 from typing import Sequence, Tuple
 
 __all__ = ['CdrError', 'decode_clock', 'decode_joint_state', 'JointStateDecoder',
-           'decode_wrench_force_z', 'decode_float64_array',
+           'decode_wrench_force_z', 'decode_float64_array', 'decode_point_x',
+           'decode_diagnostic_levels',
            'JointStateEncoder', 'WrenchStampedEncoder', 'ClockEncoder', 'PointStampedEncoder',
            'Float64ArrayEncoder']
 
@@ -163,6 +164,45 @@ def decode_float64_array(buf) -> Tuple[float, ...]:
     except struct.error as exc:
         raise CdrError(f'truncated Float64MultiArray ({len(buf)} bytes): {exc}') from None
     return data
+
+
+def decode_point_x(buf) -> Tuple[int, float]:
+    """``geometry_msgs/PointStamped`` CDR -> (stamp [ns], point.x [m])."""
+    try:
+        o = _order(buf)
+        stamp = _stamp_ns(buf, o)
+        pos = _align(_skip_string(buf, o, 12), 8)  # header.frame_id, then 3 doubles
+        (x,) = struct.unpack_from(o + 'd', buf, pos)
+    except struct.error as exc:
+        raise CdrError(f'truncated PointStamped ({len(buf)} bytes): {exc}') from None
+    return stamp, x
+
+
+def decode_diagnostic_levels(buf) -> Tuple[int, ...]:
+    """``diagnostic_msgs/DiagnosticArray`` CDR -> the level of each status, in order."""
+    try:
+        o = _order(buf)
+        pos = _align(_skip_string(buf, o, 12), 4)  # header.frame_id
+        (n,) = struct.unpack_from(o + 'I', buf, pos)
+        if n > len(buf):
+            raise CdrError(f'{n} statuses in a {len(buf)}-byte buffer')
+        pos += 4
+        levels = []
+        for _ in range(n):
+            levels.append(buf[pos])                # byte level
+            pos += 1
+            for _ in range(3):                     # name, message, hardware_id
+                pos = _skip_string(buf, o, _align(pos, 4))
+            pos = _align(pos, 4)
+            (k,) = struct.unpack_from(o + 'I', buf, pos)
+            if k > len(buf):
+                raise CdrError(f'{k} key-values in a {len(buf)}-byte buffer')
+            pos += 4
+            for _ in range(2 * k):                 # key, value
+                pos = _skip_string(buf, o, _align(pos, 4))
+    except (struct.error, IndexError) as exc:
+        raise CdrError(f'truncated DiagnosticArray ({len(buf)} bytes): {exc}') from None
+    return tuple(levels)
 
 
 class _Template:

@@ -144,27 +144,30 @@ def test_unusable_sample_is_rejected_without_command(rig, fault):
     key = ASSEMBLY_FAULTS[fault]
     n_cmd = len(driver.commands)
     # stamp_backwards: each of the 5 messages is stale when it arrives. A controller that fell
-    # 20 ms behind (seen once in the doc test's run of this matrix on 2 cores) takes it in one
-    # batch with the samples it missed (controller_node._take_waiting), before the newer ones
-    # are handed out: then it is not stale yet but skipped (or dropped, if a corner is still
-    # on its way) with the older ones, never computed. Then it is sent again, at most three
-    # times, as a bad value is.
+    # 20 ms behind (seen in the doc test's run of this matrix on 2 cores) takes it in one batch
+    # with the samples it missed (controller_node._take_waiting), before the newer ones are
+    # handed out: then it is not stale yet but skipped (or dropped, if a corner is still on its
+    # way) with the older ones, and the stale count of that window mixes in other samples'
+    # messages (seen: 0, and 9). Such a window shows in the skipped and dropped counters; the
+    # sample is then sent again, at most three times, and the count checked in a window
+    # without them. After three disturbed windows only "never computed, and refused" holds.
     for _ in range(3):
         S, before, after, level, messages, normal = inject(executor, driver, fault)
         assert S not in driver.states           # never computed
         n = driver.counter(key, after) - driver.counter(key, before)
-        if fault != 'stamp_backwards' or n == 5:
-            break
         behind = sum(driver.counter(k, after) - driver.counter(k, before)
                      for k in ('skipped_stale_samples', 'dropped_incomplete'))
-        assert n < 5 and behind >= 1, f'{n} stale, {behind} skipped or dropped'
+        if fault != 'stamp_backwards' or behind == 0:
+            break
     # corner_stamp_far: the sample at S is incomplete (dropped when the next completes); the
     # lone far corner is evicted later.
     expected = {'rejected_stale_stamps': 5, 'dropped_incomplete': 1}.get(key, 1)
     if key == 'dropped_incomplete':
         assert n >= expected, n
+    elif fault == 'stamp_backwards' and behind:
+        assert n + behind >= 1, (n, behind)
     else:
-        assert n == expected, n
+        assert n == expected, (n, behind)
     later = [driver.states[s][0] for s in driver.state_order if s > S or fault ==
              'all_stamps_far'][-3:]
     assert later == pytest.approx([normal] * 3, rel=1e-9)

@@ -6,6 +6,7 @@ import random
 import struct
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -13,8 +14,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cop_balance_msgs_py import CORNER_FRAMES, JOINT_NAMES
-from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_clock, decode_float64_array,
-                                     decode_joint_state, decode_wrench_force_z,
+from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_clock,
+                                     decode_diagnostic_levels, decode_float64_array,
+                                     decode_joint_state, decode_point_x, decode_wrench_force_z,
                                      Float64ArrayEncoder, JointStateDecoder, JointStateEncoder,
                                      PointStampedEncoder, WrenchStampedEncoder)
 
@@ -104,6 +106,50 @@ def test_float64_array_decode_matches_rclpy_with_and_without_layout():
             m.layout.dim.append(MultiArrayDimension(label=_name(RNG), size=3, stride=7))
         m.layout.data_offset = RNG.randrange(0, 5)
         assert list(decode_float64_array(serialize_message(m))) == list(m.data)
+
+
+def test_point_decode_matches_rclpy():
+    for _ in range(200):
+        m = PointStamped()
+        m.header.stamp.sec, m.header.stamp.nanosec = RNG.randrange(0, 2 ** 31), 7
+        m.header.frame_id = _name(RNG)
+        m.point.x, m.point.y, m.point.z = _values(RNG, 3)
+        assert decode_point_x(serialize_message(m)) == \
+            (m.header.stamp.sec * 10 ** 9 + 7, m.point.x)
+
+
+def test_diagnostic_levels_decode_matches_rclpy():
+    for _ in range(200):
+        m = DiagnosticArray()
+        m.header.frame_id = _name(RNG)
+        for _ in range(RNG.randrange(0, 4)):
+            st = DiagnosticStatus(level=bytes([RNG.randrange(0, 4)]), name=_name(RNG),
+                                  message=_name(RNG), hardware_id=_name(RNG))
+            st.values = [KeyValue(key=_name(RNG), value=_name(RNG))
+                         for _ in range(RNG.randrange(0, 4))]
+            m.status.append(st)
+        assert decode_diagnostic_levels(serialize_message(m)) == \
+            tuple(st.level[0] for st in m.status)
+    with pytest.raises(CdrError):
+        decode_diagnostic_levels(serialize_message(m)[:-3] if m.status else b'\x00\x01\x00\x00')
+
+
+def test_a_signal_during_a_status_decode_is_a_keyboard_interrupt():
+    """SIGINT while rclpy converts a message (Python code runs inside its C++ call) surfaces as
+    pybind11's TypeError 'Unable to convert function return value' (seen: `cop-balance run`
+    exited 1 instead of 130); the contract's decoders run no code a signal can break into."""
+    import os
+    import signal
+    import threading
+    import time
+    m = DiagnosticArray(status=[DiagnosticStatus(values=[KeyValue(key='k', value='v')] * 20)])
+    buf = serialize_message(m)
+    for _ in range(3):
+        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+        with pytest.raises(KeyboardInterrupt):
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                decode_diagnostic_levels(buf)
 
 
 def test_encoders_give_what_rclpy_reads():

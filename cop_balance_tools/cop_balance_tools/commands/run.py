@@ -338,25 +338,31 @@ class Status:
         self._level = 0
         self._P_cop = None
 
-    def _take(self, sub, msgtype):
-        from rclpy.serialization import deserialize_message
+    def _take(self, sub, msgtype, decode):
+        """The newest message, decoded from its bytes, or None. Not rclpy's conversion: a
+        SIGINT landing inside it surfaces as pybind11's TypeError instead of the
+        KeyboardInterrupt that stops the run cleanly (tests/unit/test_cdr.py)."""
+        from cop_balance_msgs_py.cdr import CdrError
         with sub.handle:
             taken = sub.handle.take_message(msgtype, True)
-        return None if taken is None else deserialize_message(taken[0], msgtype)
+        try:
+            return None if taken is None else decode(taken[0])
+        except CdrError:
+            return None       # another encoding: the status line goes without it
 
     def update(self, state_cdr: bytes, seen) -> None:
         now = time.monotonic()
         if now < self._next:
             return
         self._next = now + self.PERIOD
-        from cop_balance_msgs_py.cdr import decode_joint_state
-        cop = self._take(self._cop, self._types[0])
+        from cop_balance_msgs_py.cdr import (decode_diagnostic_levels, decode_joint_state,
+                                             decode_point_x)
+        cop = self._take(self._cop, self._types[0], decode_point_x)
         if cop is not None:
-            self._P_cop = cop.point.x
-        diag = self._take(self._diag, self._types[1])
-        if diag is not None and diag.status:
-            self._level = max(ord(st.level) if isinstance(st.level, bytes) else int(st.level)
-                              for st in diag.status)
+            self._P_cop = cop[1]
+        levels = self._take(self._diag, self._types[1], decode_diagnostic_levels)
+        if levels:
+            self._level = max(levels)
         t_ns, recv = seen
         rate = ''
         if self._last is not None and recv > self._last[1]:
