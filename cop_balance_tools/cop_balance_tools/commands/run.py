@@ -132,7 +132,7 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
         print(f'parameters of this robot: {files[1]}')
     over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: [],
             NODE_MARKERS: []}
-    model = setup.plant
+    plant = setup.plant
     # The controller gets the description the sim loads as a parameter (as launch files hand
     # it to ros2_control), so it is subscribed before the sim starts; without --robot and
     # without a sim it reads the driver's robot_description topic.
@@ -141,7 +141,7 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
         description = description_params(log_dir_of(out), setup.robot.text)
         over[NODE_CONTROLLER].append(f'__params:={description}')
         over[NODE_MARKERS].append(f'__params:={description}')
-    streams = plant_streams(model)
+    streams = plant_streams(plant)
     ns = normalize_namespace(namespace)
     log_dir = log_dir_of(out)
     env = ros_environment()
@@ -192,7 +192,7 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
     t_wall = time.monotonic()
     try:
         # The markers go into the bag (no bag, no markers); they draw the double support model.
-        markers = markers and record and model == PLANT_DOUBLE_SUPPORT
+        markers = markers and record and plant == PLANT_DOUBLE_SUPPORT
         if record:
             procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
                                  log_dir, env, nice=background_nice))
