@@ -249,6 +249,12 @@ def run_node(factory: Callable[[], Node], args=None,
             rc = on_shutdown(node)
             if isinstance(rc, int) and rc and not code:
                 code = rc  # e.g. the recorder could not complete its bag
+        # rclpy's order: the executor lets go of the node's entities while node and context
+        # exist, then the node, then the context. Left to the garbage collector, the
+        # EventsExecutor tore its callbacks down after the context had shut down, and the
+        # controller hung there once in 21 compare runs (its stack: event_handler.__exit__
+        # under main, after its summary line), killed after 20 s, the run failed.
+        executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
