@@ -134,22 +134,38 @@ def test_diagnostic_levels_decode_matches_rclpy():
         decode_diagnostic_levels(serialize_message(m)[:-3] if m.status else b'\x00\x01\x00\x00')
 
 
+SIGNAL_DURING_DECODE = """
+import os, signal, threading, time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.serialization import serialize_message
+from cop_balance_msgs_py.cdr import decode_diagnostic_levels
+buf = serialize_message(DiagnosticArray(status=[DiagnosticStatus(
+    values=[KeyValue(key='k', value='v')] * 20)]))
+for _ in range(5):
+    threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+    try:
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            decode_diagnostic_levels(buf)
+        print('no interrupt')
+    except KeyboardInterrupt:
+        print('KeyboardInterrupt')
+    except Exception as exc:
+        print(type(exc).__name__, exc)
+"""
+
+
 def test_a_signal_during_a_status_decode_is_a_keyboard_interrupt():
     """SIGINT while rclpy converts a message (Python code runs inside its C++ call) surfaces as
     pybind11's TypeError 'Unable to convert function return value' (seen: `cop-balance run`
-    exited 1 instead of 130); the contract's decoders run no code a signal can break into."""
-    import os
-    import signal
-    import threading
-    import time
-    m = DiagnosticArray(status=[DiagnosticStatus(values=[KeyValue(key='k', value='v')] * 20)])
-    buf = serialize_message(m)
-    for _ in range(3):
-        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
-        with pytest.raises(KeyboardInterrupt):
-            deadline = time.monotonic() + 5
-            while time.monotonic() < deadline:
-                decode_diagnostic_levels(buf)
+    exited 1 instead of 130; rclpy's deserialize_message in this loop: 5 of 6 times); the
+    contract's decoders run no code a signal can break into. In a process of its own: the
+    signal is the process's, and pytest's must not see it."""
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', SIGNAL_DURING_DECODE], capture_output=True,
+                         text=True, timeout=60)
+    assert out.stdout.split('\n')[:5] == ['KeyboardInterrupt'] * 5, out.stdout + out.stderr
 
 
 def test_encoders_give_what_rclpy_reads():
