@@ -269,11 +269,14 @@ def test_low_load_damps_and_restarts_bumplessly(rig):
     wall = time.monotonic()
     driver.forces = [1.0] * 4            # 4 N < min_total_force 5 N: robot lifted
     driver.q_dot = [-0.2, 0.0, 0.0, 0.0]  # theta_RA_dot = +0.2 -> phi_dot = 0.1 rad/s
-    spin_for(executor, 0.3)
-    low = [s for s in driver.state_order[n0:] if driver.states[s][0] ==
-           pytest.approx(-KD * 0.1, rel=1e-6)]
-    # Damping only: tau_phi = -K_d phi_dot = -1.459 N m; the integral frozen meanwhile.
-    assert len(low) >= 20
+
+    def damped():
+        return [s for s in driver.state_order[n0:] if driver.states[s][0] ==
+                pytest.approx(-KD * 0.1, rel=1e-6)]
+    # Damping only: tau_phi = -K_d phi_dot = -1.459 N m; the integral frozen meanwhile (over
+    # 20 samples computed, however long a loaded machine takes for them).
+    assert spin_until(executor, lambda: len(damped()) >= 20, 5)
+    low = damped()
     frozen = {driver.states[s][1] for s in low}
     assert len(frozen) == 1
     n1 = len(driver.state_order)

@@ -53,8 +53,8 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
     row = {'law': law, 'scenario': scenario}
     try:
         bag, _ = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]), quiet=True)
-        m = write_report(bag, d, title=f'{law}, {scenario}')
         s = load_series(bag)
+        m = write_report(bag, d, title=f'{law}, {scenario}', series=s)
     except (RuntimeError, TimeoutError) as exc:   # a run that did not finish (a node left)
         row.update({k: None for k in COLUMNS[2:]}, fell=True, error=str(exc)[-300:])
         return row, None

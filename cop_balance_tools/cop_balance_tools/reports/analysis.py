@@ -476,11 +476,13 @@ def plot(s: Dict[str, np.ndarray], path, title: str = '', smoothing: float = SMO
 
 
 def write_report(bag, out_dir, title: str = '', extra=None, robot_file=None,
-                 smoothing: float = SMOOTHING, cell_errors=None) -> Dict:
-    """metrics.json and cop.png for a bag, into out_dir; returns the metrics."""
+                 smoothing: float = SMOOTHING, cell_errors=None, series=None) -> Dict:
+    """metrics.json and cop.png for a bag, into out_dir; returns the metrics. ``series``: the
+    bag's :func:`load_series`, where the caller has read it already (reading a 10 s bag is
+    most of a report's time)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    s = load_series(bag, robot_file)
+    s = series if series is not None else load_series(bag, robot_file)
     metrics = compute_metrics(s, smoothing=smoothing, cell_errors=cell_errors)
     metrics['bag'] = str(bag)
     metrics.update(extra or {})
