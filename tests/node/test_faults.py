@@ -207,10 +207,10 @@ def test_a_backward_stamp_in_a_backlog_is_never_computed(rig):
         'rejected_stale_stamps', 'skipped_stale_samples'))
     dropped = driver.counter('dropped_incomplete', after) - \
         driver.counter('dropped_incomplete', before)
-    # Its five messages: each stale, or its sample passed over (skipped or dropped) at least
-    # once with the backlog (the samples sent while frozen were not all computed).
-    assert stale == 5 or passed_over + dropped >= 1, (stale, passed_over, dropped)
-    assert passed_over + dropped >= 1, 'the frozen controller computed every waiting sample'
+    # The samples sent while frozen were not all computed: passed over (skipped or dropped)
+    # with the backlog, the backward one among them unless its messages came after the batch.
+    assert passed_over + dropped >= 1, ('the frozen controller computed every waiting sample',
+                                        stale, passed_over, dropped)
     later = [driver.states[s][0] for s in driver.state_order if s > S][-3:]
     assert later == pytest.approx([normal] * 3, rel=1e-9)
     report('controller inputs', 'stamp_backwards, controller 45 ms behind', 1,

@@ -338,17 +338,21 @@ class Status:
         self._level = 0
         self._P_cop = None
 
-    def _take(self, sub, msgtype, decode):
-        """The newest message, decoded from its bytes, or None. Not rclpy's conversion: a
-        SIGINT landing inside it surfaces as pybind11's TypeError instead of the
-        KeyboardInterrupt that stops the run cleanly (tests/unit/test_cdr.py)."""
+    def _take(self, sub, msgtype, decode, from_msg):
+        """The newest message read by ``decode`` from its bytes (runtime.decode_raw: rclpy only
+        for another encoding), or None. Not rclpy's conversion first: a SIGINT landing inside
+        it surfaces as pybind11's TypeError instead of the KeyboardInterrupt that stops the
+        run cleanly (tests/unit/test_cdr.py)."""
         from cop_balance_msgs_py.cdr import CdrError
+        from cop_balance_msgs_py.runtime import decode_raw
         with sub.handle:
             taken = sub.handle.take_message(msgtype, True)
+        if taken is None:
+            return None
         try:
-            return None if taken is None else decode(taken[0])
+            return decode_raw(taken[0], decode, msgtype, from_msg)
         except CdrError:
-            return None       # another encoding: the status line goes without it
+            return None       # unreadable: the status line goes without it
 
     def update(self, state_cdr: bytes, seen) -> None:
         now = time.monotonic()
@@ -357,10 +361,12 @@ class Status:
         self._next = now + self.PERIOD
         from cop_balance_msgs_py.cdr import (decode_diagnostic_levels, decode_joint_state,
                                              decode_point_x)
-        cop = self._take(self._cop, self._types[0], decode_point_x)
+        cop = self._take(self._cop, self._types[0], decode_point_x,
+                         lambda m: (None, m.point.x))
         if cop is not None:
             self._P_cop = cop[1]
-        levels = self._take(self._diag, self._types[1], decode_diagnostic_levels)
+        levels = self._take(self._diag, self._types[1], decode_diagnostic_levels,
+                            lambda m: tuple(st.level[0] for st in m.status))
         if levels:
             self._level = max(levels)
         t_ns, recv = seen
