@@ -22,8 +22,11 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
 * ros2_control_node: the control loop runs SCHED_FIFO at ``thread_priority`` 50 (a warning
   and normal scheduling where that is refused), memory locked on a real-time kernel; a cycle
   that overran is skipped ("Overrun detected! ... (missed cycles : N)", throttled to 1 s here).
-  The MuJoCo "hardware" steps once per cycle all the same: making up the skipped cycles would
-  cost this process the CPU that a real robot's motion does not.
+  The robot does not wait for a late controller manager: through the missed cycles it goes on
+  moving under the effort last written, so the MuJoCo "hardware" steps once for each of them
+  (about 20 us a step) and its motion keeps up with the stamps, which are wall time. (Stepping
+  once per late cycle instead made the robot move 2 ms while the stamps said 4-13 ms: a
+  controller that integrates over the stamps' dt then sees a robot slower than time.)
 
 ``--stamp-offsets-us a,b,c,d,e`` makes it a driver that stamps each message when it publishes
 it (joint states, then the four wrenches), as a Python driver building its messages does:
@@ -151,11 +154,13 @@ class Ros2ControlDriver(Node):
             self.written = [0.0] * len(JOINT_NAMES)
         elif command is not None:                 # (None: nothing written yet, held)
             self.written = command
-        self.obs = self._write(self.written)
+        self.obs = self._write(self.written, missed + 1)
 
-    def _write(self, effort):
-        """The hardware for one period under ``effort`` (None: held on its brakes)."""
-        return self.backend.hold() if effort is None else self.backend.step(effort)
+    def _write(self, effort, periods: int = 1):
+        """The hardware for ``periods`` periods under ``effort`` (None: held on its brakes)."""
+        for _ in range(periods):
+            obs = self.backend.hold() if effort is None else self.backend.step(effort)
+        return obs
 
 
 def main() -> int:
