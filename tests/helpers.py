@@ -36,15 +36,17 @@ def closed_loop(schedule, duration, F_ext=(0.0, 0.0), slope=0.0, **gains):
     return {k: np.asarray(v) for k, v in log.items()}, backend
 
 
-def assert_targets(m):
-    assert not m['fell']
-    assert m['desired_changes'] >= 1
+def assert_targets(m, context=''):
+    """The paper's targets on a run's metrics; ``context`` (the run's figures) goes into a
+    failure's message."""
+    assert not m['fell'], context
+    assert m['desired_changes'] >= 1, context
     for seg in m['segments']:
         if seg['is_change']:
-            assert seg['settling_time_s'] <= 1.0, seg
-            assert seg['tail_mean_abs_error_mm'] <= 0.5, seg
+            assert seg['settling_time_s'] <= 1.0, (seg, context)
+            assert seg['tail_mean_abs_error_mm'] <= 0.5, (seg, context)
             if seg['max_abs_error_after_1s_mm'] is not None:
-                assert seg['max_abs_error_after_1s_mm'] <= 2.0, seg
+                assert seg['max_abs_error_after_1s_mm'] <= 2.0, (seg, context)
 
 
 def read_independently(bag_dir):

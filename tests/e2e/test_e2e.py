@@ -205,16 +205,19 @@ def test_realtime_run_starts_at_once_and_meets_targets(paper):
     # least as fast as real time when nothing waits for the clock: the paper run's lockstep
     # rate (make demo, same nodes and recording) says whether this one does. Where it does
     # not, the deadlines cannot be kept by any scheduling, and the targets are NOT checked.
+    # The rule is the machine's, measured before this run and apart from it: not this run's
+    # outcome (a skip on a bad outcome would hide a real failure on any slow machine).
     factor = paper[1]['loop']['real_time_factor']
     joint_states = len(msgs[TOPIC_JOINT_STATES])
-    if factor < 1.0 and (m['fell'] or rt['miss_rate'] >= 0.5 or joint_states < 9999):
+    figures = (f'lockstep {factor:.2f} x real time; misses {rt["miss_rate"] * 100:.1f} %, '
+               f'latency p99 {rt.get("latency_p99_ms")} ms; fell: {m["fell"]}; '
+               f'{joint_states} joint states; controller {m.get("controller_samples")}')
+    if factor < 1.0:
         import warnings
-        message = (f'real-time targets NOT checked: this machine runs the lockstep loop at '
-                   f'{factor:.2f} x real time, slower than 1 kHz (misses '
-                   f'{rt["miss_rate"] * 100:.1f} %, fell: {m["fell"]}, the recorder lost '
-                   f'{m["loop"]["recorder_lost"]} messages)')
+        message = (f'real-time targets NOT checked: this machine runs the lockstep loop slower '
+                   f'than 1 kHz ({figures})')
         warnings.warn(message)
         pytest.skip(message)
-    assert joint_states >= 10000 - 1
-    assert rt['miss_rate'] < 0.5, rt
-    assert_targets(m)
+    assert joint_states >= 10000 - 1, figures
+    assert rt['miss_rate'] < 0.5, figures
+    assert_targets(m, figures)
