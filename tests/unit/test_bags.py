@@ -75,16 +75,49 @@ def test_a_resent_sample_counts_once(monkeypatch):
     from cop_balance_msgs_py import TOPIC_FOOT_FORCES as CELLS
     from cop_balance_tools.reports import analysis
     before = compute_metrics(load_series(BAGS / 'paper_fx0'))
-    read = analysis.read_contract
+    read = analysis._read_series_topics
+    resends = []
 
     def resent(bag, topics):
         data = read(bag, topics)
         for t in (TOPIC_JOINT_STATES, TOPIC_TRUE_COP, *CELLS.values()):
             if data.get(t):
                 data[t].insert(5001, data[t][5000])
+                resends.append(t)
         return data
-    monkeypatch.setattr(analysis, 'read_contract', resent)
+    monkeypatch.setattr(analysis, '_read_series_topics', resent)
     after = compute_metrics(load_series(BAGS / 'paper_fx0'))
+    assert len(resends) == 5      # the premise: joint states, four cells (no /sim/true_cop here)
     assert after['samples'] == before['samples'] == 10001   # 10 s at 1 kHz and t = 0
     for key in ('max_settling_time_s', 'max_tail_mean_abs_error_mm', 'min_edge_force_N'):
         assert after[key] == before[key], key
+
+
+def test_series_from_the_contract_decoders_equal_rosbags_decoding(monkeypatch):
+    # load_series decodes the header-stamped streams with cop_balance_msgs_py.cdr (rosbags
+    # only for bytes those refuse): the sample bag's series are the same when every message
+    # goes through rosbags instead.
+    import numpy as np
+    from cop_balance_msgs_py.cdr import CdrError
+    from cop_balance_tools.reports import analysis
+    fast = load_series(BAGS / 'paper_fx0')
+    fields = analysis._header_fields
+    refused = []
+
+    def refuse(buf):
+        refused.append(len(buf))
+        raise CdrError('refused by the test')
+
+    def rosbags_only(msgtype):
+        got = fields(msgtype)
+        return None if got is None else (refuse, got[1])
+    monkeypatch.setattr(analysis, '_header_fields', rosbags_only)
+    slow = load_series(BAGS / 'paper_fx0')
+    # joint states, the four cells, /cop/measured and the controller state: 10001 each
+    assert len(refused) > 7 * 10000
+    assert set(fast) == set(slow)
+    for key, value in fast.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(value, slow[key], err_msg=key)
+        elif key not in ('robot', 'plant'):
+            assert value == slow[key], key

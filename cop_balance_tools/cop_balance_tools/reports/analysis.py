@@ -126,83 +126,135 @@ def read_contract(bag, topics, namespace: str = None):
     return {t: data.get(qualified(t, ns), []) for t in topics}
 
 
-def bag_robot(bag, robot_file=None):
+def bag_robot(bag, robot_file=None, descriptions=None):
     """The robot description of a bag: ``robot_file`` if given, else the bag's
-    /robot_description (BagError when it has none)."""
+    /robot_description (``descriptions``: those messages, already read; BagError when it has
+    none)."""
     if robot_file:
         return load_file(robot_file)
-    msgs = read_contract(bag, [TOPIC_ROBOT_DESCRIPTION])[TOPIC_ROBOT_DESCRIPTION]
-    if not msgs:
+    if descriptions is None:
+        descriptions = [m for _, m in read_contract(bag, [TOPIC_ROBOT_DESCRIPTION])
+                        [TOPIC_ROBOT_DESCRIPTION]]
+    if not descriptions:
         raise BagError(f'{bag}: no {TOPIC_ROBOT_DESCRIPTION} recorded; give the robot with '
                        '--robot FILE')
-    return load(msgs[-1][1].data)
+    return load(descriptions[-1].data)
+
+
+def _header_fields(msgtype: str):
+    """What load_series takes of a message of this type: a decoder of the serialized bytes
+    (cop_balance_msgs_py.cdr, a few us a message against rosbags' 25-35) and the same tuple from
+    a rosbags message, for bytes the contract's decoder refuses; None for other types."""
+    from cop_balance_msgs_py import cdr
+    if msgtype == 'geometry_msgs/msg/PointStamped':
+        return cdr.decode_point_x, lambda m: (_stamp_ns(m), m.point.x)
+    if msgtype == 'geometry_msgs/msg/WrenchStamped':
+        return cdr.decode_wrench_force_z, lambda m: (_stamp_ns(m), m.wrench.force.z)
+    if msgtype == 'sensor_msgs/msg/JointState':
+        return cdr.JointStateDecoder(), lambda m: (_stamp_ns(m), tuple(m.name),
+                                                   tuple(m.position), tuple(m.velocity),
+                                                   tuple(m.effort))
+    return None
+
+
+def _read_series_topics(bag, topics):
+    """One pass over the bag: {contract topic: [(log time, fields)]}, the header-stamped types
+    as _header_fields tuples (stamp [ns] first), the others as rosbags messages."""
+    from cop_balance_msgs_py.cdr import CdrError
+    from cop_balance_tools.bags.bag import read_messages, typestore
+    ns = bag_namespace(bag)
+    names = {qualified(t, ns): t for t in topics}
+    ts = typestore()
+    fields = {}
+    out = {t: [] for t in topics}
+    for topic, msgtype, t, data in read_messages(bag, list(names)):
+        if topic not in fields:
+            fields[topic] = _header_fields(msgtype)
+        try:
+            if fields[topic] is None:
+                value = ts.deserialize_cdr(data, msgtype)
+            else:
+                fast, slow = fields[topic]
+                try:
+                    value = fast(data)
+                except CdrError:
+                    value = slow(ts.deserialize_cdr(data, msgtype))
+        except Exception as exc:
+            raise BagError(f'{bag}: cannot decode a {msgtype} message on {topic}: {exc}') \
+                from None
+        out[names[topic]].append((t, value))
+    return out
 
 
 def load_series(bag, robot_file=None) -> Dict[str, np.ndarray]:
     """Time series of the contract topics, on header stamps [s], and the bag's robot."""
     topics = [TOPIC_COP_MEASURED, TOPIC_COP_DESIRED, TOPIC_CONTROLLER_STATE, TOPIC_JOINT_STATES,
-              TOPIC_DIAGNOSTICS, TOPIC_TRUE_COP, *TOPIC_FOOT_FORCES.values()]
-    data = read_contract(bag, topics)
+              TOPIC_DIAGNOSTICS, TOPIC_TRUE_COP, *TOPIC_FOOT_FORCES.values(),
+              TOPIC_ROBOT_DESCRIPTION]
+    data = {t: [v for _, v in series] for t, series in _read_series_topics(bag, topics).items()}
     out: Dict[str, np.ndarray] = {}
-    out['robot'] = bag_robot(bag, robot_file)
-    first = [_stamp_ns(series[0][1])
+    out['robot'] = bag_robot(bag, robot_file, data[TOPIC_ROBOT_DESCRIPTION])
+    # Header-stamped messages are tuples here: (stamp [ns], ...) - PointStamped (stamp, x),
+    # WrenchStamped (stamp, force.z), JointState (stamp, names, position, velocity, effort).
+    first = [series[0][0]
              for t in (TOPIC_JOINT_STATES, *TOPIC_FOOT_FORCES.values(), TOPIC_COP_MEASURED)
-             if (series := data.get(t))]
+             if (series := data[t])]
     t0 = min(first) if first else 0
 
-    def _stamp(msg) -> float:
-        return (_stamp_ns(msg) - t0) * 1e-9
+    def times(series) -> np.ndarray:
+        return (np.array([m[0] for m in series], dtype=np.int64) - t0) * 1e-9
     out['t0_ns'] = np.array(t0)
-    cop = data.get(TOPIC_COP_MEASURED, [])
-    out['t_cop'] = np.array([_stamp(m) for _, m in cop])
-    out['P_cop'] = np.array([m.point.x for _, m in cop])
-    des = data.get(TOPIC_COP_DESIRED, [])
-    out['t_des'] = np.array([_stamp(m) for _, m in des])
-    out['P_des'] = np.array([m.point.x for _, m in des])
-    st = data.get(TOPIC_CONTROLLER_STATE, [])
+    cop = data[TOPIC_COP_MEASURED]
+    out['t_cop'] = times(cop)
+    out['P_cop'] = np.array([x for _, x in cop])
+    des = data[TOPIC_COP_DESIRED]
+    out['t_des'] = times(des)
+    out['P_des'] = np.array([x for _, x in des])
+    st = data[TOPIC_CONTROLLER_STATE]
     # The plant model the bag was recorded with, by the names of its controller state.
-    plant = plant_of_state(list(st[0][1].name) if st else [])
+    plant = plant_of_state(list(st[0][1]) if st else [])
     out['plant'] = plant
     key = plant.streams.state_names[0]
-    index = [list(m.name).index(key) for _, m in st]
-    out['t_state'] = np.array([_stamp(m) for _, m in st])
-    out['coordinate'] = np.array([m.position[i] for (_, m), i in zip(st, index)])
-    out['generalized_force'] = np.array([m.effort[i] for (_, m), i in zip(st, index)])
+    index = [state_names.index(key) for _, state_names, _, _, _ in st]
+    out['t_state'] = times(st)
+    out['coordinate'] = np.array([m[2][i] for m, i in zip(st, index)])
+    out['generalized_force'] = np.array([m[4][i] for m, i in zip(st, index)])
     # The P_d each step used (NaN in states without it).
-    out['P_used'] = np.array([m.position[list(m.name).index(STATE_JOINT_DESIRED)]
-                              if STATE_JOINT_DESIRED in m.name else math.nan for _, m in st])
+    out['P_used'] = np.array([position[state_names.index(STATE_JOINT_DESIRED)]
+                              if STATE_JOINT_DESIRED in state_names else math.nan
+                              for _, state_names, position, _, _ in st])
     names = plant.streams.corners
     corners = [data.get(TOPIC_FOOT_FORCES[c], []) for c in names]
-    joints = data.get(TOPIC_JOINT_STATES, [])
+    joints = data[TOPIC_JOINT_STATES]
     # One sample per stamp: a lockstep sim that waited for a command offers the pending sample
     # again (same stamp, same values), which the bag holds too.
-    anchors = list(dict.fromkeys(_stamp_ns(m) for _, m in (joints or corners[0])))
-    idx, picks = group_by_stamp(anchors, [[_stamp_ns(m) for _, m in c] for c in corners])
+    anchors = list(dict.fromkeys(m[0] for m in (joints or corners[0])))
+    idx, picks = group_by_stamp(anchors, [[m[0] for m in c] for c in corners])
     out['t_force'] = (np.asarray(anchors, dtype=np.int64)[idx] - t0) * 1e-9 if len(idx) \
         else np.array([])
-    out['F'] = np.array([[corners[k][j][1].wrench.force.z for k, j in enumerate(row)]
+    out['F'] = np.array([[corners[k][j][1] for k, j in enumerate(row)]
                          for row in zip(*picks)]).reshape(-1, len(names))
     # The sim's truth, one per stamp (a lockstep sim offers a pending sample again).
-    true = {_stamp_ns(m): m.point.x for _, m in data.get(TOPIC_TRUE_COP, [])}
+    true = dict(data[TOPIC_TRUE_COP])
     stamps = sorted(true)
     out['t_true'] = (np.array(stamps, dtype=np.int64) - t0) * 1e-9 if stamps else np.array([])
     out['P_true'] = np.array([true[k] for k in stamps], dtype=float)
     out['n_joint_states'] = np.array(len(joints))
-    out['t_joints'] = np.array([_stamp(m) for _, m in joints])
-    out['effort'] = np.array([list(m.effort) for _, m in joints]).reshape(len(joints), -1)
+    out['t_joints'] = times(joints)
+    out['effort'] = np.array([effort for _, _, _, _, effort in joints]).reshape(len(joints), -1)
     # Positions in the robot description's joint order (a driver may order them otherwise).
     names = list(out['robot'].joint_names)
     try:
-        out['q'] = np.array([[m.position[list(m.name).index(n)] for n in names]
-                             for _, m in joints]).reshape(len(joints), len(names))
+        out['q'] = np.array([[position[list(js).index(n)] for n in names]
+                             for _, js, position, _, _ in joints]).reshape(len(joints), len(names))
     except ValueError:        # joints the description does not name: no positions to draw
         out['q'] = None
     # The last status of each node on /diagnostics: the sim's real-time timing (deadline
     # misses, command latency) and the controller's sample counters.
     last = {}
-    for _, msg in data.get(TOPIC_DIAGNOSTICS, []):
-        for st in msg.status:
-            last[st.name] = {kv.key: kv.value for kv in st.values}
+    for msg in data[TOPIC_DIAGNOSTICS]:
+        for status in msg.status:
+            last[status.name] = {kv.key: kv.value for kv in status.values}
     out['diagnostics'] = last
     return out
 
