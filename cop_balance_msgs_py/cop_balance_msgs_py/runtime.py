@@ -75,6 +75,55 @@ def spin(executor, until: Optional[Callable[[], bool]] = None,
                   flush=True)
 
 
+class Interrupts:
+    """SIGINT and SIGTERM for a command-line tool that calls rclpy in a loop, raised at the
+    tool's own safe points: the handler only notes the signal, :meth:`check` raises it -
+    SIGINT as KeyboardInterrupt, SIGTERM as rclpy's ExternalShutdownException (what rclpy's
+    own handler makes of it).
+
+    Python's default handler raises KeyboardInterrupt wherever the main thread is; inside one
+    of rclpy's pybind11 calls it comes out as a TypeError ("Unable to convert function return
+    value") or a RuntimeError ("Unable to convert call argument"), and rclpy's own handler
+    shuts the context down under the tool ("publisher's context is invalid"). For use with
+    ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``, as a ``with`` block::
+
+        with Interrupts() as interrupts:
+            while ...:
+                interrupts.check()
+                ...
+    """
+
+    def __init__(self) -> None:
+        self.received = []
+        self._previous = {}
+
+    def __enter__(self) -> 'Interrupts':
+        import signal
+        self._previous = {s: signal.signal(s, self._note)
+                          for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        import signal
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        if exc[0] is None:
+            self.check()                 # a signal noted after the last check
+        return False
+
+    def _note(self, signum, frame) -> None:
+        self.received.append(signum)
+
+    def check(self) -> None:
+        import signal
+        if not self.received:
+            return
+        if self.received[0] == signal.SIGINT:
+            raise KeyboardInterrupt
+        from rclpy.executors import ExternalShutdownException
+        raise ExternalShutdownException()
+
+
 class PolledEvents:
     """QoS events of subscriptions, read when :meth:`poll` is called (e.g. from a timer)
     instead of by the executor.

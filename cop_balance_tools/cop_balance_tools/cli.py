@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def _main(argv) -> int:
     args = build_parser().parse_args(argv)
     # This process's own participants (the run monitor, play's publishers) take the same
     # middleware settings as the nodes it starts (Fast DDS reads them at their creation).
@@ -45,13 +45,17 @@ def main(argv=None) -> int:
     if getattr(args, 'duration', 1.0) <= 0:
         print('error: --duration must be > 0', file=sys.stderr)
         return 2
+    return args.func(args)
+
+
+def main(argv=None) -> int:
     try:
-        return args.func(args)
+        return _main(argv)
     except (FileExistsError, FileNotFoundError, RuntimeError, TimeoutError, ValueError,
             ParamError, BagError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:          # also while the parser and the environment are built
         print('interrupted', file=sys.stderr)
         return 130
     except ExternalShutdownException:

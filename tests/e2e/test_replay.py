@@ -420,3 +420,23 @@ def test_replay_check_names_samples_whose_controller_state_the_bag_lacks(tmp_pat
         'first at t = 1.000 s)' in r.stdout, r.stdout
     assert "the bag's first controller state is at t = 0.010 s, after 10 complete sensor " \
         'samples' in r.stdout, r.stdout
+
+
+def test_replay_check_ctrl_c_at_any_moment_says_interrupted():
+    # Ctrl-C while replay-check reads the bag, starts the controller or feeds it: exit 130,
+    # "interrupted", no traceback. (Inside rclpy's deserialize_message a SIGINT comes out as
+    # pybind11's TypeError; reading the bag through it, 2 of 8 Ctrl-Cs between 0.6 and 1.3 s
+    # ended in a traceback and exit 1 here.) The delays span the bag's reading (about 1-1.5 s
+    # on this 2-core machine) and the first samples fed.
+    cmd = [str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'replay-check', str(BAGS / 'paper_fx0')]
+    for delay in [0.4 + 0.15 * k for k in range(12)]:
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate(timeout=60)
+        if p.returncode == 0:         # finished before the signal (a fast machine)
+            continue
+        if p.returncode == -signal.SIGINT and ', in main' not in out:
+            continue                  # still importing: Python's own KeyboardInterrupt exit
+        assert p.returncode == 130 and 'Traceback' not in out, (delay, out[-1500:])
+        assert out.rstrip().endswith('interrupted'), (delay, out[-500:])

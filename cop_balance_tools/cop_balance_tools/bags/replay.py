@@ -125,6 +125,8 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
+    from cop_balance_msgs_py.runtime import Interrupts
+
     if not rate > 0 or not math.isfinite(rate):
         raise ValueError('--rate must be a positive number')
     messages = list(read_messages(bag, topics))
@@ -152,51 +154,61 @@ def play(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: b
     node = Node('cop_balance_player')
     stats = {'published': {}, 'lateness': [], 'unacknowledged': []}
     try:
-        pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
-                for t, cls in classes.items()}
-        clock_pub = node.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS) if clock else None
-        everyone = dict(pubs, **({TOPIC_CLOCK: clock_pub} if clock_pub else {}))
-        for topic in wait_for_graph_subscribers(node, everyone):
-            node.get_logger().warning(
-                f'{topic}: not every subscription the ROS graph shows was matched within 2 s; '
-                'it may miss the first messages')
-        if wait_subscribers:
-            deadline = time.monotonic() + 30.0
-            while not all(p.get_subscription_count() >= wait_subscribers for p in pubs.values()):
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'fewer than {wait_subscribers} subscribers matched '
-                                       'within 30 s')
-                time.sleep(0.01)
-        t_first = messages[0][2] + int(start * 1e9)
-        messages = [m for m in messages if m[2] >= t_first]
-        clock_msg = Clock()
-        while True:
-            wall0 = time.perf_counter()
-            last_clock = None
-            for topic, _, t, data in messages:
-                target = wall0 + (t - t_first) * 1e-9 / rate
-                now = time.perf_counter()
-                if target - now > 0.002:
-                    time.sleep(target - now - 0.001)
-                while time.perf_counter() < target:
-                    pass
-                stats['lateness'].append(time.perf_counter() - target)
-                if clock_pub is not None and t != last_clock:
-                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t, 1_000_000_000)
-                    clock_pub.publish(clock_msg)
-                    last_clock = t
-                _publish_blocking(pubs[topic], data, stats)
-                stats['published'][topic] = stats['published'].get(topic, 0) + 1
-            if not loop:
-                break
-        pending = list(pubs)
-        deadline = time.monotonic() + ack_timeout
-        while pending:
-            pending = [t for t in pending if not pubs[t].wait_for_all_acked(
-                rclpy.duration.Duration(seconds=min(0.5, max(deadline - time.monotonic(), 0))))]
-            if time.monotonic() >= deadline:
-                break
-        stats['unacknowledged'] = pending
+        # A Ctrl-C is raised between rclpy calls, where the loop checks for it.
+        with Interrupts() as interrupts:
+            pubs = {t: node.create_publisher(cls, t, qos_profile(qos.get(t, [])))
+                    for t, cls in classes.items()}
+            clock_pub = node.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS) if clock else None
+            everyone = dict(pubs, **({TOPIC_CLOCK: clock_pub} if clock_pub else {}))
+            for topic in wait_for_graph_subscribers(node, everyone):
+                node.get_logger().warning(
+                    f'{topic}: not every subscription the ROS graph shows was matched within 2 s; '
+                    'it may miss the first messages')
+            if wait_subscribers:
+                deadline = time.monotonic() + 30.0
+                while not all(p.get_subscription_count() >= wait_subscribers
+                              for p in pubs.values()):
+                    if time.monotonic() > deadline:
+                        raise TimeoutError(f'fewer than {wait_subscribers} subscribers matched '
+                                           'within 30 s')
+                    interrupts.check()
+                    time.sleep(0.01)
+            t_first = messages[0][2] + int(start * 1e9)
+            messages = [m for m in messages if m[2] >= t_first]
+            clock_msg = Clock()
+            while True:
+                wall0 = time.perf_counter()
+                last_clock = None
+                for topic, _, t, data in messages:
+                    target = wall0 + (t - t_first) * 1e-9 / rate
+                    while target - time.perf_counter() > 0.002:
+                        interrupts.check()
+                        time.sleep(min(0.05, target - time.perf_counter() - 0.001))
+                    interrupts.check()
+                    while time.perf_counter() < target:
+                        pass
+                    stats['lateness'].append(time.perf_counter() - target)
+                    if clock_pub is not None and t != last_clock:
+                        clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t, 1_000_000_000)
+                        clock_pub.publish(clock_msg)
+                        last_clock = t
+                    _publish_blocking(pubs[topic], data, stats)
+                    stats['published'][topic] = stats['published'].get(topic, 0) + 1
+                if not loop:
+                    break
+            pending = list(pubs)
+            deadline = time.monotonic() + ack_timeout
+
+            def acked(topic):
+                left = max(deadline - time.monotonic(), 0)
+                return pubs[topic].wait_for_all_acked(
+                    rclpy.duration.Duration(seconds=min(0.5, left)))
+            while pending:
+                interrupts.check()
+                pending = [t for t in pending if not acked(t)]
+                if time.monotonic() >= deadline:
+                    break
+            stats['unacknowledged'] = pending
     except KeyboardInterrupt:
         if not quiet:
             print('interrupted', file=sys.stderr)
@@ -219,7 +231,7 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     import rclpy
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.node import Node
-    from rclpy.serialization import deserialize_message
+    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
@@ -235,12 +247,29 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     import shutil
     import tempfile
 
+    # The bag's messages through the contract's decoders (runtime.decode_raw): pure Python, so
+    # a Ctrl-C while reading is a KeyboardInterrupt (inside rclpy's deserialize_message it
+    # comes out as pybind11's TypeError).
+    from cop_balance_msgs_py.cdr import decode_float64_array, JointStateDecoder
+    from cop_balance_msgs_py.runtime import decode_raw, Interrupts
+    decode_state = JointStateDecoder()
+
+    def state_of(data):     # (names, position, effort) of a JointState
+        def fast(buf):
+            _, names, position, _, effort = decode_state(buf)
+            return names, position, effort
+        return decode_raw(data, fast, JointState,
+                          lambda m: (tuple(m.name), tuple(m.position), tuple(m.effort)))
+
+    def command_of(data):
+        return list(decode_raw(data, decode_float64_array, Float64MultiArray, lambda m: m.data))
+
     robot = bag_robot(bag, robot_file)
     ns = bag_namespace(bag)
     # The model the bag was recorded with, by the names of the controller's state.
     plant = None
     for topic, _, _, data in read_messages(bag, [qualified(TOPIC_CONTROLLER_STATE, ns)]):
-        plant = plant_of_state(deserialize_message(data, JointState).name)
+        plant = plant_of_state(list(state_of(data)[0]))
         break
     if plant is None:
         raise BagError(f'{bag}: no {TOPIC_CONTROLLER_STATE} messages (no controller recorded)')
@@ -262,14 +291,14 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
         if topic in raw:
             raw[topic].append((header_stamp_ns(data), data))
         elif topic == TOPIC_COMMANDS:
-            pending = list(deserialize_message(data, Float64MultiArray).data)
+            pending = command_of(data)
         else:
-            st = deserialize_message(data, JointState)
+            names, position, effort = state_of(data)
             stamp = header_stamp_ns(data)
-            if STATE_JOINT_DESIRED in st.name:
-                used_desired[stamp] = st.position[list(st.name).index(STATE_JOINT_DESIRED)]
-            if len(st.name) > n_model:
-                recorded[stamp] = list(st.effort[n_model:])
+            if STATE_JOINT_DESIRED in names:
+                used_desired[stamp] = position[names.index(STATE_JOINT_DESIRED)]
+            if len(names) > n_model:
+                recorded[stamp] = list(effort[n_model:])
             elif pending is not None:
                 recorded[stamp], pending = pending, None
     joints = raw[TOPIC_JOINT_STATES]
@@ -299,57 +328,62 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     # fresh controller computes exactly the recorded samples (no safe-mode command between).
     args = ['--ros-args'] + sum([['--params-file', str(f)] for f in files], []) + \
         ['-p', f'plant:={plant.name}', '-p', 'sensor_timeout:=60.0']
-    proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
-                             *args], env=ros_environment(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    rclpy.init(args=['cop_balance_replay_check'])
-    node = Node('cop_balance_replay_check')
     got: List[List[float]] = []
     fresh: Dict[int, List[float]] = {}
-    try:
-        pub_sensor = [node.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)] + [
-            node.create_publisher(WrenchStamped, t, SENSOR_QOS) for t in streams.corner_topics]
-        pub_des = node.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
-        node.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
-                                 lambda m: got.append(list(m.data)), COMMAND_QOS)
+    # From here a Ctrl-C is raised only between rclpy calls (in spin_until), so the finally
+    # always stops the controller.
+    with Interrupts() as interrupts:
+        proc = subprocess.Popen([sys.executable, '-m', 'cop_balance_controller.controller_node',
+                                 *args], env=ros_environment(), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        rclpy.init(args=['cop_balance_replay_check'],
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = Node('cop_balance_replay_check')
+        try:
+            pub_sensor = [node.create_publisher(JointState, TOPIC_JOINT_STATES, SENSOR_QOS)] + [
+                node.create_publisher(WrenchStamped, t, SENSOR_QOS) for t in streams.corner_topics]
+            pub_des = node.create_publisher(PointStamped, TOPIC_COP_DESIRED, STATUS_QOS)
+            node.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
+                                     lambda m: got.append(list(m.data)), COMMAND_QOS)
 
-        def spin_until(pred, what):
-            deadline = time.monotonic() + timeout
-            while not pred():
-                if proc.poll() is not None:
-                    raise RuntimeError(f'controller exited: {proc.stdout.read()[-2000:]}')
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'timed out waiting for {what}')
-                rclpy.spin_once(node, timeout_sec=0.01)
-        spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pub_sensor + [pub_des])
-                   and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
-        desired = PointStamped()
-        last = None
-        from cop_balance_tools.runs.progress import Progress
-        bar = Progress(n, 'samples') if progress else None
-        for k, stamp in enumerate(stamps):
-            P_d = used_desired[stamp]
-            if math.isfinite(P_d) and P_d != last:
-                desired.point.x = P_d
-                pub_des.publish(desired)
-                last = P_d
-                # Acknowledged before the sample goes out: a desired CoP that needed a
-                # retransmission would otherwise reach the controller samples late (seen: 10
-                # samples, 0.6 N m) and the step would not be the recorded one.
-                if not pub_des.wait_for_all_acked(rclpy.duration.Duration(seconds=timeout)):
-                    raise TimeoutError('the controller did not acknowledge the desired CoP')
-            for pub, data in zip(pub_sensor, samples[stamp]):
-                pub.publish(data)
-            spin_until(lambda: len(got) > k, f'the command of sample {k}')
-            fresh[stamp] = got[k]
-            if bar is not None:
-                bar.update()
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        proc.terminate()
-        proc.wait(timeout=30)
-        shutil.rmtree(scratch, ignore_errors=True)
+            def spin_until(pred, what):
+                deadline = time.monotonic() + timeout
+                while not pred():
+                    interrupts.check()
+                    if proc.poll() is not None:
+                        raise RuntimeError(f'controller exited: {proc.stdout.read()[-2000:]}')
+                    if time.monotonic() > deadline:
+                        raise TimeoutError(f'timed out waiting for {what}')
+                    rclpy.spin_once(node, timeout_sec=0.01)
+            spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pub_sensor + [pub_des])
+                       and node.count_publishers(TOPIC_COMMANDS) >= 1, 'the controller')
+            desired = PointStamped()
+            last = None
+            from cop_balance_tools.runs.progress import Progress
+            bar = Progress(n, 'samples') if progress else None
+            for k, stamp in enumerate(stamps):
+                P_d = used_desired[stamp]
+                if math.isfinite(P_d) and P_d != last:
+                    desired.point.x = P_d
+                    pub_des.publish(desired)
+                    last = P_d
+                    # Acknowledged before the sample goes out: a desired CoP that needed a
+                    # retransmission would otherwise reach the controller samples late (seen: 10
+                    # samples, 0.6 N m) and the step would not be the recorded one.
+                    if not pub_des.wait_for_all_acked(rclpy.duration.Duration(seconds=timeout)):
+                        raise TimeoutError('the controller did not acknowledge the desired CoP')
+                for pub, data in zip(pub_sensor, samples[stamp]):
+                    pub.publish(data)
+                spin_until(lambda: len(got) > k, f'the command of sample {k}')
+                fresh[stamp] = got[k]
+                if bar is not None:
+                    bar.update()
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
+            proc.terminate()
+            proc.wait(timeout=30)
+            shutil.rmtree(scratch, ignore_errors=True)
     worst, worst_k = 0.0, 0
     compared = [k for k, stamp in enumerate(stamps) if stamp in recorded]
     for k in compared:

@@ -60,19 +60,19 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from rclpy.serialization import deserialize_message
-
     from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS
-    from cop_balance_msgs_py.runtime import make_executor, spin
+    from cop_balance_msgs_py.runtime import Interrupts, make_executor, spin
+    from cop_balance_tools.bags.bag import typestore
 
     def stamp(m):
         return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
     checks: List[Check] = []
-    rclpy.init(args=['cop_balance_check_driver'])
+    rclpy.init(args=['cop_balance_check_driver'], signal_handler_options=SignalHandlerOptions.NO)
     ns = normalize_namespace(namespace)
     node = Node('cop_balance_check_driver', namespace=ns)
     executor = None
@@ -80,106 +80,118 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
     def q(topic):        # the graph's name of a contract topic in the driver's namespace
         return qualified(topic, ns)
     try:
-        # 1. Graph: publishers of every sensor topic with the contract type and compatible QoS,
-        #    a subscriber of the command topic.
-        # (A driver's endpoints are discovered one by one: wait for the command subscriber
-        #  too, or a driver seen half-way would lack it.)
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and not (
-                all(node.count_publishers(q(t)) for t in SENSOR_TOPICS)
-                and node.count_subscribers(q(TOPIC_COMMANDS))):
-            time.sleep(0.05)
-        for topic in SENSOR_TOPICS:
-            infos = node.get_publishers_info_by_topic(q(topic))
-            if not infos:
-                checks.append((f'topic {q(topic)}', False, 'no publisher'))
-                continue
-            types = {i.topic_type for i in infos}
-            bad_qos = [p for p in (_qos_problem(i.qos_profile, SENSOR_QOS) for i in infos) if p]
-            ok = types == {TOPIC_TYPES[topic]} and not bad_qos
-            detail = f'{", ".join(sorted(types))}' + (f'; {bad_qos[0]}' if bad_qos else '')
-            if types != {TOPIC_TYPES[topic]}:
-                detail += f' (expected {TOPIC_TYPES[topic]})'
-            checks.append((f'topic {q(topic)}', ok, detail))
-        subs = node.get_subscriptions_info_by_topic(q(TOPIC_COMMANDS))
-        sub_types = {i.topic_type for i in subs}
-        checks.append((f'topic {q(TOPIC_COMMANDS)}', sub_types == {TOPIC_TYPES[TOPIC_COMMANDS]},
-                       ', '.join(sorted(sub_types)) or 'no subscriber'))
+        # A Ctrl-C is raised between rclpy calls (Interrupts), where the waits check.
+        with Interrupts() as interrupts:
+            # 1. Graph: publishers of every sensor topic with the contract type and compatible QoS,
+            #    a subscriber of the command topic.
+            # (A driver's endpoints are discovered one by one: wait for the command subscriber
+            #  too, or a driver seen half-way would lack it.)
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline and not (
+                    all(node.count_publishers(q(t)) for t in SENSOR_TOPICS)
+                    and node.count_subscribers(q(TOPIC_COMMANDS))):
+                interrupts.check()
+                time.sleep(0.05)
+            for topic in SENSOR_TOPICS:
+                infos = node.get_publishers_info_by_topic(q(topic))
+                if not infos:
+                    checks.append((f'topic {q(topic)}', False, 'no publisher'))
+                    continue
+                types = {i.topic_type for i in infos}
+                bad_qos = [p for p in (_qos_problem(i.qos_profile, SENSOR_QOS) for i in infos)
+                           if p]
+                ok = types == {TOPIC_TYPES[topic]} and not bad_qos
+                detail = f'{", ".join(sorted(types))}' + (f'; {bad_qos[0]}' if bad_qos else '')
+                if types != {TOPIC_TYPES[topic]}:
+                    detail += f' (expected {TOPIC_TYPES[topic]})'
+                checks.append((f'topic {q(topic)}', ok, detail))
+            subs = node.get_subscriptions_info_by_topic(q(TOPIC_COMMANDS))
+            sub_types = {i.topic_type for i in subs}
+            checks.append((f'topic {q(TOPIC_COMMANDS)}',
+                           sub_types == {TOPIC_TYPES[TOPIC_COMMANDS]},
+                           ', '.join(sorted(sub_types)) or 'no subscriber'))
 
-        # 2. Listen. The messages are kept as they arrive (serialized, with the fast executor)
-        #    and decoded afterwards: a checker that converted 5000 messages a second as they
-        #    came fell behind on a busy machine and read its own lag as a slow driver.
-        raw_js: List[bytes] = []
-        raw_wr: Dict[str, List[bytes]] = {c: [] for c in CORNER_NAMES}
-        node.create_subscription(JointState, relative(TOPIC_JOINT_STATES), raw_js.append,
-                                 SENSOR_QOS, raw=True)
-        for c in CORNER_NAMES:
-            node.create_subscription(WrenchStamped, relative(TOPIC_FOOT_FORCES[c]),
-                                     raw_wr[c].append, SENSOR_QOS, raw=True)
-        cmd_pub = node.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS), COMMAND_QOS)
-        executor = make_executor()
-        executor.add_node(node)
+            # 2. Listen. The messages are kept as they arrive (serialized, with the fast executor)
+            #    and decoded afterwards: a checker that converted 5000 messages a second as they
+            #    came fell behind on a busy machine and read its own lag as a slow driver.
+            raw_js: List[bytes] = []
+            raw_wr: Dict[str, List[bytes]] = {c: [] for c in CORNER_NAMES}
+            node.create_subscription(JointState, relative(TOPIC_JOINT_STATES), raw_js.append,
+                                     SENSOR_QOS, raw=True)
+            for c in CORNER_NAMES:
+                node.create_subscription(WrenchStamped, relative(TOPIC_FOOT_FORCES[c]),
+                                         raw_wr[c].append, SENSOR_QOS, raw=True)
+            cmd_pub = node.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS),
+                                            COMMAND_QOS)
+            executor = make_executor()
+            executor.add_node(node)
 
-        def spin_for(seconds):
-            end = time.monotonic() + seconds
-            spin(executor, until=lambda: time.monotonic() >= end, timeout_sec=0.01)
+            def spin_for(seconds):
+                end = time.monotonic() + seconds
+                spin(executor, until=lambda: interrupts.check() or time.monotonic() >= end,
+                     timeout_sec=0.01)
 
-        def decoded(raw, cls):
-            return [(stamp(m), m) for m in (deserialize_message(b, cls) for b in raw)]
-        spin_for(settle)
-        raw_js.clear()
-        for v in raw_wr.values():
-            v.clear()
-        t0 = time.monotonic()
-        spin_for(duration)
-        elapsed = time.monotonic() - t0
-        js = decoded(raw_js, JointState)
-        wr = {c: decoded(raw_wr[c], WrenchStamped) for c in CORNER_NAMES}
-        checks += _check_streams(js, wr, elapsed, rate_hz, mass_kg * g, stamp_tolerance)
+            def decoded(raw, msgtype):
+                # rosbags' decoder, pure Python: a Ctrl-C in rclpy's deserialize_message comes out
+                # as pybind11's TypeError instead of KeyboardInterrupt (the run monitor's note).
+                ts = typestore()
+                return [(stamp(m), m) for m in (ts.deserialize_cdr(b, msgtype) for b in raw)]
+            spin_for(settle)
+            raw_js.clear()
+            for v in raw_wr.values():
+                v.clear()
+            t0 = time.monotonic()
+            spin_for(duration)
+            elapsed = time.monotonic() - t0
+            js = decoded(raw_js, TOPIC_TYPES[TOPIC_JOINT_STATES])
+            wr = {c: decoded(raw_wr[c], TOPIC_TYPES[TOPIC_FOOT_FORCES[c]]) for c in CORNER_NAMES}
+            checks += _check_streams(js, wr, elapsed, rate_hz, mass_kg * g, stamp_tolerance)
 
-        # 3. Commands: the effort the joints measure now (or zero, for a supported robot) is
-        #    applied - the driver reports it back within the tolerance.
-        name = 'zero-effort command applied' if zero_effort else 'measured-effort command applied'
-        if cmd_pub.get_subscription_count() == 0:
-            return checks + [(name, False, 'no subscriber to send it to')]
-        if not js:
-            return checks
-        last = js[-1][1]
-        order = [list(last.name).index(j) for j in JOINT_NAMES if j in last.name]
-        if len(order) != len(JOINT_NAMES) or len(last.effort) != len(last.name):
-            return checks + [(name, False, 'the driver reports no effort in /joint_states: '
-                              'commands cannot be checked')]
-        held = [0.0] * len(JOINT_NAMES) if zero_effort else [last.effort[i] for i in order]
+            # 3. Commands: the effort the joints measure now (or zero, for a supported robot) is
+            #    applied - the driver reports it back within the tolerance.
+            name = ('zero-effort command applied' if zero_effort
+                    else 'measured-effort command applied')
+            if cmd_pub.get_subscription_count() == 0:
+                return checks + [(name, False, 'no subscriber to send it to')]
+            if not js:
+                return checks
+            last = js[-1][1]
+            order = [list(last.name).index(j) for j in JOINT_NAMES if j in last.name]
+            if len(order) != len(JOINT_NAMES) or len(last.effort) != len(last.name):
+                return checks + [(name, False, 'the driver reports no effort in /joint_states: '
+                                  'commands cannot be checked')]
+            held = [0.0] * len(JOINT_NAMES) if zero_effort else [last.effort[i] for i in order]
 
-        def applied(command):
-            # Sent every 10 ms for 0.3 s, as a controller streams it (a driver's watchdog, like
-            # the sim's command_timeout, zeroes the effort when commands stop).
-            mark = len(raw_js)
-            for _ in range(30):
-                cmd_pub.publish(Float64MultiArray(data=command))
-                spin_for(0.01)
-            tail = [m for _, m in decoded(raw_js[mark:][-20:], JointState)]
-            return [[m.effort[i] for i in order] for m in tail if len(m.effort) == len(m.name)]
+            def applied(command):
+                # Sent every 10 ms for 0.3 s, as a controller streams it (a driver's watchdog, like
+                # the sim's command_timeout, zeroes the effort when commands stop).
+                mark = len(raw_js)
+                for _ in range(30):
+                    cmd_pub.publish(Float64MultiArray(data=command))
+                    spin_for(0.01)
+                tail = [m for _, m in decoded(raw_js[mark:][-20:],
+                                              TOPIC_TYPES[TOPIC_JOINT_STATES])]
+                return [[m.effort[i] for i in order] for m in tail if len(m.effort) == len(m.name)]
 
-        def close(reported, command):
-            return all(abs(r - c) <= effort_tolerance + 0.05 * abs(c)
-                       for r, c in zip(reported, command))
-        efforts = applied(held)
-        ok = bool(efforts) and all(close(e, held) for e in efforts)
-        checks.append((name, ok, f'commanded {_fmt(held)} N m, reported '
-                       f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}'))
-        if wrong_length:
-            efforts = applied([1.0] * (len(JOINT_NAMES) - 1))
-            ok = bool(efforts) and all(close(e, held) or close(e, [0.0] * len(held))
-                                       for e in efforts)
-            checks.append(('wrong-length command not applied', ok,
-                           (f'still streaming, reported {_fmt(efforts[-1])}' if ok else
-                            f'applied: reported effort {_fmt(efforts[-1])}') if efforts
-                           else 'driver stopped streaming'))
-            print(f'note: on a ros2_control stack the wrong-length command deactivated the '
-                  f'effort controller; re-activate it with: {REACTIVATE}')
-            cmd_pub.publish(Float64MultiArray(data=held))
-            spin_for(0.05)
+            def close(reported, command):
+                return all(abs(r - c) <= effort_tolerance + 0.05 * abs(c)
+                           for r, c in zip(reported, command))
+            efforts = applied(held)
+            ok = bool(efforts) and all(close(e, held) for e in efforts)
+            checks.append((name, ok, f'commanded {_fmt(held)} N m, reported '
+                           f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}'))
+            if wrong_length:
+                efforts = applied([1.0] * (len(JOINT_NAMES) - 1))
+                ok = bool(efforts) and all(close(e, held) or close(e, [0.0] * len(held))
+                                           for e in efforts)
+                checks.append(('wrong-length command not applied', ok,
+                               (f'still streaming, reported {_fmt(efforts[-1])}' if ok else
+                                f'applied: reported effort {_fmt(efforts[-1])}') if efforts
+                               else 'driver stopped streaming'))
+                print(f'note: on a ros2_control stack the wrong-length command deactivated the '
+                      f'effort controller; re-activate it with: {REACTIVATE}')
+                cmd_pub.publish(Float64MultiArray(data=held))
+                spin_for(0.05)
     finally:
         if executor is not None:
             executor.shutdown()
