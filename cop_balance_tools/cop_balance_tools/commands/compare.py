@@ -52,7 +52,10 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
                                   'cop_balance_controller': {'ros__parameters': {'law': law}}}))
     row = {'law': law, 'scenario': scenario}
     try:
-        bag, _ = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]), quiet=True)
+        # No markers node: a comparison grades, it does not draw (the node costs a run about
+        # 8 % of its time on 2 cores; docs/laws.md).
+        bag, _ = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]), quiet=True,
+                              markers=False)
         s = load_series(bag)
         m = write_report(bag, d, title=f'{law}, {scenario}', series=s)
     except (RuntimeError, TimeoutError) as exc:   # a run that did not finish (a node left)
