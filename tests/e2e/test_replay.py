@@ -440,3 +440,17 @@ def test_replay_check_ctrl_c_at_any_moment_says_interrupted():
             continue                  # still importing: Python's own KeyboardInterrupt exit
         assert p.returncode == 130 and 'Traceback' not in out, (delay, out[-1500:])
         assert out.rstrip().endswith('interrupted'), (delay, out[-500:])
+        # ... and the controller it started is gone (its parameter file is in the scratch
+        # directory cop_balance_replay_*; an interrupt before the finally left it running).
+        assert not _processes_with('cop_balance_replay_'), delay
+
+
+def _processes_with(word):
+    found = []
+    for d in Path('/proc').iterdir():
+        try:
+            if d.name.isdigit() and word in (d / 'cmdline').read_bytes().decode(errors='replace'):
+                found.append(int(d.name))
+        except OSError:
+            pass
+    return found
