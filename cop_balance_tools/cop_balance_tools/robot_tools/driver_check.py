@@ -133,7 +133,7 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
 
             def decoded(raw, msgtype):
                 # rosbags' decoder, pure Python: a Ctrl-C in rclpy's deserialize_message comes out
-                # as pybind11's TypeError instead of KeyboardInterrupt (the run monitor's note).
+                # as pybind11's TypeError instead of KeyboardInterrupt (docs/running.md).
                 ts = typestore()
                 return [(stamp(m), m) for m in (ts.deserialize_cdr(b, msgtype) for b in raw)]
             spin_for(settle)
