@@ -80,3 +80,17 @@ def cop_from_recorded_wrenches(msgs, x_f=ROBOT.x_f, l_f=ROBOT.l_f, topic=TOPIC_C
         P = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all  # eq. (18)
         worst = max(worst, abs(P - cop.point.x))
     return worst, len(msgs[topic])
+
+
+def running_argvs():
+    """{pid: argv} of every running process (from /proc; a process that ends meanwhile is left
+    out)."""
+    found = {}
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                found[int(d.name)] = (d / 'cmdline').read_bytes().decode(errors='replace') \
+                    .split('\0')
+            except OSError:
+                pass
+    return found

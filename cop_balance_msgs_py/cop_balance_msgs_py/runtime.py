@@ -2,11 +2,13 @@
 
 import math
 import os
+import signal
 import sys
 import time
 from typing import Any, Callable, Optional
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 
@@ -98,13 +100,11 @@ class Interrupts:
         self._previous = {}
 
     def __enter__(self) -> 'Interrupts':
-        import signal
         self._previous = {s: signal.signal(s, self._note)
                           for s in (signal.SIGINT, signal.SIGTERM)}
         return self
 
     def __exit__(self, *exc) -> bool:
-        import signal
         for s, handler in self._previous.items():
             signal.signal(s, handler)
         if exc[0] is None:
@@ -115,12 +115,10 @@ class Interrupts:
         self.received.append(signum)
 
     def check(self) -> None:
-        import signal
         if not self.received:
             return
         if self.received[0] == signal.SIGINT:
             raise KeyboardInterrupt
-        from rclpy.executors import ExternalShutdownException
         raise ExternalShutdownException()
 
 
@@ -253,8 +251,6 @@ def run_node(factory: Callable[[], Node], args=None,
     already holds for it (acknowledged, not yet taken) is handled.
     """
     import faulthandler
-    import signal
-    import time
     from rclpy.signals import SignalHandlerOptions
     stop = []
     # SIGUSR1 prints every thread's stack to stderr (the node's log under cop-balance run):
@@ -291,7 +287,7 @@ def run_node(factory: Callable[[], Node], args=None,
                     last, still_since = now, time.monotonic()
         if rclpy.ok():
             wait_for_acks(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None and on_shutdown is not None:

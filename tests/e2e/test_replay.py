@@ -14,6 +14,7 @@ import pytest
 
 from cop_balance_tools.bags.bag import bag_info, read_messages
 from cop_balance_msgs_py import TOPIC_TYPES
+from helpers import running_argvs
 from robots import description_params
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -442,15 +443,5 @@ def test_replay_check_ctrl_c_at_any_moment_says_interrupted():
         assert out.rstrip().endswith('interrupted'), (delay, out[-500:])
         # ... and the controller it started is gone (its parameter file is in the scratch
         # directory cop_balance_replay_*; an interrupt before the finally left it running).
-        assert not _processes_with('cop_balance_replay_'), delay
-
-
-def _processes_with(word):
-    found = []
-    for d in Path('/proc').iterdir():
-        try:
-            if d.name.isdigit() and word in (d / 'cmdline').read_bytes().decode(errors='replace'):
-                found.append(int(d.name))
-        except OSError:
-            pass
-    return found
+        assert not [argv for argv in running_argvs().values()
+                    if any('cop_balance_replay_' in a for a in argv)], delay

@@ -12,6 +12,7 @@ import sys
 import pytest
 import yaml
 
+from helpers import running_argvs
 from ros2_cli import ensure_ros2, ROOT, VENV_BIN
 
 
@@ -67,11 +68,7 @@ def _node_cmdlines(marker: str) -> dict:
     """{node name: argv} of the running processes whose command line contains ``marker`` and
     a node-name remap (what ros2 launch executed)."""
     found = {}
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            argv = Path(f'/proc/{pid}/cmdline').read_bytes().decode().split('\0')
-        except OSError:
-            continue
+    for argv in running_argvs().values():
         names = [a.split(':=', 1)[1] for a in argv if a.startswith('__node:=')]
         if names and any(marker in a for a in argv):
             found[names[0]] = argv
