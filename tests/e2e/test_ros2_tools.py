@@ -159,11 +159,11 @@ def test_ros2_run_param_node_and_topic_against_the_controller(workspace, tmp_pat
     try:
         # Each --no-daemon call is a new participant that discovers the graph anew: wait for
         # what each query needs (the node's name, then its endpoints), not only the first.
-        def until(args, text):
+        def until(args, *texts):
             deadline = time.monotonic() + 60
             while True:
                 p = ros2(args)
-                if text in p.stdout or time.monotonic() > deadline:
+                if all(t in p.stdout for t in texts) or time.monotonic() > deadline:
                     return p
                 time.sleep(0.5)
         p = until('node list --no-daemon', '/cop_balance_controller')
@@ -171,9 +171,12 @@ def test_ros2_run_param_node_and_topic_against_the_controller(workspace, tmp_pat
         info = until('node info /cop_balance_controller --no-daemon',
                      '/effort_controller/commands')
         assert '/effort_controller/commands' in info.stdout, info.stdout + info.stderr
-        topics = ros2('topic list --no-daemon').stdout
-        for t in ('/effort_controller/commands', '/cop/measured',
-                  '/cop_balance_controller/state', '/diagnostics'):
+        # A new participant again: it may list only /parameter_events and /rosout before it
+        # has discovered the node's publishers (seen in CI), so wait for all of them.
+        wanted = ('/effort_controller/commands', '/cop/measured',
+                  '/cop_balance_controller/state', '/diagnostics')
+        topics = until('topic list --no-daemon', *wanted).stdout
+        for t in wanted:
             assert t in topics, topics
         bad = ros2('param set /cop_balance_controller kf -1.0')
         assert 'Setting parameter failed' in bad.stdout + bad.stderr, bad.stdout + bad.stderr

@@ -6,6 +6,7 @@ starts on a full install). Readiness is checked on the ROS graph, never by sleep
 
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -68,7 +69,9 @@ class Process:
 
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code. Before the kill,
-        SIGUSR1 has the node print its threads' stacks into its log (run_node registers it)."""
+        SIGUSR1 has the node print its Python threads' stacks into its log (run_node registers
+        it), and where gdb is installed the native stacks of all its threads follow (the
+        middleware's own threads, which hold no Python frame)."""
         if self.alive():
             self.popen.send_signal(signal.SIGINT)
             try:
@@ -78,11 +81,25 @@ class Process:
                 try:
                     self.popen.wait(1.0)
                 except subprocess.TimeoutExpired:
-                    pass
+                    self._native_stacks()
                 self.popen.kill()
                 self.popen.wait()
         self._log.close()
         return self.popen.returncode
+
+    def _native_stacks(self) -> None:
+        gdb = shutil.which('gdb')
+        if gdb is None:
+            return
+        self._log.write(f'--- native stacks of the hung {self.name} (gdb) ---\n')
+        self._log.flush()
+        try:
+            subprocess.run([gdb, '-p', str(self.popen.pid), '-batch', '-nx', '-q',
+                            '-ex', 'thread apply all bt 30'], stdout=self._log,
+                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=60)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            self._log.write(f'gdb failed: {exc}\n')
+        self._log.flush()
 
     def tail(self, lines: int = 15) -> str:
         try:
