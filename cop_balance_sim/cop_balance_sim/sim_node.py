@@ -148,6 +148,11 @@ class SimNode(Node):
         self.deadline_misses = 0
         self.commanded_steps = 0
         self.latencies = []
+        # Ticks that came longer than command_timeout after the previous one (the process did
+        # not run), and the longest such gap [s].
+        self.stalls = 0
+        self.longest_stall = 0.0
+        self._tick_wall = None
         self.holding = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
@@ -250,6 +255,7 @@ class SimNode(Node):
     def _realtime_tick(self) -> None:
         if self.finished:
             return
+        self._note_stall(time.monotonic())
         if self.holding:
             self._advance(None)
             return
@@ -273,6 +279,20 @@ class SimNode(Node):
             cmd = self._zero
             self.watchdog_steps += 1
         self._advance(cmd)
+
+    def _note_stall(self, now: float) -> None:
+        """A tick later than command_timeout after the last one: the whole process stood still
+        (the OS, or a publish blocked in the middleware - rclpy holds the GIL there,
+        docs/faults.md), so neither the loop nor the watchdog ran. Logged, counted in the
+        timing status."""
+        gap = now - self._tick_wall if self._tick_wall is not None else 0.0
+        self._tick_wall = now
+        if gap > self.table.values['command_timeout']:
+            self.stalls += 1
+            self.longest_stall = max(self.longest_stall, gap)
+            self.get_logger().warning(
+                f'realtime: the loop stood still for {gap:.3f} s (the process did not run); '
+                'the last effort stayed applied and the watchdog acted that much late')
 
     def _wait_check(self) -> None:
         """Lockstep: say so when the loop stands still waiting for the controller, and offer
@@ -342,7 +362,8 @@ class SimNode(Node):
                 'deadline_misses': self.deadline_misses,
                 'miss_rate': self.deadline_misses / n, 'latency_p50_ms': pick(0.5),
                 'latency_p99_ms': pick(0.99), 'latency_max_ms': lat[-1] * 1e3 if lat else math.nan,
-                'watchdog_steps': self.watchdog_steps, 'holding': self.holding}
+                'watchdog_steps': self.watchdog_steps, 'stalls': self.stalls,
+                'longest_stall_s': self.longest_stall, 'holding': self.holding}
 
     def _publish_timing(self) -> None:
         st = DiagnosticStatus()
@@ -389,7 +410,8 @@ def _close(node: SimNode) -> None:
             f'realtime: {t["deadline_misses"]} deadline misses in {t["commanded_steps"]} '
             f'commanded steps ({t["miss_rate"] * 100:.3f} %), command latency p50 '
             f'{t["latency_p50_ms"]:.3f} ms, p99 {t["latency_p99_ms"]:.3f} ms, max '
-            f'{t["latency_max_ms"]:.3f} ms')
+            f'{t["latency_max_ms"]:.3f} ms; {t["stalls"]} stalls longer than command_timeout '
+            f'(longest {t["longest_stall_s"]:.3f} s)')
     node.backend.close()
 
 

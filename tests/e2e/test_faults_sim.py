@@ -142,13 +142,54 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
     # the sim's hold was 0.102 s. The upper bound leaves room for a loaded 2-core machine
     # (measured 0.10-0.11 s).
     hold = float(text.split('watchdog: no command for ')[-1].split()[0])
-    assert 0.1 <= hold <= 0.5, (hold, reaction)
+    # A hold of about 1 s was the sim's own loop standing still (its log says so: a publish
+    # blocked in Fast DDS's shared-memory transport, docs/faults.md).
+    stalls = [ln for ln in text.splitlines() if 'stood still' in ln]
+    assert 0.1 <= hold <= 0.5, (hold, reaction, stalls)
     # One log line per watchdog episode: each one before the kill (a controller starved for
     # 0.1 s on a loaded machine is one too) ended with 'commands resumed', the last one did not.
     assert text.count('watchdog: no command') == text.count('commands resumed') + 1 >= 1, text
     report('simulator and commands', 'controller SIGKILL, realtime', 1,
            'last command held for command_timeout, then zero effort', True,
            reaction_s=round(reaction, 3), hold_s=round(hold, 3))
+
+
+def test_realtime_sim_frozen_says_how_long_its_loop_stood_still(ros, tmp_path):
+    # The sim's own process stops (SIGSTOP for 0.4 s: what a blocking middleware call or the
+    # OS does to it). Nothing inside it can act meanwhile; on the next tick it logs the gap
+    # and counts it in its timing status (docs/faults.md).
+    sim_log, ctrl_log = tmp_path / 'sim.log', tmp_path / 'ctrl.log'
+    sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=0.1',
+                       'use_sim_time:=false', log=sim_log)
+    ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
+                        log=ctrl_log)
+    w = Watcher()
+    ros.add_node(w)
+    try:
+        assert spin_until(ros, lambda: len(w.commands) > 300, 60), ctrl_log.read_text()
+        sim.send_signal(signal.SIGSTOP)
+        t_stop = time.monotonic()
+        spin_for(ros, 0.4)
+        sim.send_signal(signal.SIGCONT)
+        frozen = time.monotonic() - t_stop
+        assert spin_until(ros, lambda: 'stood still' in sim_log.read_text(), 10), \
+            sim_log.read_text()
+        assert spin_until(ros, lambda: len(w.commands) > 600, 30)   # and it runs on
+    finally:
+        ros.remove_node(w)
+        w.destroy_node()
+        stop(ctrl)
+        assert stop(sim) in (0, -2)
+    text = sim_log.read_text()
+    stood = [float(ln.split('stood still for ')[1].split()[0]) for ln in text.splitlines()
+             if 'stood still' in ln]
+    # The frozen interval as this process timed it, within what SIGSTOP/SIGCONT delivery and
+    # one tick add (a loaded machine may add a stall of its own before or after: any()).
+    assert any(abs(g - frozen) < 0.1 for g in stood), (stood, frozen)
+    assert 'stalls longer than command_timeout' in text
+    report('simulator and commands', 'real-time sim frozen (SIGSTOP 0.4 s)', 1,
+           'on the next tick: WARN with the time it stood still, counted in its timing status',
+           True, frozen_s=round(frozen, 3), logged_s=max(stood))
 
 
 def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_path):

@@ -450,7 +450,7 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE,
     if timing:
         extra['realtime'] = {k: float(timing[k]) for k in (
             'commanded_steps', 'deadline_misses', 'miss_rate', 'latency_p50_ms',
-            'latency_p99_ms', 'latency_max_ms') if k in timing}
+            'latency_p99_ms', 'latency_max_ms', 'stalls', 'longest_stall_s') if k in timing}
     ctrl = s.get('diagnostics', {}).get(STATUS_CONTROLLER)
     if ctrl:
         extra['controller_samples'] = {k: int(ctrl[k]) for k in (
