@@ -58,6 +58,9 @@ def _print_metrics(m) -> None:
               f"{rt['commanded_steps']:.0f} commanded steps ({rt['miss_rate'] * 100:.2f} %); "
               f"command latency p50 {rt['latency_p50_ms']:.3f} / p99 {rt['latency_p99_ms']:.3f}"
               f" / max {rt['latency_max_ms']:.3f} ms")
+        if rt.get('stalls'):
+            print(f"real time: the loop stood still {rt['stalls']:.0f} times for longer than "
+                  f"command_timeout (longest {rt['longest_stall_s']:.3f} s)")
     cs = m.get('controller_samples')
     if cs and (cs.get('dropped_incomplete') or cs.get('skipped_stale_samples')):
         print(f"controller: {cs['samples']} samples computed, {cs['dropped_incomplete']} "
@@ -271,12 +274,13 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
                       f"{stats['total_wall_time_s']:.1f} s with start-up)")
     finally:
         codes = {}
-        # The producers stop together (each waits, bounded, until its readers have
-        # acknowledged all it sent), then the recorder.
-        producers = [p for p in procs if p.name != NODE_RECORDER]
-        for p in producers:
-            p.interrupt()
-        for p in producers:
+        # The producers stop one after the other (each waits, bounded, until its readers have
+        # acknowledged all it sent), then the recorder. Not together: a node whose Fast DDS
+        # participant is deleted while another node's endpoints are being removed can livelock
+        # in the deletion (Fast DDS 2.14.5's set_listener spins on the lock the discovery
+        # callback needs, eProsima/Fast-DDS#6513): 1 controller in 62 runs stopped together
+        # hung until killed (gdb: rmw_destroy_node -> set_listener against onWriterDiscovery).
+        for p in [p for p in procs if p.name != NODE_RECORDER]:
             codes[p.name] = p.stop()
         # The recorder goes last so it takes everything the others sent.
         for p in [p for p in procs if p.name == NODE_RECORDER]:

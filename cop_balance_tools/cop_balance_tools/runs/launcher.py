@@ -62,11 +62,6 @@ class Process:
     def alive(self) -> bool:
         return self.popen.poll() is None
 
-    def interrupt(self) -> None:
-        """SIGINT without waiting (stop() then waits)."""
-        if self.alive():
-            self.popen.send_signal(signal.SIGINT)
-
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code. Before the kill,
         SIGUSR1 has the node print its Python threads' stacks into its log (run_node registers
