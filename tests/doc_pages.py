@@ -193,12 +193,13 @@ def _read(log) -> str:
 
 
 def _stop(background) -> None:
-    """SIGINT to the block's background nodes; each must exit 0."""
-    for _, _, proc in background:
+    """SIGINT to the block's background nodes, the last started first, each after the one
+    before has exited (as one stops them in their terminals; nodes stopped at the same instant
+    can meet Fast DDS's teardown livelock, docs/faults.md); each must exit 0."""
+    failures = []
+    for line, log, proc in reversed(background):
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
-    failures = []
-    for line, log, proc in background:
         try:
             proc.wait(timeout=60)
         except subprocess.TimeoutExpired:

@@ -272,9 +272,10 @@ def test_ros2_run_of_each_executable_and_ros2_topic_on_the_streams(workspace, tm
         # loop's real-time factor (0.3-1.1 x on this machine) - a rate, not a fixed number.
         rates = [float(r) for r in re.findall(r'average rate: ([\d.]+)', output(hz))]
         assert rates and max(rates) > 100.0, output(hz)[-2000:]
-        for proc in nodes:
-            os.killpg(proc.pid, signal.SIGINT)              # Ctrl-C in each terminal
-        for proc in nodes:
+        # Ctrl-C in each terminal, one after the other (at the same instant, two nodes can
+        # meet Fast DDS's teardown livelock, docs/faults.md).
+        for proc in reversed(nodes):
+            os.killpg(proc.pid, signal.SIGINT)
             assert proc.wait(timeout=60) == 0, output(proc)[-3000:]
     finally:
         for command, proc, log in started:
