@@ -121,3 +121,33 @@ def test_baseline_law_gains_are_tuned_and_checked_like_the_papers():
         out, _ = proc.communicate(timeout=30)
     assert proc.returncode in (0, -15), out
     assert 'law joint_trajectory' in out
+
+
+def test_a_name_the_node_does_not_declare_is_a_clear_error(controller, tmp_path):
+    # rclpy's parameter service answers no values at all when a name is undeclared (here a
+    # KeyError traceback before); get and load name it.
+    got = param('get', NODE, 'no_such_gain')
+    assert got.returncode == 1 and 'Traceback' not in got.stderr, got.stderr
+    assert "has no parameter 'no_such_gain'" in got.stderr
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
+        'kp': 90.0, 'kff': 1.0}}}))
+    loaded = param('load', NODE, str(typo))
+    assert loaded.returncode == 1 and 'Traceback' not in loaded.stderr, loaded.stderr
+    assert 'kff' in loaded.stderr
+    assert param('get', NODE, 'kp').stdout.strip() == '81.89'       # nothing changed
+
+
+def test_ctrl_c_while_it_waits_for_the_node_says_interrupted():
+    # Ctrl-C while `param` waits (up to 10 s) for a node's parameter service: exit 130,
+    # "interrupted", no traceback. The delays are after the imports (about 0.5-1 s here).
+    import signal
+    import time
+    cmd = [str(ROOT / '.venv' / 'bin' / 'cop-balance'), 'param', 'get', '/no_such_node', 'kp']
+    for delay in (2.0, 3.5, 5.0):
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate(timeout=60)
+        assert p.returncode == 130 and 'Traceback' not in out, (delay, out[-1500:])
+        assert out.rstrip().endswith('interrupted'), (delay, out[-500:])

@@ -52,15 +52,22 @@ def coerce(value: Any, like: Any) -> Any:
 class ParamClient:
     """Parameter service client of one remote node."""
 
-    def __init__(self, node_name: str) -> None:
+    def __init__(self, node_name: str, interrupts) -> None:
+        """``interrupts``: the tool's :class:`~cop_balance_msgs_py.runtime.Interrupts`, checked
+        while it waits for the node (rclpy's own signal handlers are not installed: with them a
+        Ctrl-C during a request shut the context down under it, and ``dump`` printed an empty
+        parameter set, ``get`` a KeyError)."""
         import rclpy
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
         from rcl_interfaces.srv import (DescribeParameters, GetParameters, ListParameters,
                                         SetParameters, SetParametersAtomically)
         self.target = node_name if node_name.startswith('/') else '/' + node_name
+        self.interrupts = interrupts
         if not rclpy.ok():
             rclpy.init(args=['cop_balance_param', '--ros-args', '-r',
-                             '__node:=cop_balance_param_client'])
+                             '__node:=cop_balance_param_client'],
+                       signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('cop_balance_param_client')
         self.clients = {
             'list': self.node.create_client(ListParameters, self.target + '/list_parameters'),
@@ -83,15 +90,21 @@ class ParamClient:
     def _call(self, kind: str, **fields):
         import rclpy
         client = self.clients[kind]
-        if not client.wait_for_service(timeout_sec=TIMEOUT):
-            raise ParamError(f'node {self.target} not found (no {kind} parameter service '
-                             f'within {TIMEOUT:.0f} s; check the name and ROS_DOMAIN_ID)')
+        deadline = time.monotonic() + TIMEOUT
+        while not client.service_is_ready():
+            self.interrupts.check()
+            if time.monotonic() > deadline:
+                raise ParamError(f'node {self.target} not found (no {kind} parameter service '
+                                 f'within {TIMEOUT:.0f} s; check the name and ROS_DOMAIN_ID)')
+            time.sleep(0.05)
         future = client.call_async(self._types[kind].Request(**fields))
         deadline = time.monotonic() + TIMEOUT
         while not future.done():
+            self.interrupts.check()
             if time.monotonic() > deadline:
                 raise ParamError(f'{self.target} did not answer the {kind} request')
             rclpy.spin_once(self.node, timeout_sec=0.05)
+        self.interrupts.check()
         return future.result()
 
     def names(self) -> List[str]:
@@ -99,6 +112,10 @@ class ParamClient:
 
     def get(self, names: List[str]) -> Dict[str, Any]:
         values = self._call('get', names=names).values
+        if len(values) != len(names):
+            # rclpy's parameter service answers nothing when a name is not declared.
+            raise ParamError(f'{self.target} has no parameter {names[0]!r}' if len(names) == 1
+                             else f'{self.target} does not declare all of {", ".join(names)}')
         out = {}
         for name, value in zip(names, values):
             v = parameter_value_to_python(value)
@@ -137,60 +154,66 @@ def _format(value: Any) -> str:
 
 
 def run(args) -> int:
-    client = ParamClient(args.node)
-    try:
-        if args.action == 'list':
-            names = client.names()
-            for name, d in zip(names, client.describe(names)):
-                flags = ' (read-only)' if d.read_only else ''
-                print(f'  {name}: {d.description}{flags}')
-        elif args.action == 'get':
-            print(_format(client.get([args.name])[args.name]))
-        elif args.action == 'set':
-            current = client.get([args.name])[args.name]
-            value = coerce(_parse_value(args.value), current)
-            failures = client.set({args.name: value})
-            if failures:
-                raise ParamError('refused: ' + '; '.join(failures))
-            print('Set parameter successful')
-        elif args.action == 'dump':
-            names = client.names()
-            values = client.get(names)
-            text = yaml.safe_dump({client.target.lstrip('/'): {'ros__parameters': values}},
-                                  sort_keys=True)
-            if args.output:
-                with open(args.output, 'w') as f:
-                    f.write(text)
-                print(f'wrote {len(values)} parameters to {args.output}')
-            else:
-                sys.stdout.write(text)
-        elif args.action == 'load':
-            try:
-                with open(args.file) as f:
-                    data = yaml.safe_load(f) or {}
-            except (OSError, yaml.YAMLError) as exc:
-                raise ParamError(f'cannot read {args.file}: {exc}')
-            # The node's section by its full name (/robot1/cop_balance_controller), without
-            # the leading slash, or by the bare node name (a file written for any namespace).
-            key = client.target.lstrip('/')
-            section = (data.get(key) or data.get('/' + key) or data.get(key.rsplit('/', 1)[-1])
-                       or data.get('/**') or {})
-            wanted = section.get('ros__parameters', {}) if isinstance(section, dict) else {}
-            if not wanted:
-                raise ParamError(f'{args.file} has no "{key}: ros__parameters:" section')
-            current = client.get(list(wanted))
-            changes = {k: coerce(v, current[k]) for k, v in wanted.items()
-                       if coerce(v, current[k]) != current[k]}
-            if not changes:
-                print('nothing to change')
-                return 0
-            failures = client.set(changes, atomic=True)
-            if failures:
-                raise ParamError('refused, nothing changed: ' + '; '.join(failures))
-            print(f'set {len(changes)} parameters: {", ".join(sorted(changes))}')
-        return 0
-    finally:
-        client.close()
+    from cop_balance_msgs_py.runtime import Interrupts
+    with Interrupts() as interrupts:
+        client = ParamClient(args.node, interrupts)
+        try:
+            return _action(client, args)
+        finally:
+            client.close()
+
+
+def _action(client: ParamClient, args) -> int:
+    if args.action == 'list':
+        names = client.names()
+        for name, d in zip(names, client.describe(names)):
+            flags = ' (read-only)' if d.read_only else ''
+            print(f'  {name}: {d.description}{flags}')
+    elif args.action == 'get':
+        print(_format(client.get([args.name])[args.name]))
+    elif args.action == 'set':
+        current = client.get([args.name])[args.name]
+        value = coerce(_parse_value(args.value), current)
+        failures = client.set({args.name: value})
+        if failures:
+            raise ParamError('refused: ' + '; '.join(failures))
+        print('Set parameter successful')
+    elif args.action == 'dump':
+        names = client.names()
+        values = client.get(names)
+        text = yaml.safe_dump({client.target.lstrip('/'): {'ros__parameters': values}},
+                              sort_keys=True)
+        if args.output:
+            with open(args.output, 'w') as f:
+                f.write(text)
+            print(f'wrote {len(values)} parameters to {args.output}')
+        else:
+            sys.stdout.write(text)
+    elif args.action == 'load':
+        try:
+            with open(args.file) as f:
+                data = yaml.safe_load(f) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise ParamError(f'cannot read {args.file}: {exc}')
+        # The node's section by its full name (/robot1/cop_balance_controller), without
+        # the leading slash, or by the bare node name (a file written for any namespace).
+        key = client.target.lstrip('/')
+        section = (data.get(key) or data.get('/' + key) or data.get(key.rsplit('/', 1)[-1])
+                   or data.get('/**') or {})
+        wanted = section.get('ros__parameters', {}) if isinstance(section, dict) else {}
+        if not wanted:
+            raise ParamError(f'{args.file} has no "{key}: ros__parameters:" section')
+        current = client.get(list(wanted))
+        changes = {k: coerce(v, current[k]) for k, v in wanted.items()
+                   if coerce(v, current[k]) != current[k]}
+        if not changes:
+            print('nothing to change')
+            return 0
+        failures = client.set(changes, atomic=True)
+        if failures:
+            raise ParamError('refused, nothing changed: ' + '; '.join(failures))
+        print(f'set {len(changes)} parameters: {", ".join(sorted(changes))}')
+    return 0
 
 
 def add_parser(sub) -> None:
