@@ -5,6 +5,7 @@ import contextlib
 import os
 from pathlib import Path
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -366,6 +367,9 @@ def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
     log = p.log_path.read_text()
     assert f'closed {bag}:' in log and 'most recent call first' in log, log
     assert '_never_returns' in log          # the stack shows where it hangs
+    if shutil.which('gdb'):                 # and the native stacks of all its threads
+        native = p.log_path.with_name(f'{NODE_RECORDER}.native_stacks.txt')
+        assert str(native) in log and 'Thread 1 ' in native.read_text(), log
     # Complete: everything from the first message the recorder saw to the last one sent.
     got = stamps_in(bag)
     assert [i for _, i in got] == list(range(got[0][1], len(src.sent)))

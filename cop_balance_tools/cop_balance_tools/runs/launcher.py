@@ -65,8 +65,9 @@ class Process:
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code. Before the kill,
         SIGUSR1 has the node print its Python threads' stacks into its log (run_node registers
-        it), and where gdb is installed the native stacks of all its threads follow (the
-        middleware's own threads, which hold no Python frame)."""
+        it), and where gdb is installed the native stacks of all its threads (the middleware's
+        own threads, which hold no Python frame) go to ``<node>.native_stacks.txt`` beside
+        the log, which names the file."""
         if self.alive():
             self.popen.send_signal(signal.SIGINT)
             try:
@@ -86,14 +87,15 @@ class Process:
         gdb = shutil.which('gdb')
         if gdb is None:
             return
-        self._log.write(f'--- native stacks of the hung {self.name} (gdb) ---\n')
-        self._log.flush()
+        path = self.log_path.with_name(f'{self.name}.native_stacks.txt')
         try:
-            subprocess.run([gdb, '-p', str(self.popen.pid), '-batch', '-nx', '-q',
-                            '-ex', 'thread apply all bt 30'], stdout=self._log,
-                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=60)
+            with open(path, 'w') as out:
+                subprocess.run([gdb, '-p', str(self.popen.pid), '-batch', '-nx', '-q',
+                                '-ex', 'thread apply all bt 30'], stdout=out,
+                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=60)
+            self._log.write(f'native stacks of all threads (gdb): {path}\n')
         except (OSError, subprocess.TimeoutExpired) as exc:
-            self._log.write(f'gdb failed: {exc}\n')
+            self._log.write(f'native stacks: gdb failed: {exc}\n')
         self._log.flush()
 
     def tail(self, lines: int = 15) -> str:
