@@ -72,16 +72,18 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
         return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
     checks: List[Check] = []
-    rclpy.init(args=['cop_balance_check_driver'], signal_handler_options=SignalHandlerOptions.NO)
-    ns = normalize_namespace(namespace)
-    node = Node('cop_balance_check_driver', namespace=ns)
-    executor = None
+    # A Ctrl-C is raised between rclpy calls (Interrupts), where the waits check; from before
+    # rclpy.init on, whose own handlers are not installed.
+    with Interrupts() as interrupts:
+        rclpy.init(args=['cop_balance_check_driver'],
+                   signal_handler_options=SignalHandlerOptions.NO)
+        ns = normalize_namespace(namespace)
+        node = Node('cop_balance_check_driver', namespace=ns)
+        executor = None
 
-    def q(topic):        # the graph's name of a contract topic in the driver's namespace
-        return qualified(topic, ns)
-    try:
-        # A Ctrl-C is raised between rclpy calls (Interrupts), where the waits check.
-        with Interrupts() as interrupts:
+        def q(topic):        # the graph's name of a contract topic in the driver's namespace
+            return qualified(topic, ns)
+        try:
             # 1. Graph: publishers of every sensor topic with the contract type and compatible QoS,
             #    a subscriber of the command topic.
             # (A driver's endpoints are discovered one by one: wait for the command subscriber
@@ -192,11 +194,11 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
                       f'effort controller; re-activate it with: {REACTIVATE}')
                 cmd_pub.publish(Float64MultiArray(data=held))
                 spin_for(0.05)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        finally:
+            if executor is not None:
+                executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
     return checks
 
 
