@@ -107,7 +107,8 @@ def test_sim_refuses_or_clamps_bad_commands(ros, tmp_path):
            refused=40, clamped=10)
 
 
-def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
+def _realtime_loop(ros, tmp_path):
+    """The real-time sim (command_timeout 0.1 s) and a controller, running; a Watcher."""
     sim_log, ctrl_log = tmp_path / 'sim.log', tmp_path / 'ctrl.log'
     sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=0.1',
                        'use_sim_time:=false', log=sim_log)
@@ -115,6 +116,11 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
                         log=ctrl_log)
     w = Watcher()
     ros.add_node(w)
+    return sim, ctrl, sim_log, ctrl_log, w
+
+
+def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
+    sim, ctrl, sim_log, ctrl_log, w = _realtime_loop(ros, tmp_path)
     try:
         assert spin_until(ros, lambda: len(w.commands) > 300, 60), ctrl_log.read_text()
         assert any(abs(x) > 1e-6 for x in w.effort())
@@ -158,13 +164,7 @@ def test_realtime_sim_frozen_says_how_long_its_loop_stood_still(ros, tmp_path):
     # The sim's own process stops (SIGSTOP for 0.4 s: what a blocking middleware call or the
     # OS does to it). Nothing inside it can act meanwhile; on the next tick it logs the gap
     # and counts it in its timing status (docs/faults.md).
-    sim_log, ctrl_log = tmp_path / 'sim.log', tmp_path / 'ctrl.log'
-    sim = node_process('cop_balance_sim.sim_node', 'mode:=realtime', 'command_timeout:=0.1',
-                       'use_sim_time:=false', log=sim_log)
-    ctrl = node_process('cop_balance_controller.controller_node', 'use_sim_time:=true',
-                        log=ctrl_log)
-    w = Watcher()
-    ros.add_node(w)
+    sim, ctrl, sim_log, ctrl_log, w = _realtime_loop(ros, tmp_path)
     try:
         assert spin_until(ros, lambda: len(w.commands) > 300, 60), ctrl_log.read_text()
         sim.send_signal(signal.SIGSTOP)
