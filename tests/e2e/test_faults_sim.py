@@ -148,8 +148,9 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
     # the sim's hold was 0.102 s. The upper bound leaves room for a loaded 2-core machine
     # (measured 0.10-0.11 s).
     hold = float(text.split('watchdog: no command for ')[-1].split()[0])
-    # A hold of about 1 s was the sim's own loop standing still (its log says so: a publish
-    # blocked in Fast DDS's shared-memory transport, docs/faults.md).
+    # A hold far over command_timeout means the sim's own loop stood still (once 1.003 s; a
+    # publish can block in Fast DDS's shared-memory transport, docs/faults.md): its log says
+    # so, and the failure shows those lines.
     stalls = [ln for ln in text.splitlines() if 'stood still' in ln]
     assert 0.1 <= hold <= 0.5, (hold, reaction, stalls)
     # One log line per watchdog episode: each one before the kill (a controller starved for

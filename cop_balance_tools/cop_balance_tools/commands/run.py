@@ -278,7 +278,7 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
         # acknowledged all it sent), then the recorder. Not together: a node whose Fast DDS
         # participant is deleted while another node's endpoints are being removed can livelock
         # in the deletion (Fast DDS 2.14.5's set_listener spins on the lock the discovery
-        # callback needs, eProsima/Fast-DDS#6513): 1 controller in 62 runs stopped together
+        # callback needs, eProsima/Fast-DDS#6513): of 78 runs stopped together, one controller
         # hung until killed (gdb: rmw_destroy_node -> set_listener against onWriterDiscovery).
         for p in [p for p in procs if p.name != NODE_RECORDER]:
             codes[p.name] = p.stop()

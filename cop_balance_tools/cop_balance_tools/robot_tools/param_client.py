@@ -54,9 +54,8 @@ class ParamClient:
 
     def __init__(self, node_name: str, interrupts) -> None:
         """``interrupts``: the tool's :class:`~cop_balance_msgs_py.runtime.Interrupts`, checked
-        while it waits for the node (rclpy's own signal handlers are not installed: with them a
-        Ctrl-C during a request shut the context down under it, and ``dump`` printed an empty
-        parameter set, ``get`` a KeyError)."""
+        while it waits for the node and its answer (rclpy's own signal handlers are not
+        installed: they shut the context down wherever the signal lands)."""
         import rclpy
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
