@@ -153,3 +153,21 @@ def test_unloaded_samples_count_as_outside_the_band():
     m = compute_metrics(s, smoothing=0.0)
     assert m['max_settling_time_s'] == pytest.approx(3.01 - T_CHANGE, abs=1.5 * DT)
     assert m['fell']
+
+
+def test_a_run_that_ends_just_after_a_change_has_no_plateau_there():
+    # `run --duration` counts from the schedule's start, so a run can stop a few samples after
+    # a change of P_d. When the controller computed none of them (it skipped them, or the last
+    # one it computed was not recorded) while load cells were, the segment after the change
+    # has no phi, and the report says so (None) instead of failing on the mean of nothing (it
+    # did: `cop-balance run` ended in a TypeError, its bag complete).
+    t, s = series(np.zeros(int(round(DURATION / DT)) + 1))
+    s['t_des'], s['P_des'] = np.array([0.0, DURATION - 0.0035]), np.array([0.0, STEP])
+    kept = (t <= DURATION - 0.004 + 1e-9) | (t >= DURATION - 1e-9)   # states: none after it
+    for k in ('t_state', 'coordinate', 'generalized_force', 'P_used'):
+        s[k] = s[k][kept]
+    s['t_force'], s['F'] = t[:-1], s['F'][:-1]       # cells: 3 after it, not the last one
+    m = compute_metrics(s)
+    last = m['segments'][-1]
+    assert last['is_change'] and last['phi_tail_mean'] is None
+    assert m['phi_left_plateau'] is None and m['phi_asymmetry'] is None

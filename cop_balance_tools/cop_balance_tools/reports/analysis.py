@@ -413,10 +413,13 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE,
     track = tracking(t, P, s, tolerance)
     segments = track['segments']
     changes = [g['start'] for g in segments if g['is_change']]
-    lefts = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] > 0]
-    rights = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] < 0]
+    # (A segment with no controller state, a run ending just after a change, has no plateau.)
+    lefts = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] > 0
+             and g['phi_tail_mean'] is not None]
+    rights = [g['phi_tail_mean'] for g in segments if g['is_change'] and g['P_d'] < 0
+              and g['phi_tail_mean'] is not None]
     symmetry = None
-    if lefts and rights and lefts[0] is not None and rights[0] is not None:
+    if lefts and rights:
         l_mean, r_mean = float(np.mean(lefts)), float(np.mean(rights))
         symmetry = abs(l_mean + r_mean) / max(abs(l_mean), abs(r_mean))
     # The forces while the controller ran (a hardware driver streams on after it stops).
