@@ -23,10 +23,13 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
   and normal scheduling where that is refused), memory locked on a real-time kernel; a cycle
   that overran is skipped ("Overrun detected! ... (missed cycles : N)", throttled to 1 s here).
   The robot does not wait for a late controller manager: through the missed cycles it goes on
-  moving under the effort last written, so the MuJoCo "hardware" steps once for each of them
-  (about 20 us a step) and its motion keeps up with the stamps, which are wall time. (Stepping
-  once per late cycle instead made the robot move 2 ms while the stamps said 4-13 ms: a
-  controller that integrates over the stamps' dt then sees a robot slower than time.)
+  moving under the effort last written before them, so the MuJoCo "hardware" steps once for
+  each of them (about 20 us a step) before the late cycle reads it, and its motion keeps up
+  with the stamps, which are wall time. (Stepping once per late cycle instead made the robot
+  move 2 ms while the stamps said 4-13 ms: a controller that integrates over the stamps' dt
+  then sees a robot slower than time. Stepping them after the read, under the command the
+  late cycle took, applied a command that came during the stall - a controller's zero-effort
+  safe mode - for the whole stall, and published a state that old with a fresh stamp.)
 
 ``--stamp-offsets-us a,b,c,d,e`` makes it a driver that stamps each message when it publishes
 it (joint states, then the four wrenches), as a Python driver building its messages does:
@@ -39,6 +42,8 @@ the five stamps of a cycle that far after its start, instead of microseconds apa
 import argparse
 import math
 import random
+import signal
+import subprocess
 import sys
 import time
 from typing import Sequence
@@ -122,7 +127,9 @@ class Ros2ControlDriver(Node):
                 f'{self.rate:.0f} Hz. The loop took {late * 1e3 + 1e3 / self.rate:f} ms '
                 f'(missed cycles : {missed + 1}).')
         self.updates += 1
-        obs = self.obs
+        if missed:              # the hardware went on under the effort written before
+            self.obs = self._write(self.written, missed)
+        obs = self.obs          # read
         # The controller manager updates the five controllers one after the other, each with
         # its own now(): microseconds apart in C++, so the stamps are taken first here (this
         # Python process needs tens of microseconds per publish).
@@ -154,13 +161,32 @@ class Ros2ControlDriver(Node):
             self.written = [0.0] * len(JOINT_NAMES)
         elif command is not None:                 # (None: nothing written yet, held)
             self.written = command
-        self.obs = self._write(self.written, missed + 1)
+        self.obs = self._write(self.written)
 
     def _write(self, effort, periods: int = 1):
         """The hardware for ``periods`` periods under ``effort`` (None: held on its brakes)."""
         for _ in range(periods):
             obs = self.backend.hold() if effort is None else self.backend.step(effort)
         return obs
+
+
+class DriverProcess:
+    """This driver as a process of its own (``python tests/ros2_control_driver.py ARGS``),
+    started once it says ``ready``; ``stop()`` sends SIGINT and returns what it printed."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen([sys.executable, __file__, *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        for line in self.proc.stdout:       # then "ready"
+            if line.strip() == 'ready':
+                break
+        else:
+            raise AssertionError('the driver did not start: ' + str(self.proc.wait()))
+
+    def stop(self) -> str:
+        self.proc.send_signal(signal.SIGINT)
+        out, _ = self.proc.communicate(timeout=60)
+        return out
 
 
 def main() -> int:

@@ -8,35 +8,17 @@ config/hardware.yaml` balances the robot behind it through the paper's schedule 
 import json
 from pathlib import Path
 import re
-import signal
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from cop_balance_tools.reports.analysis import compute_metrics, load_series
 from cop_balance_tools.bags.bag import bag_info
+from ros2_control_driver import DriverProcess as Driver
 
 ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
-
-
-class Driver:
-    def __init__(self, *args):
-        self.proc = subprocess.Popen(
-            [sys.executable, str(ROOT / 'tests' / 'ros2_control_driver.py'), *args],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for line in self.proc.stdout:       # then "ready"
-            if line.strip() == 'ready':
-                break
-        else:
-            raise AssertionError('the driver did not start')
-
-    def stop(self) -> str:
-        self.proc.send_signal(signal.SIGINT)
-        out, _ = self.proc.communicate(timeout=60)
-        return out
 
 
 def test_check_driver_passes_and_leaves_the_effort_controller_active():
