@@ -20,7 +20,8 @@ on /diagnostics with its level and reason):
 * no complete sample for ``sensor_timeout`` of node time (ROS time: the sim clock with
   use_sim_time): SAFE MODE - one zero-effort command, ERROR naming the silent streams; the first
   sample after it restarts bumplessly. If the sim clock stops too (lockstep sim waiting, paused),
-  nothing is commanded and a WARN says so;
+  nothing is commanded and a WARN says so. Silence is judged on the time the node ran: after
+  the node itself stood still (WARN, counted as ``stalls``), from when it resumed;
 * desired CoP outside the support polygon less ``cop_margin``: clamped (WARN);
 * effort limits cutting the torques: integral held (conditional integration), WARN.
 
@@ -137,6 +138,10 @@ class ControllerNode(Node):
         self.safe_commands = 0
         self.nonfinite_commands = 0
         self.restarts = 0
+        self.stalls = 0                  # watchdog runs later than half the sensor timeout
+        self.longest_stall = 0.0         # [s]
+        self._watchdog_wall = None       # steady time of the last watchdog run [s]
+        self._judge_after = 0.0          # steady time from which silence is judged [s]
         self._need_restart = True        # the first sample starts from the measured effort
         self._time_bases = 0
         self._stamp_rejects = 0   # stale + jumping stamps seen at the last step
@@ -250,7 +255,11 @@ class ControllerNode(Node):
         wall = time.monotonic()
         now = self._now_s()
         timeout = v['sensor_timeout']
-        if self._sample_wall is not None and now > 0.0:
+        self._note_stall(wall, timeout)
+        # The silence is judged on the time the node itself ran: after it stood still, what
+        # the sensors sent meanwhile has yet to reach its callbacks (or even its middleware
+        # threads, stopped with it), so it judges again one sensor_timeout after it resumed.
+        if self._sample_wall is not None and now > 0.0 and wall >= self._judge_after:
             silent_ros = now - self._sample_ros * 1e-9
             silent_wall = wall - self._sample_wall
             if silent_ros > timeout:
@@ -279,6 +288,23 @@ class ControllerNode(Node):
         if self.episodes.changed or wall >= self._diag_due or matched != self._matched:
             self._matched = matched
             self._publish_diagnostics(wall)
+
+    def _note_stall(self, wall: float, timeout: float) -> None:
+        """The watchdog (a 20 ms timer) ran more than half the sensor timeout after its last
+        run: the node stood still (its process did not run, or a callback held it), long
+        enough that its own stall and the normal gap between two samples could pass for the
+        sensors' silence. Logged, counted on /diagnostics; the silence is judged again one
+        sensor timeout after the node resumed."""
+        gap = wall - self._watchdog_wall if self._watchdog_wall is not None else 0.0
+        self._watchdog_wall = wall
+        if gap > 0.5 * timeout:
+            self.stalls += 1
+            self.longest_stall = max(self.longest_stall, gap)
+            self._judge_after = wall + timeout
+            self.get_logger().warning(
+                f'the controller stood still for {gap:.3f} s (its process did not run, or a '
+                'callback held it): the sensor timeout is judged from now on, not over that '
+                'time')
 
     GRAPH_PERIOD = 1.0   # [s] the command topic's publishers are looked up this often
 
@@ -328,6 +354,7 @@ class ControllerNode(Node):
                   'safe_commands': self.safe_commands,
                   'nonfinite_commands': self.nonfinite_commands,
                   'bumpless_restarts': self.restarts,
+                  'stalls': self.stalls, 'longest_stall_s': f'{self.longest_stall:.3f}',
                   'rejected_stale_stamps': a.rejected_stale,
                   'rejected_stamp_jumps': a.rejected_jump,
                   'time_base_changes': a.time_base_changes,

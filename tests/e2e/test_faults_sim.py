@@ -1,9 +1,14 @@
 """Fault-injection matrix, simulator and commands: the real sim and controller processes;
 this process sends bad commands, kills and restarts the controller, and watches /joint_states
-(whose effort field is what the sim applied during the last step)."""
+(whose effort field is what the sim applied during the last step); and it stops the controller
+of a `cop-balance run` behind the wall-time driver shaped after ros2_control."""
 
 import math
+import os
+from pathlib import Path
+import re
 import signal
+import subprocess
 import time
 
 import pytest
@@ -14,9 +19,13 @@ from std_msgs.msg import Float64MultiArray
 
 from cop_balance_msgs_py import TOPIC_COMMANDS, TOPIC_COP_DESIRED, TOPIC_JOINT_STATES
 from cop_balance_msgs_py.qos import COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_tools.reports.analysis import compute_metrics, load_series
 from fault_tools import all_finite, node_process, report, spin_for, spin_until, stop, \
     write_report
+from ros2_control_driver import DriverProcess
 
+ROOT = Path(__file__).resolve().parents[2]
+COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 LIMITS = [5.0, 20.0, 20.0, 5.0]  # URDF effort limits: ankles 5 N m, hips 20 N m
 
 
@@ -314,3 +323,67 @@ def test_saturation_does_not_wind_up_and_the_cop_recovers(tmp_path):
            'integral held while clipped; CoP settles after saturation; WARN', True,
            clipped_samples=int(clipped.sum()),
            settle_after_saturation_s=[round(x, 3) for x in recover])
+
+
+def _child(parent: int, module: str) -> int:
+    """The pid of the process under ``parent`` running ``module`` (python -m)."""
+    for task in Path(f'/proc/{parent}/task').iterdir():
+        for pid in (task / 'children').read_text().split():
+            if module in Path(f'/proc/{pid}/cmdline').read_text().split('\0'):
+                return int(pid)
+    raise AssertionError(f'no {module} under {parent}')
+
+
+def test_a_controller_that_stood_still_does_not_judge_the_driver_silent(tmp_path):
+    # The controller's own process stops for 0.3 s (SIGSTOP: what the OS or a blocking
+    # middleware call does to it) while the driver streams on and holds the last effort, as
+    # JointGroupEffortController does. What came meanwhile is not lost sensor data, so no safe
+    # mode (zero effort for a biped that stands); it logs how long it stood still. A watchdog
+    # that counted the stopped time as silence commanded zero effort on resuming ("streams
+    # silent") and pushed the robot, at rest, off the desired CoP.
+    driver = DriverProcess('--rate', '500')
+    try:
+        run = subprocess.Popen([COP_BALANCE, 'run', '--no-sim', '--params-file',
+                                str(ROOT / 'config' / 'hardware.yaml'), '--duration', '2.5',
+                                '--out', str(tmp_path / 'run')], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+        lines = []
+        for line in run.stdout:          # run's monitor, every 0.5 s once the loop runs
+            lines.append(line)
+            if sum('CoP error' in x for x in lines) == 3:
+                break
+        controller = _child(run.pid, 'cop_balance_controller.controller_node')
+        t0 = time.monotonic()
+        os.kill(controller, signal.SIGSTOP)
+        t1 = time.monotonic()
+        time.sleep(0.3)
+        t2 = time.monotonic()
+        os.kill(controller, signal.SIGCONT)
+        t3, resumed = time.monotonic(), time.time()
+        lines += run.stdout.readlines()
+        assert run.wait(timeout=120) == 0, ''.join(lines)
+    finally:
+        out = driver.stop()
+    log = (tmp_path / 'run' / 'logs' / 'cop_balance_controller.log').read_text()
+    why = '\n'.join([''.join(lines), out, log])
+    stood = [float(x) for x in re.findall(r'stood still for ([\d.]+) s', log)]
+    # The watchdog's gap holds the stop, which lasted at least t2 - t1 and at most t3 - t0
+    # (this process may be descheduled around its kills), plus up to its 20 ms period and the
+    # controller's wake-up on a loaded machine.
+    assert any(t2 - t1 <= g <= t3 - t0 + 0.1 for g in stood), (t2 - t1, t3 - t0, stood, why)
+    # No safe mode on resuming (the driver never stopped). A stamp of the log line is wall
+    # time: one within 0.3 s of the resume would be the false one.
+    safe = [float(x) for x in re.findall(r'\[(\d+\.\d+)\] \[cop_balance_controller\]: SAFE MODE',
+                                         log)]
+    assert not [t for t in safe if abs(t - resumed) < 0.3], why
+    # What the robot did, from the recorded load cells: the run ends before the schedule's
+    # first change (at 3 s), so its one segment (P_d = 0) holds the stop, and it stayed on
+    # the desired CoP.
+    m = compute_metrics(load_series(tmp_path / 'run' / 'bag'))
+    assert not m['fell'], why
+    rest = m['segments'][0]
+    assert rest['P_d'] == 0.0 and rest['max_abs_error_after_1s_mm'] < 1.0, (rest, why)
+    report('controller inputs', 'controller frozen (SIGSTOP 0.3 s), wall-time driver', 1,
+           'no safe mode on resuming; WARN with the time it stood still; CoP held', True,
+           frozen_s=round(t2 - t1, 3), logged_s=max(stood),
+           max_error_mm=round(rest['max_abs_error_after_1s_mm'], 4))
