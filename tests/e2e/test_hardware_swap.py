@@ -10,9 +10,9 @@ from pathlib import Path
 import re
 import subprocess
 
-import numpy as np
 import pytest
 
+from cop_balance_controller.trajectory import PAPER_TIMES
 from cop_balance_tools.reports.analysis import compute_metrics, load_series
 from cop_balance_tools.bags.bag import bag_info
 from ros2_control_driver import DriverProcess as Driver
@@ -112,8 +112,16 @@ def test_controller_balances_a_ros2_control_robot_on_wall_time(tmp_path, kind):
     # The run counts its 10 s from the schedule's start (the trajectory's default schedule,
     # the paper's: the last change at 6.5 s), less the monitor's 20 ms poll.
     assert changes[-1]['end'] - changes[-1]['start'] >= 3.45, why
-    # The schedule ran on wall time: its changes are 3 s apart in driver stamps.
-    assert np.diff([g['start'] for g in changes]) == pytest.approx([3.0, 3.0], abs=0.05)
+    # The schedule ran on wall time: each change stamped when the trajectory node's tick found
+    # it due, against the schedule's origin (its first tick, which it logs) - never early, and
+    # late by what the node's ticks were (at normal priority beside the SCHED_FIFO driver and
+    # controller on 2 cores: 10 ms, once 180 ms while the markers node started). Sim time at
+    # this machine's 0.6-0.9 x would put the last change 0.7-4 s off.
+    traj = (tmp_path / 'run' / 'logs' / 'cop_balance_trajectory.log').read_text()
+    origin = float(re.search(r'schedule starts at node time ([\d.]+) s', traj).group(1))
+    t0 = int(s['t0_ns']) * 1e-9
+    late = [t0 + g['start'] - (origin + due) for g, due in zip(changes, PAPER_TIMES[1:])]
+    assert all(-1e-6 <= x <= 0.5 for x in late), (late, why)
     if kind == 'stamps_at_publish':
         # The nearest-stamp rule associates streams stamped hundreds of microseconds apart: a
         # stream it got wrong would leave (nearly) every sample incomplete. What it drops are
