@@ -138,7 +138,7 @@ class ControllerNode(Node):
         self.safe_commands = 0
         self.nonfinite_commands = 0
         self.restarts = 0
-        self.stalls = 0                  # watchdog runs later than half the sensor timeout
+        self.stalls = 0                  # watchdog runs that came late (_note_stall)
         self.longest_stall = 0.0         # [s]
         self._watchdog_wall = None       # steady time of the last watchdog run [s]
         self._judge_after = 0.0          # steady time from which silence is judged [s]
@@ -182,7 +182,7 @@ class ControllerNode(Node):
         self._zero = [0.0] * n_joints
         self._diag_due = 0.0
         self._graph_due, self._others = 0.0, []
-        self.create_timer(0.02, self._watchdog, clock=self._steady)
+        self.create_timer(self.WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
         if designed:                    # `ros2 param get kp` shows what the loop runs with
             self.table.set_designed(designed)
 
@@ -289,15 +289,17 @@ class ControllerNode(Node):
             self._matched = matched
             self._publish_diagnostics(wall)
 
+    WATCHDOG_PERIOD = 0.02   # [s]
+
     def _note_stall(self, wall: float, timeout: float) -> None:
-        """The watchdog (a 20 ms timer) ran more than half the sensor timeout after its last
-        run: the node stood still (its process did not run, or a callback held it), long
-        enough that its own stall and the normal gap between two samples could pass for the
-        sensors' silence. Logged, counted on /diagnostics; the silence is judged again one
+        """The watchdog ran more than half the sensor timeout (and two of its periods) after
+        its last run: the node stood still (its process did not run, or a callback held it),
+        long enough that its own stall and the normal gap between two samples could pass for
+        the sensors' silence. Logged, counted on /diagnostics; the silence is judged again one
         sensor timeout after the node resumed."""
         gap = wall - self._watchdog_wall if self._watchdog_wall is not None else 0.0
         self._watchdog_wall = wall
-        if gap > 0.5 * timeout:
+        if gap > max(0.5 * timeout, 2.0 * self.WATCHDOG_PERIOD):
             self.stalls += 1
             self.longest_stall = max(self.longest_stall, gap)
             self._judge_after = wall + timeout

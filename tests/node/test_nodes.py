@@ -134,6 +134,26 @@ def test_joints_matched_by_name_and_bad_names_rejected(controller, ros):
     assert h.commands[1:] == [[0.0] * 4] and node.safe_commands == 1
 
 
+def test_a_late_watchdog_is_the_nodes_own_stall_and_defers_the_silence_judgement(controller):
+    # The watchdog runs every WATCHDOG_PERIOD (20 ms); a run later than half the sensor
+    # timeout means the node itself stood still (the SIGSTOP fault-matrix row shows why it
+    # must not then judge the sensors silent). Its threshold never falls to the watchdog's own
+    # period, or a small sensor_timeout would defer the judgement for ever.
+    node, _ = controller
+    period = node.WATCHDOG_PERIOD
+    for timeout, late in ((0.1, 0.05), (0.005, 2 * period)):
+        wall = 100.0
+        node.stalls, node.longest_stall, node._watchdog_wall, node._judge_after = 0, 0.0, wall, 0
+        for _ in range(5):               # on time, and a little late: no stall
+            wall += period * 1.5
+            node._note_stall(wall, timeout)
+        assert node.stalls == 0 and node._judge_after == 0.0
+        wall += late * 1.01
+        node._note_stall(wall, timeout)
+        assert node.stalls == 1 and node._judge_after == pytest.approx(wall + timeout)
+        assert node.longest_stall == pytest.approx(late * 1.01)
+
+
 def test_non_finite_sample_gives_zero_effort(controller, ros):
     node, h = controller
     h.sample(1_000_000, F=(10.0, math.nan, 10.0, 10.0))
