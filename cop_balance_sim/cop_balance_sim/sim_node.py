@@ -153,6 +153,7 @@ class SimNode(Node):
         self.stalls = 0
         self.longest_stall = 0.0
         self._tick_wall = None
+        self._judge_after = 0.0        # steady time from which the command timeout is judged
         self.holding = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
@@ -268,8 +269,9 @@ class SimNode(Node):
             self.deadline_misses += 1
         self.commanded_steps += 1
         cmd = self._last_cmd
-        if self._cmd_wall is not None and \
-                time.monotonic() - self._cmd_wall > self.table.values['command_timeout']:
+        now = time.monotonic()
+        if self._cmd_wall is not None and now >= self._judge_after and \
+                now - self._cmd_wall > self.table.values['command_timeout']:
             if not self._watchdog_on:
                 self._watchdog_on = True
                 self.get_logger().error(
@@ -284,15 +286,19 @@ class SimNode(Node):
         """A tick later than command_timeout after the last one: the whole process stood still
         (the OS, or a publish blocked in the middleware - rclpy holds the GIL there,
         docs/faults.md), so neither the loop nor the watchdog ran. Logged, counted in the
-        timing status."""
+        timing status. The controller had no sample to answer meanwhile, so the command
+        timeout is judged from the resume, not over the stall."""
         gap = now - self._tick_wall if self._tick_wall is not None else 0.0
         self._tick_wall = now
-        if gap > self.table.values['command_timeout']:
+        timeout = self.table.values['command_timeout']
+        if gap > timeout:
             self.stalls += 1
             self.longest_stall = max(self.longest_stall, gap)
+            self._judge_after = now + timeout
             self.get_logger().warning(
                 f'realtime: the loop stood still for {gap:.3f} s (the process did not run); '
-                'the last effort stayed applied and the watchdog acted that much late')
+                'the last effort stayed applied, and the command timeout is judged from now '
+                'on')
 
     def _wait_check(self) -> None:
         """Lockstep: say so when the loop stands still waiting for the controller, and offer

@@ -197,6 +197,14 @@ def test_realtime_sim_frozen_says_how_long_its_loop_stood_still(ros, tmp_path):
     # one tick add (a loaded machine may add a stall of its own before or after: any()).
     assert any(abs(g - frozen) < 0.1 for g in stood), (stood, frozen)
     assert 'stalls longer than command_timeout' in text
+    # The controller had no sample to answer while the sim stood still: no watchdog on the
+    # tick that resumes (a log stamp within 50 ms of the stall's line; one later on would be a
+    # controller starved by a loaded machine, which the watchdog test describes).
+    stamp = re.compile(r'\[(\d+\.\d+)\]')
+    resumed = [float(stamp.search(ln).group(1)) for ln in text.splitlines() if 'stood still' in ln]
+    zeroed = [float(stamp.search(ln).group(1)) for ln in text.splitlines()
+              if 'watchdog: no command' in ln]
+    assert not [z for z in zeroed for r in resumed if 0.0 <= z - r < 0.05], text
     report('simulator and commands', 'real-time sim frozen (SIGSTOP 0.4 s)', 1,
            'on the next tick: WARN with the time it stood still, counted in its timing status',
            True, frozen_s=round(frozen, 3), logged_s=max(stood))
