@@ -49,7 +49,6 @@ import time
 from typing import Sequence
 
 from geometry_msgs.msg import WrenchStamped
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -61,7 +60,7 @@ from cop_balance_msgs_py.cdr import JointStateEncoder, WrenchStampedEncoder
 from cop_balance_msgs_py import (CORNER_FRAMES, CORNER_NAMES, JOINT_NAMES, TOPIC_COMMANDS,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.realtime import configure, has_realtime_kernel
-from cop_balance_msgs_py.runtime import make_executor, spin, Throttle
+from cop_balance_msgs_py.runtime import run_node, Throttle
 from cop_balance_sim.mujoco_backend import MujocoBackend, MujocoConfig
 from robots import publish_description
 
@@ -200,24 +199,23 @@ def main() -> int:
     offsets = [int(float(x) * 1000) for x in args.stamp_offsets_us.split(',')]
     if len(offsets) != 5:
         ap.error('--stamp-offsets-us takes five values')
-    rclpy.init()
-    node = Ros2ControlDriver(args.rate, args.skip, args.seed, offsets)
-    # ros2_control_node: thread_priority 50, lock_memory on a real-time kernel.
-    for level, text in configure(50, has_realtime_kernel(), -1):
-        getattr(node.get_logger(), level)(text)
-    executor = make_executor()
-    executor.add_node(node)
-    print('ready', flush=True)
-    try:
-        spin(executor)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    print(f'updates {node.updates} skipped {node.skipped} deactivations '
-          f'{node.deactivations} active {node.active}', flush=True)
-    node.backend.close()
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0
+
+    def build() -> Ros2ControlDriver:
+        node = Ros2ControlDriver(args.rate, args.skip, args.seed, offsets)
+        # ros2_control_node: thread_priority 50, lock_memory on a real-time kernel.
+        for level, text in configure(50, has_realtime_kernel(), -1):
+            getattr(node.get_logger(), level)(text)
+        print('ready', flush=True)
+        return node
+
+    def summary(node: Ros2ControlDriver) -> None:
+        print(f'updates {node.updates} skipped {node.skipped} deactivations '
+              f'{node.deactivations} active {node.active}', flush=True)
+        node.backend.close()
+
+    # SIGINT ends the spin between two cycles, as ros2_control_node stops (Python's default
+    # handler raised it inside an update, which rclpy logged as a FATAL callback exception).
+    return run_node(build, on_shutdown=summary)
 
 
 if __name__ == '__main__':
