@@ -46,7 +46,7 @@ from cop_balance_msgs_py.description import load
 from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.qos import COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.realtime import configure as configure_realtime
-from cop_balance_msgs_py.runtime import decode_raw, run_node, stamp_to_ns, StartupError
+from cop_balance_msgs_py.runtime import decode_raw, run_node, Stalls, stamp_to_ns, StartupError
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -138,10 +138,7 @@ class ControllerNode(Node):
         self.safe_commands = 0
         self.nonfinite_commands = 0
         self.restarts = 0
-        self.stalls = 0                  # watchdog runs that came late (_note_stall)
-        self.longest_stall = 0.0         # [s]
-        self._watchdog_wall = None       # steady time of the last watchdog run [s]
-        self._judge_after = 0.0          # steady time from which silence is judged [s]
+        self.stalls = Stalls()           # of the watchdog (_note_stall)
         self._need_restart = True        # the first sample starts from the measured effort
         self._time_bases = 0
         self._stamp_rejects = 0   # stale + jumping stamps seen at the last step
@@ -259,7 +256,7 @@ class ControllerNode(Node):
         # The silence is judged on the time the node itself ran: after it stood still, what
         # the sensors sent meanwhile has yet to reach its callbacks (or even its middleware
         # threads, stopped with it), so it judges again one sensor_timeout after it resumed.
-        if self._sample_wall is not None and now > 0.0 and wall >= self._judge_after:
+        if self._sample_wall is not None and now > 0.0 and wall >= self.stalls.judge_after:
             silent_ros = now - self._sample_ros * 1e-9
             silent_wall = wall - self._sample_wall
             if silent_ros > timeout:
@@ -297,12 +294,8 @@ class ControllerNode(Node):
         long enough that its own stall and the normal gap between two samples could pass for
         the sensors' silence. Logged, counted on /diagnostics; the silence is judged again one
         sensor timeout after the node resumed."""
-        gap = wall - self._watchdog_wall if self._watchdog_wall is not None else 0.0
-        self._watchdog_wall = wall
-        if gap > max(0.5 * timeout, 2.0 * self.WATCHDOG_PERIOD):
-            self.stalls += 1
-            self.longest_stall = max(self.longest_stall, gap)
-            self._judge_after = wall + timeout
+        gap = self.stalls.note(wall, max(0.5 * timeout, 2.0 * self.WATCHDOG_PERIOD), timeout)
+        if gap is not None:
             self.get_logger().warning(
                 f'the controller stood still for {gap:.3f} s (its process did not run, or a '
                 'callback held it): the sensor timeout is judged from now on, not over that '
@@ -356,7 +349,8 @@ class ControllerNode(Node):
                   'safe_commands': self.safe_commands,
                   'nonfinite_commands': self.nonfinite_commands,
                   'bumpless_restarts': self.restarts,
-                  'stalls': self.stalls, 'longest_stall_s': f'{self.longest_stall:.3f}',
+                  'stalls': self.stalls.count,
+                  'longest_stall_s': f'{self.stalls.longest:.3f}',
                   'rejected_stale_stamps': a.rejected_stale,
                   'rejected_stamp_jumps': a.rejected_jump,
                   'time_base_changes': a.time_base_changes,

@@ -32,6 +32,33 @@ class Throttle:
         return True
 
 
+class Stalls:
+    """The stalls of a periodic callback: a run that came more than ``threshold`` [s] after the
+    one before means the process stood still (the OS, a publish blocked in the middleware, a
+    callback that held the executor), so nothing it could observe meanwhile reached it. The
+    runs that did so are counted (``count``, ``longest`` [s]), and a timeout over what others
+    sent (a sensor or command timeout) is judged again from ``judge_after``: the resume plus
+    that timeout, not over the stall."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.longest = 0.0
+        self.judge_after = 0.0
+        self._last: Optional[float] = None
+
+    def note(self, now: float, threshold: float, timeout: float) -> Optional[float]:
+        """This run at monotonic time ``now`` [s]: the gap [s] since the last run if that was
+        a stall, else None."""
+        gap = now - self._last if self._last is not None else 0.0
+        self._last = now
+        if gap <= threshold:
+            return None
+        self.count += 1
+        self.longest = max(self.longest, gap)
+        self.judge_after = now + timeout
+        return gap
+
+
 class StartupError(Exception):
     """A node cannot start (e.g. an unusable robot description that arrived on a topic): raised
     from a callback, it ends the node with the message and exit code 2."""

@@ -52,7 +52,7 @@ from cop_balance_msgs_py.description import cell_cop
 from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS,
                                      EXTERNAL_FORCE_QOS, SENSOR_QOS, STATUS_QOS)
 from cop_balance_msgs_py.realtime import configure as configure_realtime
-from cop_balance_msgs_py.runtime import decode_raw, ns_to_stamp, run_node
+from cop_balance_msgs_py.runtime import decode_raw, ns_to_stamp, run_node, Stalls
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
@@ -149,11 +149,8 @@ class SimNode(Node):
         self.commanded_steps = 0
         self.latencies = []
         # Ticks that came longer than command_timeout after the previous one (the process did
-        # not run), and the longest such gap [s].
-        self.stalls = 0
-        self.longest_stall = 0.0
-        self._tick_wall = None
-        self._judge_after = 0.0        # steady time from which the command timeout is judged
+        # not run).
+        self.stalls = Stalls()
         self.holding = True
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
@@ -270,7 +267,7 @@ class SimNode(Node):
         self.commanded_steps += 1
         cmd = self._last_cmd
         now = time.monotonic()
-        if self._cmd_wall is not None and now >= self._judge_after and \
+        if self._cmd_wall is not None and now >= self.stalls.judge_after and \
                 now - self._cmd_wall > self.table.values['command_timeout']:
             if not self._watchdog_on:
                 self._watchdog_on = True
@@ -288,13 +285,9 @@ class SimNode(Node):
         docs/faults.md), so neither the loop nor the watchdog ran. Logged, counted in the
         timing status. The controller had no sample to answer meanwhile, so the command
         timeout is judged from the resume, not over the stall."""
-        gap = now - self._tick_wall if self._tick_wall is not None else 0.0
-        self._tick_wall = now
         timeout = self.table.values['command_timeout']
-        if gap > timeout:
-            self.stalls += 1
-            self.longest_stall = max(self.longest_stall, gap)
-            self._judge_after = now + timeout
+        gap = self.stalls.note(now, timeout, timeout)
+        if gap is not None:
             self.get_logger().warning(
                 f'realtime: the loop stood still for {gap:.3f} s (the process did not run); '
                 'the last effort stayed applied, and the command timeout is judged from now '
@@ -368,8 +361,8 @@ class SimNode(Node):
                 'deadline_misses': self.deadline_misses,
                 'miss_rate': self.deadline_misses / n, 'latency_p50_ms': pick(0.5),
                 'latency_p99_ms': pick(0.99), 'latency_max_ms': lat[-1] * 1e3 if lat else math.nan,
-                'watchdog_steps': self.watchdog_steps, 'stalls': self.stalls,
-                'longest_stall_s': self.longest_stall, 'holding': self.holding}
+                'watchdog_steps': self.watchdog_steps, 'stalls': self.stalls.count,
+                'longest_stall_s': self.stalls.longest, 'holding': self.holding}
 
     def _publish_timing(self) -> None:
         st = DiagnosticStatus()

@@ -24,6 +24,7 @@ from cop_balance_msgs_py import (CORNER_NAMES, JOINT_NAMES, JOINT_OFFSET, JOINT_
                                  TOPIC_CONTROLLER_STATE, TOPIC_COP_DESIRED, TOPIC_COP_MEASURED,
                                  TOPIC_FOOT_FORCES, TOPIC_JOINT_STATES)
 from cop_balance_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS, STATUS_QOS
+from cop_balance_msgs_py.runtime import Stalls
 from cop_balance_sim.sim_node import SimNode
 from ros_tools import spin_until
 from robots import controller_params, MODEL, publish_description, WEIGHT
@@ -143,15 +144,17 @@ def test_a_late_watchdog_is_the_nodes_own_stall_and_defers_the_silence_judgement
     period = node.WATCHDOG_PERIOD
     for timeout, late in ((0.1, 0.05), (0.005, 2 * period)):
         wall = 100.0
-        node.stalls, node.longest_stall, node._watchdog_wall, node._judge_after = 0, 0.0, wall, 0
+        node.stalls = Stalls()
+        node._note_stall(wall, timeout)
         for _ in range(5):               # on time, and a little late: no stall
             wall += period * 1.5
             node._note_stall(wall, timeout)
-        assert node.stalls == 0 and node._judge_after == 0.0
+        assert node.stalls.count == 0 and node.stalls.judge_after == 0.0
         wall += late * 1.01
         node._note_stall(wall, timeout)
-        assert node.stalls == 1 and node._judge_after == pytest.approx(wall + timeout)
-        assert node.longest_stall == pytest.approx(late * 1.01)
+        assert node.stalls.count == 1
+        assert node.stalls.judge_after == pytest.approx(wall + timeout)
+        assert node.stalls.longest == pytest.approx(late * 1.01)
 
 
 def test_non_finite_sample_gives_zero_effort(controller, ros):
