@@ -348,20 +348,29 @@ def test_a_controller_that_stood_still_does_not_judge_the_driver_silent(tmp_path
     # JointGroupEffortController does. What came meanwhile is not lost sensor data, so no safe
     # mode (zero effort for a biped that stands); it logs how long it stood still. A watchdog
     # that counted the stopped time as silence commanded zero effort on resuming ("streams
-    # silent") and pushed the robot, at rest, off the desired CoP.
+    # silent"). The robot's CoP is checked too, though one zero-effort period did not always
+    # move it 1 mm.
     driver = DriverProcess('--rate', '500')
+    traj_log = tmp_path / 'run' / 'logs' / 'cop_balance_trajectory.log'
     try:
         run = subprocess.Popen([COP_BALANCE, 'run', '--no-sim', '--params-file',
-                                str(ROOT / 'config' / 'hardware.yaml'), '--duration', '2.5',
+                                str(ROOT / 'config' / 'hardware.yaml'), '--duration', '3',
                                 '--out', str(tmp_path / 'run')], stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True, cwd=ROOT)
-        lines = []
+        lines, origin = [], None
         for line in run.stdout:          # run's monitor, every 0.5 s once the loop runs
             lines.append(line)
-            if sum('CoP error' in x for x in lines) == 3:
+            found = re.search(r'schedule starts at node time ([\d.]+) s',
+                              traj_log.read_text() if traj_log.exists() else '')
+            if found:
+                origin = float(found.group(1))     # wall time: no /clock
                 break
+        assert origin is not None, ''.join(lines)
+        # The paper's schedule: P_d = +40 mm from 0.5 s, -40 mm from 3.5 s. The stop comes at
+        # 1.6 s, the robot at rest on the +40 mm plateau (it settles in 0.6 s).
+        time.sleep(max(0.0, origin + 1.6 - time.time()))
         controller = _child(run.pid, 'cop_balance_controller.controller_node')
-        t0 = time.monotonic()
+        t0, stop_wall = time.monotonic(), time.time()
         os.kill(controller, signal.SIGSTOP)
         t1 = time.monotonic()
         time.sleep(0.3)
@@ -384,14 +393,16 @@ def test_a_controller_that_stood_still_does_not_judge_the_driver_silent(tmp_path
     safe = [float(x) for x in re.findall(r'\[(\d+\.\d+)\] \[cop_balance_controller\]: SAFE MODE',
                                          log)]
     assert not [t for t in safe if abs(t - resumed) < 0.3], why
-    # What the robot did, from the recorded load cells: the run ends before the schedule's
-    # first change (at 3 s), so its one segment (P_d = 0) holds the stop, and it stayed on
-    # the desired CoP.
-    m = compute_metrics(load_series(tmp_path / 'run' / 'bag'))
+    # What the robot did, from the recorded load cells: the +40 mm segment holds the stop
+    # (its window from 1 s after the change covers it) and stayed on the desired CoP.
+    s = load_series(tmp_path / 'run' / 'bag')
+    m = compute_metrics(s)
     assert not m['fell'], why
-    rest = m['segments'][0]
-    assert rest['P_d'] == 0.0 and rest['max_abs_error_after_1s_mm'] < 1.0, (rest, why)
+    at = stop_wall - int(s['t0_ns']) * 1e-9
+    held, = [g for g in m['segments'] if g['start'] + 1.0 <= at < g['end'] - 0.3]
+    assert held['P_d'] == 0.04 and held['settling_time_s'] <= 1.0, (held, why)
+    assert held['max_abs_error_after_1s_mm'] < 1.0, (held, why)
     report('controller inputs', 'controller frozen (SIGSTOP 0.3 s), wall-time driver', 1,
            'no safe mode on resuming; WARN with the time it stood still; CoP held', True,
            frozen_s=round(t2 - t1, 3), logged_s=max(stood),
-           max_error_mm=round(rest['max_abs_error_after_1s_mm'], 4))
+           max_error_mm=round(held['max_abs_error_after_1s_mm'], 4))
