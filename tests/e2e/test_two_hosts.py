@@ -35,7 +35,9 @@ def test_loop_closes_across_two_network_namespaces(tmp_path):
     from cop_balance_tools.reports.analysis import load_series
     s = load_series(out / 'bag')
     scheduled = int(np.sum(s['t_force'] >= s['t_des'][0]))
-    assert 6000 <= scheduled <= 6100, (scheduled, m['samples'])
+    # Past the 6 s: what the loop ran between the run's 20 ms polls of the stamps and while the
+    # controller took its SIGINT (6100 and 6116 in two runs; the controller stops first).
+    assert 6000 <= scheduled <= 6250, (scheduled, m['samples'])
     from cop_balance_tools.bags.bag import bag_info
     counts = {t['topic']: t['count'] for t in bag_info(out / 'bag')['topics']}
     n = counts['/joint_states']

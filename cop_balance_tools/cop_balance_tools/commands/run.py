@@ -280,7 +280,10 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
         # in the deletion (Fast DDS 2.14.5's set_listener spins on the lock the discovery
         # callback needs, eProsima/Fast-DDS#6513): of 78 runs stopped together, one controller
         # hung until killed (gdb: rmw_destroy_node -> set_listener against onWriterDiscovery).
-        for p in [p for p in procs if p.name != NODE_RECORDER]:
+        # The controller first: it closes the loop, so a lockstep sim stands still from then
+        # on instead of stepping on past the duration while the others stop (0.1-0.4 s each).
+        for p in sorted((p for p in procs if p.name != NODE_RECORDER),
+                        key=lambda p: p.name != NODE_CONTROLLER):
             codes[p.name] = p.stop()
         # The recorder goes last so it takes everything the others sent.
         for p in [p for p in procs if p.name == NODE_RECORDER]:
