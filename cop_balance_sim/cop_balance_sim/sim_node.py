@@ -135,6 +135,7 @@ class SimNode(Node):
         self.clamped = 0
         self._clamping = False
         self._cmd_wall = None          # steady time of the last accepted command
+        self._stood_since_cmd = 0.0    # of the time since, the loop stood still [s]
         self._watchdog_on = False
         self.watchdog_steps = 0
         self._waiting_logged = 0.0
@@ -226,6 +227,7 @@ class SimNode(Node):
                                    'clamped so far)')
         self._clamping = beyond
         self._cmd_wall = time.monotonic()
+        self._stood_since_cmd = 0.0
         self._waiting_logged = self._resent = 0.0
         if self.table.values['mode'] == 'realtime':
             self._last_cmd = cmd
@@ -272,7 +274,8 @@ class SimNode(Node):
             if not self._watchdog_on:
                 self._watchdog_on = True
                 self.get_logger().error(
-                    f'watchdog: no command for {time.monotonic() - self._cmd_wall:.3f} s '
+                    f'watchdog: no command for {now - self._cmd_wall:.3f} s, the loop ran '
+                    f'{now - self._cmd_wall - self._stood_since_cmd:.3f} s of it '
                     f'(command_timeout {self.table.values["command_timeout"]} s): applying '
                     'zero effort')
             cmd = self._zero
@@ -288,6 +291,8 @@ class SimNode(Node):
         timeout = self.table.values['command_timeout']
         gap = self.stalls.note(now, timeout, timeout)
         if gap is not None:
+            if self._cmd_wall is not None:     # the part of it since the last command
+                self._stood_since_cmd += min(gap, now - self._cmd_wall)
             self.get_logger().warning(
                 f'realtime: the loop stood still for {gap:.3f} s (the process did not run); '
                 'the last effort stayed applied, and the command timeout is judged from now '

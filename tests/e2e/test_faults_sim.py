@@ -156,18 +156,24 @@ def test_realtime_watchdog_zeroes_effort_when_controller_dies(ros, tmp_path):
     # Python subscriber of the 1 kHz stream lagged 1.0 s behind once on a loaded machine while
     # the sim's hold was 0.102 s. The upper bound leaves room for a loaded 2-core machine
     # (measured 0.10-0.11 s).
-    hold = float(text.split('watchdog: no command for ')[-1].split()[0])
-    # A hold far over command_timeout means the sim's own loop stood still (once 1.003 s; a
-    # publish can block in Fast DDS's shared-memory transport, docs/faults.md): its log says
-    # so, and the failure shows those lines.
+    line = text.split('watchdog: no command for ')[-1]
+    hold = float(line.split()[0])
+    # The part of the hold the sim's loop ran (stepped the robot under the held command): a
+    # loop that stood still meanwhile does not step (a publish can block in Fast DDS's
+    # shared-memory transport after the subscriber's death, docs/faults.md: once 4.006 s), and
+    # its timeout is judged from the resume, so the whole hold is then the stall plus
+    # command_timeout; its log says so, and the failure shows those lines.
+    ran = float(line.split('the loop ran ')[1].split()[0])
     stalls = [ln for ln in text.splitlines() if 'stood still' in ln]
-    assert 0.1 <= hold <= 0.5, (hold, reaction, stalls)
+    assert 0.1 <= ran <= hold, (ran, hold, stalls)
+    assert ran <= 0.5, (ran, hold, reaction, stalls)
+    assert stalls or hold <= 0.5, (hold, reaction)
     # One log line per watchdog episode: each one before the kill (a controller starved for
     # 0.1 s on a loaded machine is one too) ended with 'commands resumed', the last one did not.
     assert text.count('watchdog: no command') == text.count('commands resumed') + 1 >= 1, text
     report('simulator and commands', 'controller SIGKILL, realtime', 1,
            'last command held for command_timeout, then zero effort', True,
-           reaction_s=round(reaction, 3), hold_s=round(hold, 3))
+           reaction_s=round(reaction, 3), hold_s=round(hold, 3), ran_s=round(ran, 3))
 
 
 def test_realtime_sim_frozen_says_how_long_its_loop_stood_still(ros, tmp_path):
@@ -244,7 +250,10 @@ def test_lockstep_waits_for_a_killed_controller_and_resumes_bumplessly(ros, tmp_
         spin_for(ros, 1.2)
         # Sim time stands still: no step without a command; the pending sample is offered
         # again every resend_period (0.5 s) with its old stamp, 2 or 3 times in 1.2 s.
-        assert {t for _, t, _ in w.joints[n:]} <= {t_frozen}
+        assert {t for _, t, _ in w.joints[n:]} <= {t_frozen}, \
+            ([(round(wall - t_kill, 3), t) for wall, t, _ in w.joints[n - 3:]],
+             [round(wall - t_kill, 3) for wall, _ in w.commands if wall > t_kill - 0.1],
+             sim_log.read_text()[-3000:])
         resent = len(w.joints) - n
         assert 1 <= resent <= 3, sim_log.read_text()
         assert w.effort() == applied
