@@ -96,11 +96,14 @@ class SampleAssembler:
             self.duplicates += 1
             group[0] = value
             return
-        if len(self._groups) >= self.max_pending:
+        if len(self._groups) >= self.max_pending:      # the consumer has not popped for long
             oldest = min(self._groups)
             del self._groups[oldest]
-            self._discard_complete(oldest)
-            self.dropped_incomplete += 1
+            if oldest in self._complete:
+                self._discard_complete(oldest)
+                self.skipped_stale += 1
+            else:
+                self.dropped_incomplete += 1
         group = self._groups[stamp] = [value] + [None] * (self.n_sources - 1)
         for k in range(1, self.n_sources):
             orphans = self._orphans[k]

@@ -117,6 +117,21 @@ def test_assembler_hands_out_the_newest_complete_sample_and_counts_the_rest():
     assert (a.dropped_incomplete, a.skipped_stale) == (1, 1)
 
 
+def test_assembler_counts_what_max_pending_pushes_out_as_pop_newest_would():
+    # A consumer that does not pop (a controller standing still) while the stream goes on:
+    # the oldest pending sample goes at max_pending, counted as the backlog pop_newest would
+    # have dropped - complete ones skipped_stale, incomplete ones dropped_incomplete.
+    a = SampleAssembler(2, tolerance_ns=0, max_pending=3)
+    for stamp in (1, 2, 3, 4):
+        a.add(0, stamp, 'q')
+        if stamp % 2:                          # 1 and 3 complete, 2 and 4 never do
+            a.add(1, stamp, 'f')
+    assert (a.skipped_stale, a.dropped_incomplete) == (1, 0)      # 1 pushed out by 4
+    a.add(0, 5, 'q')
+    assert (a.skipped_stale, a.dropped_incomplete) == (1, 1)      # 2 pushed out by 5
+    assert a.pop_newest() == (3, ['q', 'f'])
+
+
 def test_assembler_rejects_a_negative_tolerance():
     with pytest.raises(ValueError, match='tolerance'):
         SampleAssembler(2, tolerance_ns=-1)
