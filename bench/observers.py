@@ -7,7 +7,8 @@ For each recorded run it also prints what the observers have to deliver: message
 middleware reported lost to the recorder, the samples in the bag (unique joint-state stamps,
 of 10001) against the controller's state and commands, and the markers' rate in the run's sim
 time. And where the time goes: each node process's share of one core (user + system CPU time
-read from /proc while the run goes, from 3 s after the sim started to its last reading).
+read from /proc while the run goes, from 3 s after the sim started to the last reading with
+every node still running).
 
     .venv/bin/python bench/observers.py [--pairs 3] [--duration 10]
 """
@@ -64,7 +65,9 @@ def run(duration: float, record: bool) -> dict:
                 first = (now + 3.0, None)
             elif first[1] is None and now >= first[0]:
                 first = (now, cpu)
-            elif first[1] is not None:
+            elif first[1] is not None and set(cpu) >= set(first[1]):
+                # Only while every node runs: `run` stops them one after the other at the
+                # end, and a node already gone has no reading to share out.
                 last = (now, cpu)
     stdout, stderr = proc.communicate(timeout=900)
     if proc.returncode != 0:
@@ -104,9 +107,14 @@ def main() -> int:
             print(f'pair {k + 1}, {name}: {json.dumps(r)}', flush=True)
     with_, without = (statistics.mean(r['rate'] for r in rows[n]) for n in ('observers', 'none'))
     rec = rows['observers']
+    # Each pair's own figure too: the machine's speed drifts between pairs (by more than the
+    # observers' cost on a shared VM), so the spread says how far one pair can be trusted.
+    per_pair = sorted(100 * (1 - o['rate'] / n['rate'])
+                      for o, n in zip(rows['observers'], rows['none']))
     print(f'lockstep {args.duration:g} s at 1 kHz, {args.pairs} interleaved pairs: with recorder '
           f'and markers {with_:.2f} x real time, without {without:.2f} x: '
-          f'{100 * (1 - with_ / without):.1f} % slower (target: within 15 %)')
+          f'{100 * (1 - with_ / without):.1f} % slower (per pair {per_pair[0]:.1f} to '
+          f'{per_pair[-1]:.1f} %; target: within 15 %)')
     print(f'recorded runs: lost {[r["lost"] for r in rec]}, samples in the bag '
           f'{[r["samples"] for r in rec]} (states {[r["states"] for r in rec]}, commands '
           f'{[r["commands"] for r in rec]}), markers {[round(r["markers_hz"], 1) for r in rec]}'
