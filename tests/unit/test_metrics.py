@@ -89,6 +89,22 @@ def test_settling_time_and_tail_error_of_a_first_order_response():
     assert m['cop_smoothing_s'] == 0.0
 
 
+def test_the_last_segment_grades_the_final_sample():
+    # The final cell sample belongs to the last segment (it was left out: a CoP that left the
+    # band at the very end of a run went unseen). Here it is 5 mm off P_d: the band is left at
+    # the final stamp, so the segment settles one period after it (the settling time counts to
+    # the end of the last sample outside the band), and the tail mean holds it: 5 mm over the
+    # 0.5 s tail's 501 samples.
+    t = np.arange(int(DURATION / DT) + 1) * DT
+    P = np.where(t < T_CHANGE, 0.0, STEP)
+    P[-1] = STEP + 0.005
+    _, s = series(P)
+    m = compute_metrics(s, smoothing=0.0)
+    assert m['max_settling_time_s'] == pytest.approx(DURATION - T_CHANGE + DT, abs=1e-9)
+    assert m['max_tail_mean_abs_error_mm'] == pytest.approx(5.0 / 501, rel=1e-6)
+    assert m['segments'][-1]['end'] == pytest.approx(DURATION)
+
+
 def test_smoothing_delays_settling_as_the_trailing_mean_of_the_exponential():
     t = np.arange(int(DURATION / DT) + 1) * DT
     _, s = series(first_order(t))

@@ -297,11 +297,15 @@ def tracking(t: np.ndarray, P: np.ndarray, s: Dict[str, np.ndarray],
     P_d = desired_at(t, s['t_des'], s['P_des'])
     change_idx = np.nonzero(np.abs(np.diff(s['P_des'])) > 1e-12)[0] + 1
     changes = [float(s['t_des'][i]) for i in change_idx]
-    bounds = [float(t[0])] + [c for c in changes if c > t[0]] + [float(t[-1]) + 1e-9]
+    end = float(t[-1])
+    bounds = [float(t[0])] + [c for c in changes if c > t[0]] + [end]
     segments = []
     for k in range(len(bounds) - 1):
         a, b = bounds[k], bounds[k + 1]
-        m = (t >= a - 1e-9) & (t < b - 1e-9)
+        # Each segment runs from its change up to the next one; the last one up to and with
+        # the final sample.
+        upper = b - 1e-9 if k < len(bounds) - 2 else end + 1e-9
+        m = (t >= a - 1e-9) & (t < upper)
         if not np.any(m):
             continue
         err = np.abs(P[m] - P_d[m])
@@ -311,7 +315,7 @@ def tracking(t: np.ndarray, P: np.ndarray, s: Dict[str, np.ndarray],
         settle = float(tt[outside[-1]] - a + (tt[1] - tt[0] if len(tt) > 1 else 0.0)) \
             if len(outside) else 0.0
         tail = tt >= b - TAIL
-        phi_m = (s['t_state'] >= max(a, b - TAIL)) & (s['t_state'] < b)
+        phi_m = (s['t_state'] >= max(a, b - TAIL)) & (s['t_state'] < upper)
         # How far the CoP goes outside the interval between the previous and the new P_d
         # after a change: the wrong-way swing (the non-minimum-phase zero) or the overshoot.
         if k > 0 and np.any(t < a - 1e-9):
