@@ -356,6 +356,7 @@ class ControllerNode(Node):
                   'time_base_changes': a.time_base_changes,
                   'dropped_incomplete': a.dropped_incomplete,
                   'skipped_stale_samples': a.skipped_stale,
+                  'unmatched_cell_messages': a.unmatched,
                   'integral': f'{self.controller.integral:.6g} '
                   f'{getattr(self.controller, "integral_unit", self.plant.integral_unit)}',
                   **{f'rejected_{k}': n for k, n in self.rejected.items()},
@@ -566,7 +567,8 @@ def _summary(node: ControllerNode) -> None:
             f'{node.samples} samples; compute+publish latency p50 {p50:.1f} us, p99 {p99:.1f} us;'
             f' dropped incomplete {node.assembler.dropped_incomplete}, skipped stale '
             f'{node.assembler.skipped_stale}, rejected stale stamps '
-            f'{node.assembler.rejected_stale}')
+            f'{node.assembler.rejected_stale}, unmatched cell messages '
+            f'{node.assembler.unmatched}')
 
 
 def main(args=None) -> int:

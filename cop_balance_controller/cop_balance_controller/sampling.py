@@ -17,7 +17,10 @@ of the others: such a sample never completes. :meth:`SampleAssembler.pop_newest`
 newest complete sample newer than the last one handed out and drops every older one still
 pending: an incomplete one is counted in ``dropped_incomplete``, a complete one (the consumer
 fell behind) in ``skipped_stale`` - the consumer acts on the newest sample, never on a backlog.
-A stamp older than the last one handed out is stale and rejected (``rejected_stale``).
+A stamp older than the last one handed out is stale and rejected (``rejected_stale``). A
+load-cell message that no joint state came near (the joint-state broadcaster skipped that
+sample) waits as an orphan; when it is given up - older than the sample handed out, pushed out
+by ``max_pending`` newer ones, or at a time-base change - it is counted in ``unmatched``.
 
 Time-base changes: a complete sample whose stamp is more than ``max_jump_ns`` away from the last
 one handed out (a leap forward, or a driver restarted with its clock from zero) is rejected; if
@@ -63,6 +66,7 @@ class SampleAssembler:
         self.rejected_jump = 0
         self.time_base_changes = 0
         self.duplicates = 0
+        self.unmatched = 0
 
     def add(self, source: int, stamp_ns: int, value: Any) -> bool:
         """Add one stream's value; True when a complete sample is ready (:meth:`pop_newest`)."""
@@ -124,6 +128,7 @@ class SampleAssembler:
             orphans = self._orphans[source]
             if len(orphans) >= self.max_pending:
                 del orphans[0]
+                self.unmatched += 1
             orphans.append((stamp, value))
             return
         j = min(near, key=lambda j: abs(stamp - j))
@@ -159,6 +164,7 @@ class SampleAssembler:
             self.time_base_changes += 1
             self._groups = {stamp: self._groups[stamp]}
             self._complete = [stamp]
+            self.unmatched += sum(len(o) for o in self._orphans)
             self._orphans = [[] for _ in range(self.n_sources)]
         self._candidate = None
         values = self._groups.pop(stamp)
@@ -172,6 +178,8 @@ class SampleAssembler:
         floor = stamp + self.tolerance_ns
         for o in self._orphans:
             if o:
-                o[:] = [(s, v) for s, v in o if s > floor]
+                kept = [(s, v) for s, v in o if s > floor]
+                self.unmatched += len(o) - len(kept)
+                o[:] = kept
         self.last_stamp = stamp
         return stamp, values

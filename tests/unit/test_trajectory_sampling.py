@@ -132,6 +132,30 @@ def test_assembler_counts_what_max_pending_pushes_out_as_pop_newest_would():
     assert a.pop_newest() == (3, ['q', 'f'])
 
 
+def test_assembler_counts_cell_messages_whose_joint_state_never_came():
+    # The joint-state broadcaster skipped samples 2 and 3: their cell messages wait as orphans
+    # and are given up, counted in `unmatched`, when sample 4 is handed out (older than it);
+    # one pushed out by max_pending newer orphans, and the orphans a time-base change drops,
+    # count too. Nothing else counts them: no joint state, no pending sample.
+    a = SampleAssembler(3, tolerance_ns=0, max_pending=2)
+    for stamp in (1, 2, 3, 4):
+        if stamp in (1, 4):
+            a.add(0, stamp, 'q')
+        a.add(1, stamp, 'f')
+        a.add(2, stamp, 'g')
+    assert a.pop_newest() == (4, ['q', 'f', 'g'])
+    assert (a.unmatched, a.dropped_incomplete, a.skipped_stale) == (4, 0, 1)
+    for stamp in (5, 6, 7):                      # stream 1 only, no joint states
+        a.add(1, stamp, 'f')
+    assert a.unmatched == 5                      # 5 pushed out by 7 (max_pending 2)
+    big = 10 * 1_000_000_000                     # a new time base: 6 and 7 go with the old one
+    for stamp in (big, big + 1):
+        for source, v in ((0, 'q'), (1, 'f'), (2, 'g')):
+            a.add(source, stamp, v)
+        a.pop_newest()
+    assert a.time_base_changes == 1 and a.unmatched == 7
+
+
 def test_assembler_rejects_a_negative_tolerance():
     with pytest.raises(ValueError, match='tolerance'):
         SampleAssembler(2, tolerance_ns=-1)

@@ -62,9 +62,11 @@ def _print_metrics(m) -> None:
             print(f"real time: the loop stood still {rt['stalls']:.0f} times for longer than "
                   f"command_timeout (longest {rt['longest_stall_s']:.3f} s)")
     cs = m.get('controller_samples')
-    if cs and (cs.get('dropped_incomplete') or cs.get('skipped_stale_samples')):
+    if cs and (cs.get('dropped_incomplete') or cs.get('skipped_stale_samples')
+               or cs.get('unmatched_cell_messages')):
         print(f"controller: {cs['samples']} samples computed, {cs['dropped_incomplete']} "
-              f"incomplete dropped, {cs['skipped_stale_samples']} stale skipped")
+              f"incomplete dropped, {cs['skipped_stale_samples']} stale skipped, "
+              f"{cs.get('unmatched_cell_messages', 0)} cell messages without joint states")
     if m.get('min_edge') is not None:
         print(f"min edge force {m['min_edge_force_N']:.2f} N ({m['min_edge']}, "
               f"t = {m['min_edge_time_s']:.3f} s); edge lifted: {m['edge_lifted']}")

@@ -461,7 +461,8 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE,
     ctrl = s.get('diagnostics', {}).get(STATUS_CONTROLLER)
     if ctrl:
         extra['controller_samples'] = {k: int(ctrl[k]) for k in (
-            'samples', 'dropped_incomplete', 'skipped_stale_samples', 'rejected_stale_stamps')
+            'samples', 'dropped_incomplete', 'skipped_stale_samples', 'rejected_stale_stamps',
+            'unmatched_cell_messages')
             if k in ctrl}
     return {
         'cop_source': 'load cells: eq. (18) of the recorded corner forces',
