@@ -91,11 +91,16 @@ def test_dump_load_round_trip_and_atomic_batch(controller, tmp_path):
 
 
 def test_unknown_node_is_a_clear_error():
-    result = subprocess.run([sys.executable, '-m', 'cop_balance_tools.cli', 'param', 'get',
-                             '/no_such_node', 'kp'], capture_output=True, text=True, timeout=60,
-                            env={**__import__('os').environ})
+    # Within --timeout (ros2 param's option; default 10 s, the Ctrl-C test below waits in it).
+    cop_balance = str(ROOT / '.venv' / 'bin' / 'cop-balance')
+    result = subprocess.run([cop_balance, 'param', 'get', '/no_such_node', 'kp', '--timeout',
+                             '1.5'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 1
-    assert 'not found' in result.stderr and 'Traceback' not in result.stderr
+    assert 'not found' in result.stderr and 'within 1.5 s' in result.stderr, result.stderr
+    assert 'Traceback' not in result.stderr
+    bad = subprocess.run([cop_balance, 'param', 'get', '/no_such_node', 'kp', '--timeout', '0'],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 1 and '--timeout must be > 0' in bad.stderr, bad.stderr
 
 
 def test_baseline_law_gains_are_tuned_and_checked_like_the_papers():

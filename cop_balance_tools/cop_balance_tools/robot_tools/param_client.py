@@ -6,6 +6,9 @@ standard parameter services (the wire protocol of ``ros2 param``), for machines 
   cop-balance param set NODE NAME VALUE      (VALUE in YAML syntax, as ros2 param set)
   cop-balance param dump NODE [-o FILE]      (a params YAML that load and --params-file read)
   cop-balance param load NODE FILE           (one atomic batch: refused whole or applied whole)
+
+Each waits up to ``--timeout`` s (default 10) for the node's parameter service and again for
+its answer, as ``ros2 param``'s ``--timeout`` does.
 """
 
 import math
@@ -52,10 +55,14 @@ def coerce(value: Any, like: Any) -> Any:
 class ParamClient:
     """Parameter service client of one remote node."""
 
-    def __init__(self, node_name: str, interrupts) -> None:
+    def __init__(self, node_name: str, interrupts, timeout: float = TIMEOUT) -> None:
         """``interrupts``: the tool's :class:`~cop_balance_msgs_py.runtime.Interrupts`, checked
         while it waits for the node and its answer (rclpy's own signal handlers are not
-        installed: they shut the context down wherever the signal lands)."""
+        installed: they shut the context down wherever the signal lands); ``timeout`` [s]: the
+        longest wait for the node's service, and for its answer."""
+        if not timeout > 0.0:
+            raise ParamError(f'--timeout must be > 0 s, got {timeout}')
+        self.timeout = timeout
         import rclpy
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
@@ -89,15 +96,16 @@ class ParamClient:
     def _call(self, kind: str, **fields):
         import rclpy
         client = self.clients[kind]
-        deadline = time.monotonic() + TIMEOUT
+        deadline = time.monotonic() + self.timeout
         while not client.service_is_ready():
             self.interrupts.check()
             if time.monotonic() > deadline:
                 raise ParamError(f'node {self.target} not found (no {kind} parameter service '
-                                 f'within {TIMEOUT:.0f} s; check the name and ROS_DOMAIN_ID)')
+                                 f'within {self.timeout:g} s; check the name and '
+                                 'ROS_DOMAIN_ID)')
             time.sleep(0.05)
         future = client.call_async(self._types[kind].Request(**fields))
-        deadline = time.monotonic() + TIMEOUT
+        deadline = time.monotonic() + self.timeout
         while not future.done():
             self.interrupts.check()
             if time.monotonic() > deadline:
@@ -155,7 +163,7 @@ def _format(value: Any) -> str:
 def run(args) -> int:
     from cop_balance_msgs_py.runtime import Interrupts
     with Interrupts() as interrupts:
-        client = ParamClient(args.node, interrupts)
+        client = ParamClient(args.node, interrupts, args.timeout)
         try:
             return _action(client, args)
         finally:
@@ -233,4 +241,8 @@ def add_parser(sub) -> None:
     a = actions.add_parser('load')
     a.add_argument('node')
     a.add_argument('file')
+    for a in actions.choices.values():
+        a.add_argument('--timeout', type=float, default=TIMEOUT, metavar='S',
+                       help=f'wait this long for the node, and for its answer [s] '
+                       f'(default {TIMEOUT:g})')
     p.set_defaults(func=run)
