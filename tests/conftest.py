@@ -22,6 +22,15 @@ TIERS = ('unit', 'node', 'e2e')
 SMOKE = ('e2e/test_e2e.py::test_paper_scenario_meets_targets',)
 
 
+def pytest_sessionfinish(session, exitstatus):
+    # The fault tests kill nodes on purpose; each leaves its Fast DDS shared-memory segment in
+    # /dev/shm (memory). Remove those of dead processes, as a user would after a crash.
+    from cop_balance_tools.runs.launcher import clean_shared_memory
+    report = clean_shared_memory()
+    if report:
+        print(f'\n{report}')
+
+
 def pytest_collection_modifyitems(config, items):
     outside = sorted({str(i.path) for i in items if i.path.parent.name not in TIERS})
     if outside:

@@ -2,11 +2,13 @@
 `cop-balance run`, a full disk (file size limit), an unwritable path, and a 10x burst."""
 
 import contextlib
+import glob
 import os
 from pathlib import Path
 import resource
 import shutil
 import signal
+import re
 import subprocess
 import sys
 import time
@@ -360,13 +362,31 @@ def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
         src.burst(100, 0.5)
         src.burst(1000, 0.5)
         spin_until(ros, lambda: False, 0.3)
+        # A process's own segments are those whose lock file (segment + '_el') it holds
+        # open (readers map the writers' segments too). A kill leaves the recorder's in
+        # /dev/shm; stop() removes them after the kill, and this process's, alive, stay.
+
+        def segments(pid):
+            held = set()
+            for fd in glob.glob(f'/proc/{pid}/fd/*'):
+                with contextlib.suppress(OSError):       # closed meanwhile
+                    held.add(os.readlink(fd))
+            return {f[:-3] for f in held if re.fullmatch(r'/dev/shm/fastrtps_[0-9a-z]{16}_el', f)}
+        ours, its = segments('self'), segments(p.popen.pid)
         assert p.stop(timeout=5.0) == -9
+        left = {f for f in its | ours if os.path.exists(f)}
     finally:
+        if p.alive():
+            p.popen.kill()
         ros.remove_node(src)
         src.destroy_node()
+    assert its and ours and not its & ours, (its, ours)
+    assert left == ours, (left, its, ours)
     log = p.log_path.read_text()
     assert f'closed {bag}:' in log and 'most recent call first' in log, log
     assert '_never_returns' in log          # the stack shows where it hangs
+    assert re.search(r'killed \(SIGKILL\); fastdds shm clean: .* [1-9]\d* zombie segments '
+                     'cleaned', log), log
     if shutil.which('gdb'):                 # and the native stacks of all its threads
         native = p.log_path.with_name(f'{NODE_RECORDER}.native_stacks.txt')
         assert str(native) in log and 'Thread 1 ' in native.read_text(), log

@@ -39,6 +39,26 @@ def ros_environment(base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     return env
 
 
+def clean_shared_memory() -> Optional[str]:
+    """Remove the Fast DDS shared-memory files of processes that are gone with the tool Fast
+    DDS ships for it, ``fastdds shm clean`` (it removes only files no living process holds
+    locked, so running nodes keep theirs); returns its report in one line, or None where the
+    tool is not installed. A node that is killed leaves its segment in /dev/shm (memory, about
+    0.5 MB each): 80 of them, 43 MB, after a day of test runs here."""
+    path = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get('PATH', '')])
+    tool = shutil.which('fastdds', path=path)
+    if tool is None:
+        return None
+    try:
+        p = subprocess.run([tool, 'shm', 'clean'], capture_output=True, text=True, timeout=60,
+                           stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f'fastdds shm clean failed: {exc}'
+    lines = [x.strip() for x in p.stdout.splitlines() if 'cleaned' in x]
+    return 'fastdds shm clean: ' + (', '.join(lines) if p.returncode == 0 and lines
+                                    else f'exit {p.returncode} {p.stderr.strip()[-200:]}')
+
+
 class Process:
     """One node process with its log file."""
 
@@ -67,7 +87,8 @@ class Process:
         SIGUSR1 has the node print its Python threads' stacks into its log (run_node registers
         it), and where gdb is installed the native stacks of all its threads (the middleware's
         own threads, which hold no Python frame) go to ``<node>.native_stacks.txt`` beside
-        the log, which names the file."""
+        the log, which names the file. After the kill the shared-memory files the node left
+        are removed (:func:`clean_shared_memory`; its report goes into the log)."""
         if self.alive():
             self.popen.send_signal(signal.SIGINT)
             try:
@@ -80,6 +101,9 @@ class Process:
                     self._native_stacks()
                 self.popen.kill()
                 self.popen.wait()
+                report = clean_shared_memory() or ('fastdds not installed: its shared-memory '
+                                                   'files stay in /dev/shm')
+                self._log.write(f'killed (SIGKILL); {report}\n')
         self._log.close()
         return self.popen.returncode
 
