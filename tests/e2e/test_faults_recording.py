@@ -5,10 +5,10 @@ import contextlib
 import glob
 import os
 from pathlib import Path
+import re
 import resource
 import shutil
 import signal
-import re
 import subprocess
 import sys
 import time
@@ -340,6 +340,16 @@ def test_producer_stopping_while_the_recorder_lags_loses_nothing(tmp_path):
            recorded=len(got), producer_wait_s=round(waited, 2))
 
 
+def own_segments(pid) -> set:
+    """The Fast DDS shared-memory segments process ``pid`` owns: those whose lock file
+    (segment + '_el') it holds open (a reader maps the writers' segments too)."""
+    held = set()
+    for fd in glob.glob(f'/proc/{pid}/fd/*'):
+        with contextlib.suppress(OSError):       # closed meanwhile
+            held.add(os.readlink(fd))
+    return {f[:-3] for f in held if re.fullmatch(r'/dev/shm/fastrtps_[0-9a-z]{16}_el', f)}
+
+
 def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
         ros, tmp_path, monkeypatch, capsys):
     # cop-balance run's way of stopping a node (SIGINT, SIGUSR1 for the stacks after the
@@ -362,17 +372,9 @@ def test_a_recorder_hanging_after_its_bag_is_closed_is_killed_with_its_stacks(
         src.burst(100, 0.5)
         src.burst(1000, 0.5)
         spin_until(ros, lambda: False, 0.3)
-        # A process's own segments are those whose lock file (segment + '_el') it holds
-        # open (readers map the writers' segments too). A kill leaves the recorder's in
-        # /dev/shm; stop() removes them after the kill, and this process's, alive, stay.
-
-        def segments(pid):
-            held = set()
-            for fd in glob.glob(f'/proc/{pid}/fd/*'):
-                with contextlib.suppress(OSError):       # closed meanwhile
-                    held.add(os.readlink(fd))
-            return {f[:-3] for f in held if re.fullmatch(r'/dev/shm/fastrtps_[0-9a-z]{16}_el', f)}
-        ours, its = segments('self'), segments(p.popen.pid)
+        # A kill leaves the recorder's segments in /dev/shm; stop() removes them after the
+        # kill, and this process's, alive, stay.
+        ours, its = own_segments('self'), own_segments(p.popen.pid)
         assert p.stop(timeout=5.0) == -9
         left = {f for f in its | ours if os.path.exists(f)}
     finally:
