@@ -263,6 +263,34 @@ def test_another_robot_meets_its_scaled_targets():
     assert load_file(ROOT / 'out' / 'servo_biped.urdf').name == 'servo_biped'
 
 
+def test_a_second_system_in_one_namespace_is_refused_before_its_controller_starts(tmp_path):
+    # A controller started by hand (as `ros2 run` starts one) in this domain and namespace:
+    # `run` refuses before its own controller is up (it would answer the other system's
+    # samples; two runs in one domain mixed their streams and ended in "no /robot_description
+    # recorded"), names what it found and how to keep two systems apart.
+    import os
+    import signal
+    from cop_balance_tools.runs.launcher import ros_environment
+    other = subprocess.Popen([str(ROOT / '.venv' / 'bin' / 'controller_node'), '--ros-args',
+                              '--params-file', 'config/cop_balance.yaml'], cwd=ROOT,
+                             env=ros_environment(os.environ), stderr=subprocess.PIPE, text=True)
+    try:
+        # Its node is up once it says what it waits for (the sim's description).
+        assert 'waiting for the robot description' in other.stderr.readline()
+        p = subprocess.run([COP_BALANCE, 'run', '--duration', '1', '--quiet', '--out',
+                            str(tmp_path / 'run')], cwd=ROOT, capture_output=True, text=True,
+                           timeout=120)
+        assert p.returncode == 1, p.stdout + p.stderr
+        assert 'another cop_balance system is up' in p.stderr, p.stderr
+        assert 'namespace /: the graph shows 1 cop_balance_controller this run did not ' \
+            'start' in p.stderr and '--namespace' in p.stderr, p.stderr
+        assert not (tmp_path / 'run' / 'logs' / 'cop_balance_controller.log').exists()
+        assert not (tmp_path / 'run' / 'logs' / 'cop_balance_sim.log').exists()
+    finally:
+        other.send_signal(signal.SIGINT)
+        assert other.wait(timeout=30) == 0
+
+
 def test_two_robots_in_namespaces_on_one_network():
     # docs/robots.md's block: two complete runs at once in one ROS domain, the paper's robot
     # and the servo biped on its scaled schedule; each bag holds only its namespace's topics,

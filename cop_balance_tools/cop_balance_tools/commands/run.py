@@ -211,6 +211,15 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
         # /clock readers: the time sources of controller and trajectory, and the recorder's
         # subscription (its log times come from the /clock it records).
         clock_readers = 2 + record
+        # Another run's nodes in this domain and namespace: checked before this run's
+        # controller starts (it would answer the other sim's samples). Once the graph shows
+        # the recorder started after this monitor, it shows the nodes that were up before it
+        # too (discovery of a running node: 10-65 ms here).
+        commanding = [NODE_CONTROLLER, NODE_TRAJECTORY] + ([NODE_SIM] if sim else [])
+        if record:
+            wait_until(lambda: (NODE_RECORDER, ns) in node.get_node_names_and_namespaces(),
+                       60.0, procs, 'the recorder', spin)
+        refuse_another_system(node, ns, {name: 0 for name in commanding})
         procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
         if not sim:
             if record:
@@ -230,6 +239,9 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
                                  nice=background_nice))
 
             def graph_ready():
+                # The late check: nodes of another run that came up after the first check.
+                refuse_another_system(node, ns, {NODE_CONTROLLER: 1, NODE_TRAJECTORY: 1,
+                                                 NODE_SIM: 0})
                 names = set(node.get_node_names())
                 nodes = {NODE_CONTROLLER, NODE_TRAJECTORY}
                 if record:
@@ -302,6 +314,25 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
                   f'log names the topics: {log_dir / (NODE_RECORDER + ".log")}); on a shared '
                   'machine --background-nice 0 gives it the loop\'s priority', file=sys.stderr)
     return bag, stats
+
+
+def refuse_another_system(node, namespace: str, started: dict) -> None:
+    """Raise RuntimeError when the graph shows, in ``namespace``, more nodes of a name in
+    ``started`` (name -> how many of them this run has started so far) than this run started:
+    another run (or a node started by hand) whose streams would mix with this run's - two
+    controllers answering one sim's samples, two sims feeding one controller. A second
+    recorder or markers node only reads, and is not refused."""
+    import os
+    from collections import Counter
+    seen = Counter(n for n, ns in node.get_node_names_and_namespaces() if ns == namespace)
+    extra = {name: seen[name] - n for name, n in started.items() if seen[name] > n}
+    if extra:
+        others = ', '.join(f'{n} {name}' for name, n in extra.items())
+        raise RuntimeError(
+            f'another cop_balance system is up in ROS_DOMAIN_ID '
+            f"{os.environ.get('ROS_DOMAIN_ID', '0')}, namespace {namespace}: the graph shows "
+            f'{others} this run did not start, and their streams would mix with this run\'s. '
+            'Stop it, or run this one with --namespace NS or another ROS_DOMAIN_ID')
 
 
 def recorder_lost(log: Path) -> int:
