@@ -50,12 +50,6 @@ def run_result(outputs, out):
 
 
 @pytest.fixture(scope='module')
-def paper():
-    # The README's `make demo`: the paper scenario, 10 s, into out/demo (and its animation).
-    return run_result(run_documented('make demo'), 'out/demo')
-
-
-@pytest.fixture(scope='module')
 def paper_fx():
     # The README's block: F_x = 0.1 M g (config/fx_0.1Mg.yaml), its report, a gain design.
     return run_result(run_documented('--out out/fx --params-file config/fx_0.1Mg.yaml'),
@@ -134,15 +128,16 @@ def test_bag_metadata_is_what_rosbag2_writes(paper):
 
     def offered(topic):
         return topics[topic]['offered_qos_profiles']     # version 9: a list of profiles
-    # One publisher each (the sim; the trajectory); /diagnostics: the controller and the
-    # recorder, and the sim if it was up when the first message came (it starts last).
+    # One publisher each (the sim; the trajectory); /diagnostics: those up when the recorder
+    # took its first message there - the recorder itself, the controller if it was up (`run`
+    # starts it once the graph shows the recorder), the sim if it was (it starts last).
     assert len(offered(TOPIC_JOINT_STATES)) == 1
     # What discovery tells of a publisher (rosbag2 records the same): its reliability and
     # durability; history and depth are not announced (unknown, 0).
     assert offered(TOPIC_JOINT_STATES)[0]['reliability'] == 'reliable'
     assert offered(TOPIC_JOINT_STATES)[0]['durability'] == 'volatile'
     assert len(offered('/cop/desired')) == 1
-    assert 2 <= len(offered('/diagnostics')) <= 3
+    assert 1 <= len(offered('/diagnostics')) <= 3
 
 
 def test_external_force_biases_phi_against_it(paper, paper_fx):
