@@ -76,6 +76,19 @@ def pytest_configure(config):
     config.pluginmanager.register(FaultMatrixOnce(), 'fault_matrix_once')
 
 
+@pytest.fixture(scope='session')
+def paper():
+    """The README's ``make demo`` - the paper scenario through the nodes, 10 s, into out/demo,
+    and its animation - run once for every test that checks that run (test_e2e.py, the
+    headless comparison of test_study.py): its directory, metrics and printed output."""
+    import json
+    from pathlib import Path
+    from doc_pages import run_documented
+    outputs = run_documented('make demo')
+    out = Path(__file__).resolve().parents[1] / 'out' / 'demo'
+    return out, json.loads((out / 'metrics.json').read_text()), ''.join(outputs.values())
+
+
 @pytest.fixture
 def ros():
     """rclpy initialized (wall time) with a SingleThreadedExecutor; shut down afterwards."""

@@ -95,9 +95,10 @@ OWNER_CALL = re.compile(r"run_documented\(\s*'([^']+)'")
 
 
 def owned_fragments() -> Dict[str, Path]:
-    """fragment -> the test module that runs its block with run_documented."""
+    """fragment -> the test module (or tests/conftest.py, for a fixture several modules
+    share) that runs its block with run_documented."""
     owned = {}
-    for path in sorted((ROOT / 'tests').glob('*/test_*.py')):
+    for path in [ROOT / 'tests' / 'conftest.py', *sorted((ROOT / 'tests').glob('*/test_*.py'))]:
         for fragment in OWNER_CALL.findall(path.read_text()):
             owned[fragment] = path
     return owned

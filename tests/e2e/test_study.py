@@ -3,7 +3,6 @@ the nodes, the spec, and studies on a process pool and on a Dask LocalCluster wi
 and workers that die."""
 
 import csv
-import json
 from pathlib import Path
 import subprocess
 
@@ -17,13 +16,11 @@ ROOT = Path(__file__).resolve().parents[2]
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 
 
-def test_headless_run_gives_the_metrics_of_the_nodes(tmp_path):
-    # The paper scenario through the four nodes and headless (same backend, impairments and
-    # law): the same metrics within 1 % - the nodes add transport and nothing else.
-    p = subprocess.run([COP_BALANCE, 'run', '--out', str(tmp_path)], cwd=ROOT,
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    nodes = json.loads((tmp_path / 'metrics.json').read_text())
+def test_headless_run_gives_the_metrics_of_the_nodes(paper):
+    # The paper scenario through the four nodes (`make demo`'s run, tests/conftest.py) and
+    # headless (same backend, impairments and law): the same metrics within 1 % - the nodes
+    # add transport and nothing else.
+    nodes = paper[1]
     head = run_metrics([], 10.0)
     for key in ('phi_left_plateau', 'phi_right_plateau',
                 'total_force_at_rest_N', 'min_edge_force_N', 'min_foot_load_N',
