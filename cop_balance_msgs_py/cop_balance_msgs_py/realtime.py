@@ -5,6 +5,15 @@ controller_manager/src/ros2_control_node.cpp with realtime_tools): SCHED_FIFO at
 CAP_SYS_NICE / CAP_IPC_LOCK) it is reported and the node goes on without it, as
 ros2_control_node warns and goes on. No rclpy: a node logs what :func:`configure` returns.
 
+Unlike ros2_control_node's loop, which reads its hardware directly, the nodes here are driven
+by their DDS messages: a sample reaches the computing thread through the middleware's reception
+threads (Fast DDS: one per transport port, named ``dds.shm.<port>`` and ``dds.udp.<port>``, its
+threading model). At normal priority those waited behind the other processes on 2 cores, so the
+FIFO thread got its messages late and in bunches; with ``thread_priority`` they get the same
+SCHED_FIFO priority (not the core: they run wherever one is free). Fast DDS's own way, the
+participant's ``builtin_transports_reception_threads`` settings in its XML profile, has to be
+known when the participant is created, before a node has read its parameters.
+
 PARAMS: the three parameters with ros2_control_node's names; read-only (applied at start).
 Defaults differ from ros2_control_node's (priority 50, memory locked on a real-time kernel):
 0 / off / none, so a run on a desktop changes nothing unless a parameter file asks
@@ -70,4 +79,47 @@ def configure(thread_priority: int, lock_memory: bool,
                                    f'({exc.strerror or exc}: no permission or a container '
                                    'without CAP_SYS_NICE?); running without real-time '
                                    'priority'))
+        else:
+            out.append(_reception_threads(thread_priority))
     return out
+
+
+#: Thread names of the middleware's reception threads (Fast DDS's threading model); the
+#: shared-memory watchdog, ``dds.shm.wdog``, is not one.
+RECEPTION_PREFIXES = ('dds.shm.', 'dds.udp.', 'dds.tcp.')
+NOT_RECEPTION = ('dds.shm.wdog',)
+
+
+def reception_threads() -> List[Tuple[int, str]]:
+    """(thread id, name) of this process's middleware reception threads."""
+    found = []
+    for tid in sorted(os.listdir('/proc/self/task'), key=int):
+        try:
+            with open(f'/proc/self/task/{tid}/comm') as f:
+                name = f.read().strip()
+        except OSError:          # the thread ended meanwhile
+            continue
+        if name.startswith(RECEPTION_PREFIXES) and name not in NOT_RECEPTION:
+            found.append((int(tid), name))
+    return found
+
+
+def _reception_threads(thread_priority: int) -> Tuple[str, str]:
+    """SCHED_FIFO at ``thread_priority`` for the reception threads; what was got."""
+    got, refused = [], []
+    for tid, name in reception_threads():
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(thread_priority))
+            got.append(name)
+        except OSError as exc:
+            refused.append(f'{name} ({exc.strerror or exc})')
+    if refused:
+        return ('warning', f'Could not get SCHED_FIFO priority {thread_priority} for the '
+                           f'middleware reception threads {", ".join(refused)}; they run at '
+                           'normal priority')
+    if not got:
+        return ('warning', 'no middleware reception threads found (Fast DDS names them '
+                           'dds.shm.<port>, dds.udp.<port>): the messages reach the '
+                           'computing thread at normal priority')
+    return ('info', f'SCHED_FIFO priority {thread_priority} for the middleware reception '
+                    f'threads too: {", ".join(got)}')

@@ -8,6 +8,7 @@ within 5 %; no fall; total vertical force = the description's weight +/- 1 % at 
 
 import json
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -185,6 +186,9 @@ def test_realtime_run_starts_at_once_and_meets_targets(paper):
         text = (out / 'logs' / f'{node}.log').read_text()
         if os.geteuid() == 0:
             assert 'SCHED_FIFO priority 50' in text and 'memory locked' in text, node
+            # The threads that hand the loop its messages too (realtime.py), named.
+            assert re.search(r'SCHED_FIFO priority 50 for the middleware reception threads '
+                             r'too: dds\.(shm|udp)\.\d+', text), node
             if os.cpu_count() >= 2:
                 assert 'CPU affinity: core 1' in text, node
         else:
