@@ -20,7 +20,8 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
   switch_controllers --activate effort_controller``;
 * no ``/clock``: stamps are the system clock;
 * ros2_control_node: the control loop runs SCHED_FIFO at ``thread_priority`` 50 (a warning
-  and normal scheduling where that is refused), memory locked on a real-time kernel; a cycle
+  and normal scheduling where that is refused; the middleware's threads stay at normal
+  priority), memory locked on a real-time kernel; a cycle
   that overran is skipped ("Overrun detected! ... (missed cycles : N)", throttled to 1 s here).
   The robot does not wait for a late controller manager: through the missed cycles it goes on
   moving under the effort last written before them, so the MuJoCo "hardware" steps once for
@@ -202,8 +203,10 @@ def main() -> int:
 
     def build() -> Ros2ControlDriver:
         node = Ros2ControlDriver(args.rate, args.skip, args.seed, offsets)
-        # ros2_control_node: thread_priority 50, lock_memory on a real-time kernel.
-        for level, text in configure(50, has_realtime_kernel(), -1):
+        # ros2_control_node: thread_priority 50 for its loop (its DDS threads stay at normal
+        # priority), lock_memory on a real-time kernel.
+        for level, text in configure(50, has_realtime_kernel(), -1,
+                                     reception_threads_too=False):
             getattr(node.get_logger(), level)(text)
         print('ready', flush=True)
         return node

@@ -48,10 +48,13 @@ def has_realtime_kernel() -> bool:
         return False
 
 
-def configure(thread_priority: int, lock_memory: bool,
-              cpu_affinity: int) -> List[Tuple[str, str]]:
-    """Apply the settings to the calling thread (priority, affinity) and process (memory);
-    returns (level 'info' | 'warning', message) for each, what was got or why not."""
+def configure(thread_priority: int, lock_memory: bool, cpu_affinity: int,
+              reception_threads_too: bool = True) -> List[Tuple[str, str]]:
+    """Apply the settings to the calling thread (priority, affinity) and process (memory), and
+    the priority to the middleware's reception threads unless ``reception_threads_too`` is
+    false (ros2_control_node's loop, which does not wait for DDS messages, leaves them at
+    normal priority); returns (level 'info' | 'warning', message) for each, what was got or
+    why not."""
     out = []
     if cpu_affinity >= 0:
         try:
@@ -80,7 +83,8 @@ def configure(thread_priority: int, lock_memory: bool,
                                    'without CAP_SYS_NICE?); running without real-time '
                                    'priority'))
         else:
-            out.append(_reception_threads(thread_priority))
+            if reception_threads_too:
+                out.append(_reception_threads(thread_priority))
     return out
 
 

@@ -46,3 +46,28 @@ def test_the_middleware_reception_threads_get_the_priority_too():
     assert any(n.startswith('dds.shm.') for n in fifo)
     assert any(n.startswith('dds.udp.') for n in fifo)
     assert 'for the middleware reception threads too' in said
+
+
+def test_a_loop_that_does_not_wait_for_dds_leaves_them_alone():
+    """ros2_control_node's loop (the test driver's): FIFO for the calling thread only."""
+    code = '''if True:
+        import os, rclpy
+        from rclpy.node import Node
+        from cop_balance_msgs_py.realtime import configure, reception_threads
+        rclpy.init()
+        node = Node('realtime_probe')
+        print(configure(10, False, -1, reception_threads_too=False))
+        threads = reception_threads()
+        print(len(threads), sorted({os.sched_getscheduler(t) for t, _ in threads}),
+              os.sched_getscheduler(0) == os.SCHED_FIFO)
+        node.destroy_node()
+        rclpy.shutdown()
+    '''
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    said, got = p.stdout.splitlines()
+    assert 'reception' not in said
+    n, policies, fifo = got.split(' ', 1)[0], got.split(' ', 1)[1].rsplit(' ', 1)[0], \
+        got.rsplit(' ', 1)[1]
+    assert int(n) > 0 and policies == f'[{os.SCHED_OTHER}]'
+    assert fifo == str(os.geteuid() == 0)
