@@ -84,7 +84,7 @@ def configure(thread_priority: int, lock_memory: bool, cpu_affinity: int,
                                    'priority'))
         else:
             if reception_threads_too:
-                out.append(_reception_threads(thread_priority))
+                out.append(_prioritize_reception_threads(thread_priority))
     return out
 
 
@@ -108,7 +108,7 @@ def reception_threads() -> List[Tuple[int, str]]:
     return found
 
 
-def _reception_threads(thread_priority: int) -> Tuple[str, str]:
+def _prioritize_reception_threads(thread_priority: int) -> Tuple[str, str]:
     """SCHED_FIFO at ``thread_priority`` for the reception threads; what was got."""
     got, refused = [], []
     for tid, name in reception_threads():

@@ -3,6 +3,7 @@ middleware's reception threads, which hand a node its messages, get the computin
 SCHED_FIFO priority."""
 
 import ast
+import json
 import os
 import subprocess
 import sys
@@ -51,15 +52,15 @@ def test_the_middleware_reception_threads_get_the_priority_too():
 def test_a_loop_that_does_not_wait_for_dds_leaves_them_alone():
     """ros2_control_node's loop (the test driver's): FIFO for the calling thread only."""
     code = '''if True:
-        import os, rclpy
+        import json, os, rclpy
         from rclpy.node import Node
         from cop_balance_msgs_py.realtime import configure, reception_threads
         rclpy.init()
         node = Node('realtime_probe')
         print(configure(10, False, -1, reception_threads_too=False))
         threads = reception_threads()
-        print(len(threads), sorted({os.sched_getscheduler(t) for t, _ in threads}),
-              os.sched_getscheduler(0) == os.SCHED_FIFO)
+        print(json.dumps([len(threads), sorted({os.sched_getscheduler(t) for t, _ in threads}),
+                          os.sched_getscheduler(0) == os.SCHED_FIFO]))
         node.destroy_node()
         rclpy.shutdown()
     '''
@@ -67,7 +68,6 @@ def test_a_loop_that_does_not_wait_for_dds_leaves_them_alone():
     assert p.returncode == 0, p.stderr
     said, got = p.stdout.splitlines()
     assert 'reception' not in said
-    n, policies, fifo = got.split(' ', 1)[0], got.split(' ', 1)[1].rsplit(' ', 1)[0], \
-        got.rsplit(' ', 1)[1]
-    assert int(n) > 0 and policies == f'[{os.SCHED_OTHER}]'
-    assert fifo == str(os.geteuid() == 0)
+    n, policies, fifo = json.loads(got)
+    assert n > 0 and policies == [os.SCHED_OTHER]
+    assert fifo == (os.geteuid() == 0)

@@ -1,7 +1,9 @@
 """``cop-balance run`` and ``cop-balance report``: the whole graph as OS processes, its bag,
 figure and metrics."""
 
+from collections import Counter
 import json
+import os
 import re
 from pathlib import Path
 import struct
@@ -322,8 +324,6 @@ def refuse_another_system(node, namespace: str, started: dict) -> None:
     another run (or a node started by hand) whose streams would mix with this run's - two
     controllers answering one sim's samples, two sims feeding one controller. A second
     recorder or markers node only reads, and is not refused."""
-    import os
-    from collections import Counter
     seen = Counter(n for n, ns in node.get_node_names_and_namespaces() if ns == namespace)
     extra = {name: seen[name] - n for name, n in started.items() if seen[name] > n}
     if extra:
