@@ -5,13 +5,12 @@
 cop_balance_controller:
   ros__parameters:
     use_sim_time: true
-    # The paper's robot's gains: a triple closed-loop pole at s = -8 1/s on the linearized
-    # model at phi = 0 (cop-balance gains --pole 8), rounded; these rounded values put the
-    # poles at -8.41 +/- 0.84j and -7.16 1/s (cop-balance gains --gains 81.89 14.59 787.5).
-    # Unset, the controller designs gains for the robot its description describes.
-    kp: 81.89                 # [N m/rad]
-    kd: 14.59                 # [N m s/rad]
-    kf: 787.5                 # [N m/(m s)]
+    # No gains: the controller designs K_p, K_d, K_f for the robot its description describes
+    # (a triple closed-loop pole at -1.4894 / sqrt(L / g) on the linearized model at phi = 0;
+    # -8.0 1/s and kp 81.8953, kd 14.5951, kf 787.575 for the paper's robot:
+    # cop-balance gains), logs them with the loop's poles and margins and sets them, so
+    # `ros2 param get /cop_balance_controller kp` shows them. A file of yours that sets them
+    # is checked on that robot's loop instead.
 
 cop_balance_trajectory:
   ros__parameters:

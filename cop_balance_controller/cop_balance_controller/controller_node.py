@@ -46,7 +46,7 @@ from cop_balance_msgs_py.description import load
 from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.qos import COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.realtime import configure as configure_realtime
-from cop_balance_msgs_py.runtime import decode_raw, run_node, Stalls, stamp_to_ns, StartupError
+from cop_balance_msgs_py.runtime import decode_raw, Refusable, run_node, Stalls, stamp_to_ns
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -61,7 +61,7 @@ from cop_balance_controller.plants import format_pole, Hardware, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
 
 
-class ControllerNode(Node):
+class ControllerNode(Node, Refusable):
 
     def __init__(self, **node_options) -> None:
         """``node_options``: rclpy Node's keyword arguments (e.g. ``parameter_overrides``)."""
@@ -87,12 +87,13 @@ class ControllerNode(Node):
                 String, relative(TOPIC_ROBOT_DESCRIPTION), self._on_description, DESCRIPTION_QOS)
 
     def _on_description(self, msg: String) -> None:
-        if self.robot is not None:
+        if self.robot is not None or self.refusal is not None:
             return
         try:
             self._configure(msg.data)
         except ValueError as exc:
-            raise StartupError(str(exc)) from None
+            self.refuse(str(exc))          # run_node ends the node: one line, exit code 2
+            return
         self.destroy_subscription(self._description_sub)
 
     def _configure(self, text: str) -> None:

@@ -59,9 +59,17 @@ class Stalls:
         return gap
 
 
-class StartupError(Exception):
-    """A node cannot start (e.g. an unusable robot description that arrived on a topic): raised
-    from a callback, it ends the node with the message and exit code 2."""
+class Refusable:
+    """A node that can refuse to start after it was built - e.g. on a robot description that
+    arrives on a topic, with gains unstable for that robot: :meth:`refuse` from a callback
+    ends :func:`run_node`'s spin, which prints the one line ``error: <reason>`` and exits
+    with code 2. (An exception raised in a callback would do the same, but rclpy's executor
+    logs it first as a FATAL callback exception with the code's location.)"""
+
+    refusal: Optional[str] = None
+
+    def refuse(self, reason: str) -> None:
+        self.refusal = reason
 
 
 def make_executor():
@@ -298,12 +306,12 @@ def run_node(factory: Callable[[], Node], args=None,
             print(f'error: {exc}', file=sys.stderr)
             return 2
         executor.add_node(node)
-        try:
-            # A node whose ``done`` turns true ends as on SIGINT (e.g. the sim's exit_at_end).
-            spin(executor, until=lambda: bool(stop) or getattr(node, 'done', False))
-        except StartupError as exc:
-            print(f'error: {exc}', file=sys.stderr, flush=True)
-            node.get_logger().error(str(exc))
+        # A node whose ``done`` turns true ends as on SIGINT (e.g. the sim's exit_at_end); one
+        # that refuses to start (Refusable) ends with its reason and code 2.
+        spin(executor, until=lambda: bool(stop) or getattr(node, 'done', False)
+             or getattr(node, 'refusal', None) is not None)
+        if getattr(node, 'refusal', None) is not None:
+            print(f'error: {node.refusal}', file=sys.stderr, flush=True)
             return 2
         if drain is not None and rclpy.ok():
             last, still_since, give_up = drain(node), time.monotonic(), time.monotonic() + 10.0

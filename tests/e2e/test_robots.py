@@ -9,6 +9,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 import pytest
@@ -59,6 +60,18 @@ def test_robot_urdf_command_reproduces_the_shipped_simulation(tmp_path):
         b.close()
         return np.array(log)
     np.testing.assert_array_equal(run(load_file(out)), run(ROBOT))
+
+
+def test_robot_urdf_command_names_the_renamed_key_of_an_old_dimension_file(tmp_path):
+    # A dimension file of the earlier format (`model: double_support`) through the documented
+    # command: one error line that says which key to use, exit code 1, nothing written.
+    old = tmp_path / 'old.yaml'
+    old.write_text((ROBOTS / 'cop_biped.yaml').read_text().replace('plant:', 'model:'))
+    r = subprocess.run([COP_BALANCE, 'robot', 'urdf', str(old), '-o', str(tmp_path / 'x.urdf')],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 1 and not (tmp_path / 'x.urdf').exists(), r.stdout + r.stderr
+    assert r.stderr.strip() == ("error: robot dimensions: unknown keys ['model'] (renamed: use "
+                                "'plant' instead of 'model')"), r.stderr
 
 
 def test_derived_geometry_of_the_shipped_robot():
@@ -152,10 +165,12 @@ def test_controller_does_not_start_on_a_bad_description(tmp_path):
 def _behind_robot_state_publisher(ros, urdf, *args, until_exit=True):
     """The hardware path: the controller process gets the description from the driver's
     /robot_description (latched, as robot_state_publisher offers it). Returns (exit code,
-    stdout, stderr); with ``until_exit`` False the node is stopped with Ctrl-C once it logs
-    its closed-loop poles."""
+    stdout, stderr, {kp, kd, kf as the node's parameter service answered}); with
+    ``until_exit`` False the node is asked for its gains once it logs its closed-loop poles,
+    then stopped with Ctrl-C."""
     import signal
     import time
+    from rcl_interfaces.srv import GetParameters
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
     import rclpy
@@ -164,8 +179,10 @@ def _behind_robot_state_publisher(ros, urdf, *args, until_exit=True):
         depth=1, reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL))
     pub.publish(String(data=urdf.read_text()))
+    client = node.create_client(GetParameters, '/cop_balance_controller/get_parameters')
     ros.add_node(node)
     out_log, err_log = tempfile.TemporaryFile('w+'), tempfile.TemporaryFile('w+')
+    gains = {}
 
     def read(f) -> str:
         f.seek(0)
@@ -178,6 +195,13 @@ def _behind_robot_state_publisher(ros, urdf, *args, until_exit=True):
         while proc.poll() is None and time.monotonic() < deadline:
             ros.spin_once(timeout_sec=0.05)
             if not until_exit and 'closed-loop poles' in read(err_log):   # rclpy logs there
+                # What `ros2 param get /cop_balance_controller kp` asks the node.
+                assert client.wait_for_service(timeout_sec=30)
+                future = client.call_async(GetParameters.Request(names=['kp', 'kd', 'kf']))
+                while not future.done() and time.monotonic() < deadline:
+                    ros.spin_once(timeout_sec=0.05)
+                gains = dict(zip(('kp', 'kd', 'kf'),
+                                 (v.double_value for v in future.result().values)))
                 proc.send_signal(signal.SIGINT)
                 break
         proc.wait(timeout=30)
@@ -185,34 +209,47 @@ def _behind_robot_state_publisher(ros, urdf, *args, until_exit=True):
     finally:
         if proc.poll() is None:
             proc.kill()
+        node.destroy_client(client)
         node.destroy_node()
-    return proc.returncode, out, err
+    return proc.returncode, out, err, gains
 
 
-def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros):
+def test_controller_refuses_unstable_gains_for_a_described_robot_in_one_line(ros, tmp_path):
     """Another robot's description, for which the gains a parameter file sets explicitly (the
-    paper's, config/cop_balance.yaml) are unstable: the node exits with code 2 and one line that
-    says so - no traceback."""
-    code, out, err = _behind_robot_state_publisher(
+    paper robot's) are unstable: the node exits with code 2 and the one line that says so -
+    no traceback, and not rclpy's FATAL callback exception with the code's location around
+    it."""
+    f = tmp_path / 'paper_gains.yaml'
+    f.write_text('cop_balance_controller:\n  ros__parameters:\n'
+                 '    kp: 81.89\n    kd: 14.59\n    kf: 787.5\n')
+    code, out, err, _ = _behind_robot_state_publisher(
         ros, ROBOTS / 'heavy_biped.urdf', '--params-file',
-        str(ROOT / 'config' / 'cop_balance.yaml'))
+        str(ROOT / 'config' / 'cop_balance.yaml'), '--params-file', str(f))
     assert code == 2, out + err
-    assert 'Traceback' not in err + out, err
-    errors = [line for line in err.splitlines() if line.startswith('error:')]
-    assert len(errors) == 1 and 'make the linearized loop unstable' in errors[0], err
+    for noise in ('Traceback', 'FATAL', 'Error occurred at', 'Exception in'):
+        assert noise not in err + out, err
+    said = [line for line in (out + err).splitlines() if 'unstable' in line]
+    assert len(said) == 1 and said[0].startswith('error: gains kp=81.89 kd=14.59 kf=787.5 '
+                                                 'make the linearized loop unstable'), err
 
 
-def test_controller_designs_the_gains_of_a_described_robot_the_parameters_leave_unset(ros):
-    """No parameter sets K_p, K_d, K_f: the controller designs them from the description it
-    gets, as `cop-balance run --robot` does (the plant's triple-pole rule), logs them with the
-    loop's poles and margins, and runs; Ctrl-C ends it with code 0."""
+@pytest.mark.parametrize('files', [(), ('config/cop_balance.yaml',)],
+                         ids=['no_file', 'shipped_file'])
+def test_controller_designs_the_gains_of_a_described_robot_the_parameters_leave_unset(
+        ros, files):
+    """No parameter sets K_p, K_d, K_f - none at all, or only the shipped
+    config/cop_balance.yaml, which a hardware run always loads: the controller designs them
+    from the description it gets, as `cop-balance run --robot` does (the plant's triple-pole
+    rule), logs them with the loop's poles and margins, its parameter service answers with
+    them (what `ros2 param get` shows), and it runs; Ctrl-C ends it with code 0."""
     from cop_balance_controller.plants import PLANTS
     from cop_balance_msgs_py.description import load_file
     robot = load_file(ROBOTS / 'heavy_biped.urdf')
     plant = PLANTS[robot.plant]
     expected = [float(f'{k:.6g}') for k in plant.design(robot, plant.default_pole(robot))]
-    code, out, err = _behind_robot_state_publisher(ros, ROBOTS / 'heavy_biped.urdf',
-                                                   until_exit=False)
+    args = [a for f in files for a in ('--params-file', str(ROOT / f))]
+    code, out, err, gains = _behind_robot_state_publisher(ros, ROBOTS / 'heavy_biped.urdf',
+                                                          *args, until_exit=False)
     assert code == 0, out + err
     out = err                                 # rclpy's log lines
     said = re.search(r'designed for heavy_biped from its description, a triple pole at '
@@ -220,9 +257,12 @@ def test_controller_designs_the_gains_of_a_described_robot_the_parameters_leave_
     assert said, out
     assert float(said.group(1)) == pytest.approx(plant.default_pole(robot), rel=1e-3)
     assert [float(x) for x in said.groups()[1:]] == pytest.approx(expected, rel=1e-6)
+    assert [gains[k] for k in ('kp', 'kd', 'kf')] == pytest.approx(expected, rel=1e-9)
     # The loop check ran on them (poles and margins logged), stable.
     poles = re.search(r'kp=[\d.]+ kd=[\d.]+ kf=[\d.]+: closed-loop poles (.*) at phi', out)
-    assert poles and 'phase margin' in out, out
+    assert poles and 'phase margin' in out and 'delay margin' in out, out
+    assert all(float(re.match(r'(-?[\d.]+)', z.strip()).group(1)) < 0
+               for z in poles.group(1).split(', ')), poles.group(1)
     assert 'Traceback' not in err + out, err
 
 
@@ -243,6 +283,41 @@ def test_no_robot_dimension_outside_the_descriptions():
 def _run(*args, timeout=600):
     return subprocess.run([COP_BALANCE, *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=timeout)
+
+
+def test_run_against_a_driver_of_another_robot_designs_its_gains(tmp_path):
+    """docs/hardware.md's `cop-balance run --no-sim` against a real-time driver that offers
+    another robot's description on /robot_description (the sim in real time as a driver runs,
+    with the 25 kg heavy biped): no file of the user's sets gains, so the controller designs
+    them for that robot, logs them with the loop's poles and margins, and balances it. (With
+    the paper robot's gains in config/cop_balance.yaml it refused: 'pole 1.984+3.439j'.)"""
+    import signal
+    robot = load_file(ROBOTS / 'heavy_biped.urdf')
+    driver = subprocess.Popen(
+        [str(ROOT / '.venv' / 'bin' / 'sim_node'), '--ros-args', '--params-file',
+         str(ROOT / 'config' / 'cop_balance.yaml'), '--params-file',
+         str(ROOT / 'config' / 'realtime.yaml'), '-p',
+         f'robot_description_file:={ROBOTS / "heavy_biped.urdf"}'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    try:
+        r = _run('run', '--no-sim', '--duration', '4', '--out', str(tmp_path / 'run'),
+                 timeout=300)
+    finally:
+        driver.send_signal(signal.SIGINT)
+        sim_out, _ = driver.communicate(timeout=60)
+    log = (tmp_path / 'run' / 'logs' / 'cop_balance_controller.log').read_text()
+    why = '\n'.join([r.stdout, r.stderr, log, sim_out[-3000:]])
+    assert r.returncode == 0, why
+    assert 'designed for heavy_biped from its description' in log, why
+    assert re.search(r'closed-loop poles -[\d.]+[+-][\d.]+j.* phase margin', log), why
+    m = json.loads((tmp_path / 'run' / 'metrics.json').read_text())
+    assert m['robot'] == 'heavy_biped' and not m['fell'], why
+    # The recorded load cells carry the heavy robot's weight (its description's 25 kg).
+    assert m['total_force_at_rest_N'] == pytest.approx(robot.weight, rel=0.01), why
+    # Its first step of P_d (+40 mm at 0.5 s) settles within the paper's 1 s, scaled by
+    # sqrt(L / L_paper) as for the heavy biped's own run below.
+    first = [g for g in m['segments'] if g['is_change']][0]
+    assert first['settling_time_s'] <= 1.0 * math.sqrt(robot.L / ROBOT.L), (first, why)
 
 
 def test_another_robot_meets_its_scaled_targets():
@@ -289,6 +364,42 @@ def test_a_second_system_in_one_namespace_is_refused_before_its_controller_start
     finally:
         other.send_signal(signal.SIGINT)
         assert other.wait(timeout=30) == 0
+
+
+def test_a_second_run_into_the_same_folder_is_refused_and_the_first_is_unharmed(tmp_path):
+    # Two runs in their own namespaces but one output folder (both without --out write
+    # out/run/): the second wrote into the first's logs and bag, and the first ended after
+    # 60 s in "timed out waiting for controller, trajectory, recorder and markers" with an
+    # empty bag. The first run holds OUT; the second is refused at once, naming the folder and
+    # the first run; the first completes its bag.
+    out = tmp_path / 'run'
+    first = subprocess.Popen([COP_BALANCE, 'run', '--namespace', 'r1', '--duration', '2',
+                              '--quiet', '--out', str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True)
+    try:
+        lock = out / '.cop_balance_run.lock'
+        deadline = time.monotonic() + 60
+        while not (lock.exists() and lock.read_text()) and time.monotonic() < deadline:
+            time.sleep(0.05)                 # it holds OUT once it has said who it is
+        t0 = time.monotonic()
+        second = subprocess.run([COP_BALANCE, 'run', '--namespace', 'r2', '--duration', '2',
+                                 '--quiet', '--out', str(out)], cwd=ROOT, capture_output=True,
+                                text=True, timeout=120)
+        refused_in = time.monotonic() - t0
+        first_out, _ = first.communicate(timeout=300)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert second.returncode == 1, second.stdout + second.stderr
+    said = second.stderr.strip().splitlines()[-1]
+    assert said.startswith(f'error: {out} is being written by another run (pid {first.pid}, ') \
+        and '--namespace r1' in said and '--out' in said, second.stderr
+    assert refused_in < 10.0, refused_in          # at once: CLI start-up, no node started
+    assert first.returncode == 0, first_out
+    m = json.loads((out / 'metrics.json').read_text())
+    assert m['samples'] == 2001 and not m['fell'], first_out     # 2 s at 1 kHz, complete
+    # The logs are the first run's only (r1's namespaced parameter files).
+    assert all('/r1/' in f.read_text() for f in (out / 'logs').glob('ns_*_cop_balance.yaml'))
 
 
 def test_two_robots_in_namespaces_on_one_network():

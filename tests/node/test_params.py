@@ -15,6 +15,18 @@ ROOT = Path(__file__).resolve().parents[2]
 NODE = '/cop_balance_controller'
 
 
+def _designed():
+    """The gains the controller designs for the shipped robot (config/cop_balance.yaml sets
+    none): the plant's rule, as plants.default_gains gives them."""
+    from cop_balance_controller.plants import PLANTS
+    from cop_balance_sim.robots import default_robot
+    return dict(zip(('kp', 'kd', 'kf'), PLANTS['double_support'].default_gains(
+        default_robot())[1]))
+
+
+DESIGNED = _designed()
+
+
 @pytest.fixture
 def controller():
     """A fresh controller process per test: no test sees another's parameter changes."""
@@ -73,19 +85,19 @@ def test_dump_load_round_trip_and_atomic_batch(controller, tmp_path):
     dump = tmp_path / 'dump.yaml'
     assert param('dump', NODE, '-o', str(dump)).returncode == 0
     values = yaml.safe_load(dump.read_text())['cop_balance_controller']['ros__parameters']
-    assert values['kp'] == 81.89 and values['ankle_mode'] == 'distribute'
+    assert values['kp'] == DESIGNED['kp'] and values['ankle_mode'] == 'distribute'
     # Change kd, then load the dump: kd returns to the dumped value.
     assert param('set', NODE, 'kd', '10.0').returncode == 0
     loaded = param('load', NODE, str(dump))
     assert loaded.returncode == 0, loaded.stderr
-    assert param('get', NODE, 'kd').stdout.strip() == '14.59'
+    assert param('get', NODE, 'kd').stdout.strip() == str(DESIGNED['kd'])
     # A batch with one invalid value is refused whole: kp stays.
     bad = tmp_path / 'bad.yaml'
     bad.write_text(yaml.safe_dump({'cop_balance_controller': {'ros__parameters': {
         'kp': 90.0, 'kd': -5.0}}}))
     refused = param('load', NODE, str(bad))
     assert refused.returncode == 1 and 'nothing changed' in refused.stderr
-    assert param('get', NODE, 'kp').stdout.strip() == '81.89'
+    assert param('get', NODE, 'kp').stdout.strip() == str(DESIGNED['kp'])
     # The dump is also a valid --params-file for a node (standard layout).
     assert set(yaml.safe_load(dump.read_text())) == {'cop_balance_controller'}
 
@@ -140,7 +152,7 @@ def test_a_name_the_node_does_not_declare_is_a_clear_error(controller, tmp_path)
     loaded = param('load', NODE, str(typo))
     assert loaded.returncode == 1 and 'Traceback' not in loaded.stderr, loaded.stderr
     assert 'kff' in loaded.stderr
-    assert param('get', NODE, 'kp').stdout.strip() == '81.89'       # nothing changed
+    assert param('get', NODE, 'kp').stdout.strip() == str(DESIGNED['kp'])  # unchanged
 
 
 def test_ctrl_c_while_it_waits_for_the_node_says_interrupted():

@@ -151,48 +151,57 @@ def test_upright_theorem_equals_routh_hurwitz():
     assert agree > 100  # the sample contains stable as well as unstable gain sets
 
 
-def test_stated_poles_of_the_shipped_gains_are_the_ones_they_give():
-    # config/cop_balance.yaml and docs/design.md state the poles of the shipped (rounded) gains;
-    # computed here from the YAML's values on the linearized model at phi = 0.
+def test_stated_poles_of_the_designed_gains_are_the_ones_they_give():
+    # docs/design.md states the gains the controller designs for the paper's robot (the
+    # plant's rule, 6 significant digits) and their poles; computed here on the linearized
+    # model at phi = 0. config/cop_balance.yaml sets no gains (the controller designs them).
     import re
     from pathlib import Path
     import yaml
+    from cop_balance_controller.plants import PLANTS
+    from cop_balance_sim.robots import default_robot
     root = Path(__file__).resolve().parents[2]
-    text = (root / 'config' / 'cop_balance.yaml').read_text()
-    g = yaml.safe_load(text)['cop_balance_controller']['ros__parameters']
-    poles = sorted(closed_loop_poles(linearize(MODEL, 0.0), g['kp'], g['kd'], g['kf']),
+    shipped = yaml.safe_load((root / 'config' / 'cop_balance.yaml').read_text())
+    assert not {'kp', 'kd', 'kf'} & set(shipped['cop_balance_controller']['ros__parameters'])
+    _, (kp, kd, kf) = PLANTS['double_support'].default_gains(default_robot())
+    text = ' '.join((root / 'docs' / 'design.md').read_text().split())
+    assert f'K_p = {kp:g}, K_d = {kd:g}, K_f = {kf:g}' in text
+    poles = sorted(closed_loop_poles(linearize(MODEL, 0.0), kp, kd, kf),
                    key=lambda z: (z.real, z.imag))
-    stated = r'(-\d+\.\d+) \+/- (\d+\.\d+)j and (-\d+\.\d+) 1/s'
-    for source in (text, (root / 'docs' / 'design.md').read_text()):
-        found = re.search(stated, ' '.join(source.split()).replace('# ', ''))
-        assert found, 'no pole statement'
-        re_c, im_c, real = (float(x) for x in found.groups())
-        assert poles[0].real == pytest.approx(re_c, abs=0.005)
-        assert abs(poles[0].imag) == pytest.approx(im_c, abs=0.005)
-        assert poles[2].real == pytest.approx(real, abs=0.005) and abs(poles[2].imag) < 1e-9
+    found = re.search(r'poles (-\d+\.\d+) \+/- (\d+\.\d+)j and (-\d+\.\d+) 1/s', text)
+    assert found, 'no pole statement'
+    re_c, im_c, real = (float(x) for x in found.groups())
+    assert poles[0].real == pytest.approx(re_c, abs=0.005)
+    assert abs(poles[0].imag) == pytest.approx(im_c, abs=0.005)
+    assert poles[2].real == pytest.approx(real, abs=0.005) and abs(poles[2].imag) < 1e-9
 
 
-@pytest.mark.parametrize('args,config,node', [
-    (['--plant', 'upright', '--pole', '4'], 'upright.yaml', 'cop_balance_controller'),
-    (['--gains', '81.89', '14.59', '787.5'], 'cop_balance.yaml', 'cop_balance_controller'),
-])
-def test_gains_command_prints_the_shipped_gains(capsys, args, config, node):
+@pytest.mark.parametrize('args,plant', [(['--plant', 'upright', '--pole', '4'], 'upright'),
+                                        ([], 'double_support')])
+def test_gains_command_prints_the_gains_the_rule_designs(capsys, args, plant):
     # `cop-balance gains` asks the plant model for the design: the upright triple pole at -4
-    # reproduces config/upright.yaml, and the shipped double-support gains are reported with
-    # the poles stated in config/cop_balance.yaml.
+    # reproduces config/upright.yaml, and without options the double-support rule gives what
+    # the controller designs for the shipped robot (plants.default_gains); --gains reports the
+    # poles of given gains (those of docs/design.md for the rounded 81.89 / 14.59 / 787.5).
     from pathlib import Path
     import yaml
+    from cop_balance_controller.plants import PLANTS
+    from cop_balance_sim.robots import default_robot
     from cop_balance_tools.cli import main
     assert main(['gains', *args]) == 0
     out = capsys.readouterr().out
+    node = 'cop_balance_controller'
     printed = yaml.safe_load('\n'.join(line for line in out.splitlines()
                                        if not line.startswith('#')))[node]['ros__parameters']
-    root = Path(__file__).resolve().parents[2]
-    shipped = yaml.safe_load((root / 'config' / config).read_text())[node]['ros__parameters']
-    assert {k: printed[k] for k in ('kp', 'kd', 'kf')} == \
-        {k: shipped[k] for k in ('kp', 'kd', 'kf')}
-    if '--gains' in args:
-        assert '-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' in out
+    gains = tuple(printed[k] for k in ('kp', 'kd', 'kf'))
+    if plant == 'upright':
+        root = Path(__file__).resolve().parents[2]
+        shipped = yaml.safe_load((root / 'config' / 'upright.yaml').read_text())
+        assert gains == tuple(shipped[node]['ros__parameters'][k] for k in ('kp', 'kd', 'kf'))
+    else:
+        assert gains == PLANTS[plant].default_gains(default_robot())[1]
+    assert main(['gains', '--gains', '81.89', '14.59', '787.5']) == 0
+    assert '-8.413+0.841j, -8.413-0.841j, -7.162+0.000j' in capsys.readouterr().out
 
 
 def test_cop_step_response_matches_a_fine_simulation_of_the_linear_loop():

@@ -72,7 +72,36 @@ def test_a_robot_gets_gains_and_schedule_designed_for_it_where_the_files_set_non
 def test_without_a_robot_the_parameters_name_it():
     assert resolve().robot.name == 'cop_biped'
     assert resolve([CONFIG / 'upright.yaml']).robot.plant == 'upright'
-    assert resolve().own == {} and resolve().notes == ()
+    assert resolve([CONFIG / 'section5_open.yaml']).robot.name == 'section5_open'
+
+
+def test_no_file_sets_gains_so_every_run_gets_those_designed_for_its_robot(tmp_path):
+    """config/cop_balance.yaml sets no gains: a run with a sim gets the gains designed for
+    the sim's robot (what the controller node designs from the description it is given), a
+    file that sets one keeps all three out of the design, and against a driver (no sim) the
+    robot is the driver's, so nothing is designed here (the controller designs)."""
+    assert not {'kp', 'kd', 'kf'} & set(file_params([CONFIG / 'cop_balance.yaml'],
+                                                    NODE_CONTROLLER))
+    robot = resolve().robot
+    _, gains = PLANTS[robot.plant].default_gains(robot)
+    notes = []
+    setup = resolve(log=notes.append)
+    assert setup.own == {NODE_CONTROLLER: dict(zip(('kp', 'kd', 'kf'), gains))}
+    assert len(notes) == 1 and notes[0].startswith('gains designed for cop_biped: kp=81.8953')
+    # The paper robot's rule gives the paper's gains (docs/design.md: 81.890 / 14.594 / 787.49
+    # unrounded at a triple pole of -8 1/s; the rule's pole here is -8.0003).
+    assert gains == pytest.approx((81.89, 14.59, 787.5), rel=5e-4)
+    # Another robot through the sim's parameters (config/section5_open.yaml's, whose own
+    # gains are left out here): its own design.
+    other = tmp_path / 'other_robot.yaml'
+    other.write_text(yaml.safe_dump({NODE_SIM: {'ros__parameters': {
+        'robot_description_file': str(CONFIG / 'robots' / 'servo_biped.urdf')}}}))
+    servo = load_file(CONFIG / 'robots' / 'servo_biped.urdf')
+    assert resolve([other]).values(NODE_CONTROLLER)['kp'] == \
+        PLANTS[servo.plant].default_gains(servo)[1][0]
+    assert resolve([gains_file(tmp_path)]).own == {}
+    assert resolve([CONFIG / 'upright.yaml']).own == {}          # it sets the upright gains
+    assert resolve(sim=False).own == {}
 
 
 def test_bad_setups_are_refused_with_the_reason(tmp_path):
@@ -94,8 +123,10 @@ def test_a_parameter_no_node_declares_is_refused_by_name(tmp_path, node, name):
     # its default. Every bring-up resolves its files here, so each names it.
     f = tmp_path / 'typo.yaml'
     f.write_text(yaml.safe_dump({node: {'ros__parameters': {name: 1.0, 'use_sim_time': True}}}))
-    with pytest.raises(ValueError, match=f'{node} declares no parameter {name} '):
+    with pytest.raises(ValueError, match=f'{node} declares no parameter {name} ') as err:
         resolve([f], sim=False)
+    # `model` is the plant's old name: the error says what to write instead.
+    assert ("(renamed: use 'plant' instead of 'model')" in str(err.value)) == (name == 'model')
 
 
 def test_every_shipped_parameter_file_sets_only_declared_parameters():

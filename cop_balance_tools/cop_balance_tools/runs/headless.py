@@ -23,7 +23,7 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     (resolve.resolve, as ``cop-balance run`` resolves them; ``robot_file`` as ``run
     --robot``), then ``overrides`` ({node: {name: value}})."""
     from cop_balance_tools.runs.resolve import resolve
-    setup = resolve(params_files, robot_file, sim=False)
+    setup = resolve(params_files, robot_file)
     out = {node: setup.values(node) for node in (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY)}
     for node, values in (overrides or {}).items():
         out[node].update(values)

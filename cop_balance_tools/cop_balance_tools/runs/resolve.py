@@ -4,8 +4,10 @@ every way a run comes up (``cop-balance run``, headless runs and studies, ``comp
 ``gains``, the launch file). No rclpy: the nodes are not needed to know what they will get.
 
 Order, as rcl applies parameter files (later wins): config/cop_balance.yaml, then the run's
-own parameters (``run --robot``: the model, the URDF, gains designed for the robot and the
-paper's schedule scaled to it, where the user's files set none), then the user's files.
+own parameters (gains designed for the robot where no file sets any - config/cop_balance.yaml
+sets none; with ``run --robot`` also the model, the URDF and the paper's schedule scaled to the
+robot), then the user's files. Against a driver (no sim, no ``--robot``) the robot is the
+driver's description, which only the controller node reads: it designs the gains itself.
 """
 
 from dataclasses import dataclass
@@ -16,6 +18,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 from cop_balance_msgs_py import (PLANT_DOUBLE_SUPPORT, NODE_CONTROLLER, NODE_SIM,
                                  NODE_TRAJECTORY)
+from cop_balance_msgs_py.paramspec import renamed_hint
 
 #: A parameter file, or a parameter file's content ({node: {'ros__parameters': {...}}}).
 Source = Union[Path, dict]
@@ -82,8 +85,8 @@ def check_declared(files: Sequence[Path]) -> None:
                 unknown = sorted(set(given) - declared)
                 if unknown:
                     raise ValueError(f'{source}: {node} declares no parameter '
-                                     f'{", ".join(unknown)} (its parameters: '
-                                     'docs/parameters.md)')
+                                     f'{", ".join(unknown)}{renamed_hint(unknown)} (its '
+                                     'parameters: docs/parameters.md)')
 
 
 def node_specs() -> Dict[str, tuple]:
@@ -148,15 +151,18 @@ def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
             raise FileNotFoundError(f'parameter file {f} not found')
     check_declared((defaults,) + user)
     notes: List[str] = []
+    files = [defaults, *user]
     if robot_file:
         robot = load_file(robot_file)
-        own = _designed_for(robot, Path(robot_file), user, notes)
+        own = _designed_for(robot, Path(robot_file), files, notes)
     else:
         from cop_balance_sim.robots import DEFAULT_ROBOTS
-        own, files = {}, [defaults, *user]
         plant = file_params(files, NODE_CONTROLLER).get('plant', PLANT_DOUBLE_SUPPORT)
         robot = load_file(file_params(files, NODE_SIM).get('robot_description_file')
                           or DEFAULT_ROBOTS[plant])
+        # With a sim the robot is the sim's; without, the driver's (the controller designs).
+        gains = _gains_for(robot, files, {}, notes) if sim else {}
+        own = {NODE_CONTROLLER: gains} if gains else {}
     setup = RunSetup(defaults, user, own, robot, Path(robot_file) if robot_file else None,
                      tuple(notes))
     sim_plant = setup.params(NODE_SIM).get('plant', PLANT_DOUBLE_SUPPORT)
@@ -168,29 +174,40 @@ def resolve(params_files: Sequence = (), robot_file=None, sim: bool = True,
     return setup
 
 
-def _designed_for(robot, robot_file: Path, user: Sequence[Path], notes: List[str]) -> dict:
-    """``run --robot``'s own parameters: the plant and the URDF for sim and controller, and
-    what the user's files do not set - gains designed for the robot (the plant's pole rule)
-    and the paper's schedule scaled to its support polygon - with a note of each design."""
+def _gains_for(robot, files: Sequence[Source], controller: dict, notes: List[str]) -> dict:
+    """K_p, K_d, K_f designed for ``robot`` (the plant's pole rule, as the controller node
+    designs them from the description it gets) where none of ``files`` sets a gain, with a
+    note naming them and the loop's poles; {} where a file sets one. ``controller``: the
+    run's other own controller parameters (the plant)."""
     from cop_balance_controller.plants import format_pole, Hardware, PLANTS
+    if any(file_params(files, NODE_CONTROLLER).get(k) is not None for k in ('kp', 'kd', 'kf')):
+        return {}
+    plant = PLANTS[robot.plant]
+    pole, (kp, kd, kf) = plant.default_gains(robot)
+    gains = {'kp': kp, 'kd': kd, 'kf': kf}
+    # The loop the controller will check: its values with these gains.
+    values = {**node_values(node_specs()[NODE_CONTROLLER], NODE_CONTROLLER, files),
+              **controller, **gains}
+    poles = plant.stability(plant.law_params(values, robot), Hardware.of(values), robot,
+                            0.0).poles
+    notes.append(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple '
+                 f'pole at -{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
+                 f'{", ".join(format_pole(z) for z in poles)})')
+    return gains
+
+
+def _designed_for(robot, robot_file: Path, files: Sequence[Source], notes: List[str]) -> dict:
+    """``run --robot``'s own parameters: the plant and the URDF for sim and controller, and
+    what the parameter files do not set - gains designed for the robot (:func:`_gains_for`)
+    and the paper's schedule scaled to its support polygon - with a note of each design."""
+    from cop_balance_controller.plants import PLANTS
     plant = PLANTS[robot.plant]
     controller = {'plant': robot.plant}
-    if not any(file_params(user, NODE_CONTROLLER).get(k) is not None for k in ('kp', 'kd', 'kf')):
-        pole, (kp, kd, kf) = plant.default_gains(robot)
-        controller.update(kp=kp, kd=kd, kf=kf)
-        # The loop the controller will check: its values with these gains (the user's files
-        # over the declared defaults; config/cop_balance.yaml sets only gains and sim time).
-        values = {**node_values(node_specs()[NODE_CONTROLLER], NODE_CONTROLLER, user),
-                  **controller}
-        poles = plant.stability(plant.law_params(values, robot), Hardware.of(values), robot,
-                                0.0).poles
-        notes.append(f'gains designed for {robot.name}: kp={kp:g} kd={kd:g} kf={kf:g} (triple '
-                     f'pole at -{pole:.4g} 1/s = -{plant.DESIGN_POLE} / sqrt(L / g); poles '
-                     f'{", ".join(format_pole(z) for z in poles)})')
+    controller.update(_gains_for(robot, files, controller, notes))
     own = {NODE_SIM: {'plant': robot.plant,
                       'robot_description_file': str(robot_file.resolve())},
            NODE_CONTROLLER: controller}
-    if file_params(user, NODE_TRAJECTORY).get('schedule_positions') is None:
+    if file_params(files, NODE_TRAJECTORY).get('schedule_positions') is None:
         times, positions = plant.schedule(robot)
         notes.append(f'schedule for {robot.name}: P_d = {list(positions)} m at t = '
                      f'{list(times)} s (the paper\'s, scaled to its support polygon)')
