@@ -12,6 +12,7 @@ import time
 
 from cop_balance_tools.runs.launcher import (node_args, Process, ros_environment,
                                              wait_recorder_matched, wait_until)
+from cop_balance_tools.runs.output_lock import hold_output
 
 
 def _round(value, digits):
@@ -118,7 +119,15 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
 
     Recorder and trajectory run at nice ``background_nice``: the lockstep loop is sim ->
     controller -> sim, and on 2 cores their wake-ups otherwise preempt it (1.28 -> 1.44 x
-    real time at nice 10, bench/bench.py)."""
+    real time at nice 10, bench/bench.py). OUT is held for the run (runs/output_lock.py): a
+    second run into it is refused."""
+    with hold_output(out):          # one run at a time in OUT (its logs, files, bag)
+        return _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
+                             background_nice, sim, namespace, markers)
+
+
+def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
+                  background_nice, sim, namespace, markers):
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -131,7 +140,6 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
 
-    out.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         raise FileExistsError(f'bag {bag} exists already; choose another --bag or remove it')
     files = node_files(setup, out)
@@ -240,26 +248,24 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
             procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                                  nice=background_nice))
 
-            def graph_ready():
+            nodes = [NODE_CONTROLLER, NODE_TRAJECTORY] + [NODE_RECORDER] * record + \
+                [NODE_MARKERS] * markers
+            # What the sim's start waits for: (topic, readers or writers, count, needed).
+            needs = [(q(t), 'readers', node.count_subscribers, readers + markers)
+                     for t in streams.sensor_topics] + [
+                (q(TOPIC_COMMANDS), 'writers', node.count_publishers, 1),
+                (q(TOPIC_COP_DESIRED), 'writers', node.count_publishers, 1),
+                (q(TOPIC_COP_DESIRED), 'readers', node.count_subscribers, readers),
+                (q(TOPIC_CLOCK), 'readers', node.count_subscribers, clock_readers)]
+
+            def unmet():
                 # The late check: nodes of another run that came up after the first check.
                 refuse_another_system(node, ns, {NODE_CONTROLLER: 1, NODE_TRAJECTORY: 1,
                                                  NODE_SIM: 0})
-                names = set(node.get_node_names())
-                nodes = {NODE_CONTROLLER, NODE_TRAJECTORY}
-                if record:
-                    nodes.add(NODE_RECORDER)
-                if markers:
-                    nodes.add(NODE_MARKERS)
-                if not nodes <= names:
-                    return False
-                return (all(node.count_subscribers(q(t)) >= readers + markers
-                            for t in streams.sensor_topics)
-                        and node.count_publishers(q(TOPIC_COMMANDS)) >= 1
-                        and node.count_publishers(q(TOPIC_COP_DESIRED)) >= 1
-                        and node.count_subscribers(q(TOPIC_COP_DESIRED)) >= readers
-                        and node.count_subscribers(q(TOPIC_CLOCK)) >= clock_readers)
-            wait_until(graph_ready, 60.0, procs, 'controller, trajectory, recorder and markers',
-                       spin)
+                return not_shown(node, ns, nodes, needs, log_dir)
+            wait_until(lambda: not unmet(), 60.0, procs,
+                       ', '.join(nodes[:-1]) + ' and ' + nodes[-1], spin,
+                       explain=lambda: '; '.join(unmet()))
             if record:
                 wait_recorder_matched(node, q, procs, spin, namespace=ns)
             # The sim's readers: controller, recorder, markers node.
@@ -316,6 +322,18 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
                   f'log names the topics: {log_dir / (NODE_RECORDER + ".log")}); on a shared '
                   'machine --background-nice 0 gives it the loop\'s priority', file=sys.stderr)
     return bag, stats
+
+
+def not_shown(node, namespace: str, nodes, needs, log_dir: Path) -> list:
+    """What the ROS graph does not show yet of what a run waits for, each with where to look:
+    the ``nodes`` (names in ``namespace``) missing, with their logs in ``log_dir``, and each
+    of ``needs`` - (topic, 'readers' or 'writers', its count function, the count needed) -
+    short of its count. Empty: all there."""
+    shown = set(node.get_node_names_and_namespaces())
+    missing = [f'{n} not in the graph (its log: {Path(log_dir) / (n + ".log")})'
+               for n in nodes if (n, namespace) not in shown]
+    return missing + [f'{topic}: {count(topic)} of {need} {kind}'
+                      for topic, kind, count, need in needs if count(topic) < need]
 
 
 def refuse_another_system(node, namespace: str, started: dict) -> None:
@@ -498,17 +516,19 @@ def cmd_run(args) -> int:
     from cop_balance_tools.runs.resolve import resolve
     setup = resolve(args.params_file, args.robot, sim=not args.no_sim,
                     log=None if args.quiet else print)
-    _, stats = run_scenario(out, bag, args.duration, setup, gui=args.gui, quiet=args.quiet,
-                            record=not args.no_record, background_nice=args.background_nice,
-                            markers=not args.no_markers, sim=not args.no_sim,
-                            namespace=args.namespace)
-    if args.no_record:
-        print(json.dumps(stats))
-        return 0
-    from cop_balance_tools.reports.analysis import write_report
-    metrics = write_report(bag, out, title=args.title, extra={'loop': stats},
-                           smoothing=args.smoothing, cell_errors=None if args.no_sim
-                           else sim_cell_errors(setup))
+    with hold_output(out):           # through the report, which writes into OUT too
+        _, stats = run_scenario(out, bag, args.duration, setup, gui=args.gui,
+                                quiet=args.quiet, record=not args.no_record,
+                                background_nice=args.background_nice,
+                                markers=not args.no_markers, sim=not args.no_sim,
+                                namespace=args.namespace)
+        if args.no_record:
+            print(json.dumps(stats))
+            return 0
+        from cop_balance_tools.reports.analysis import write_report
+        metrics = write_report(bag, out, title=args.title, extra={'loop': stats},
+                               smoothing=args.smoothing, cell_errors=None if args.no_sim
+                               else sim_cell_errors(setup))
     _print_metrics(metrics)
     print(f'bag: {bag}\nfigure: {out / "cop.png"}\nmetrics: {out / "metrics.json"}')
     return 0

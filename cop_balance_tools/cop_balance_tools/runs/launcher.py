@@ -181,8 +181,10 @@ def node_args(name: str, params_files: Sequence[Path], overrides: Sequence[str],
 
 
 def wait_until(predicate, timeout: float, procs: Sequence[Process], what: str,
-               spin=None) -> None:
-    """Spin (or poll) until ``predicate()``; raise with the log if a node dies or time is up."""
+               spin=None, explain=None) -> None:
+    """Spin (or poll) until ``predicate()``; raise with the log if a node dies or time is up.
+    The timeout's error says what is still missing (``explain()``, where given) and where the
+    nodes' logs are."""
     deadline = time.monotonic() + timeout
     while not predicate():
         for p in procs:
@@ -190,7 +192,10 @@ def wait_until(predicate, timeout: float, procs: Sequence[Process], what: str,
                 raise RuntimeError(f'{p.name} exited with code {p.popen.returncode} while '
                                    f'waiting for {what}:\n{p.tail()}')
         if time.monotonic() > deadline:
-            raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
+            missing = f': {explain()}' if explain is not None else ''
+            logs = f' (node logs: {procs[0].log_path.parent})' if procs else ''
+            raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}{missing}'
+                               f'{logs}')
         if spin is not None:
             spin()
         else:
