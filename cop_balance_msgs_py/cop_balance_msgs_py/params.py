@@ -18,7 +18,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from cop_balance_msgs_py.paramspec import ParamSpec  # noqa: F401 (re-exported)
+from cop_balance_msgs_py.paramspec import ParamSpec, renamed_hint  # noqa: F401 (re-exported)
 
 
 class ParameterTable:
@@ -53,7 +53,8 @@ class ParameterTable:
         if self.ignored:
             node.get_logger().warning(
                 f'parameters given to {node.get_name()} that it does not declare, ignored: '
-                f'{", ".join(self.ignored)} (its parameters: ros2 param list)')
+                f'{", ".join(self.ignored)}{renamed_hint(self.ignored)} (its parameters: '
+                'ros2 param list)')
         node.add_on_set_parameters_callback(self._on_set)
 
     def set_designed(self, values: Dict[str, Any]) -> None:

@@ -63,6 +63,20 @@ class ParamSpec:
         return None
 
 
+#: Keys renamed in an earlier release, in parameter files and robot dimension files: old ->
+#: new. A file that still uses an old key is refused with the new one named.
+RENAMED = {'model': 'plant'}
+
+
+def renamed_hint(keys: Sequence[str]) -> str:
+    """'' or, for the renamed ones among ``keys``, what to write instead: " (renamed: use
+    'plant' instead of 'model')"."""
+    old = [k for k in keys if k in RENAMED]
+    if not old:
+        return ''
+    return ' (renamed: ' + ', '.join(f"use '{RENAMED[k]}' instead of '{k}'" for k in old) + ')'
+
+
 def defaults(specs: Sequence[ParamSpec]) -> Dict[str, Any]:
     """{name: default} of these declarations: the only place a parameter's default is
     written."""

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Dict, Mapping
 
 from cop_balance_msgs_py.contract import CORNER_NAMES, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT
+from cop_balance_msgs_py.paramspec import RENAMED, renamed_hint
 
 RULES = {
     'body box': '2 l_B wide, 2 l_f deep, l_B / 2 high',
@@ -62,8 +63,9 @@ def _check(dims: Mapping, keys, optional) -> Dict[str, float]:
     missing = [k for k in keys if k not in dims]
     unknown = [k for k in dims if k not in keys + optional + ('plant',)]
     if missing or unknown:
-        raise ValueError(f'robot dimensions: missing {missing}, unknown {unknown}'
-                         if missing else f'robot dimensions: unknown keys {unknown}')
+        raise ValueError((f'robot dimensions: missing {missing}, unknown {unknown}'
+                          if missing else f'robot dimensions: unknown keys {unknown}')
+                         + renamed_hint(unknown))
     out = {}
     for k, v in dims.items():
         if k in ('plant', 'name'):
@@ -208,6 +210,9 @@ def upright_urdf(dims: Mapping) -> str:
 
 
 def urdf_from_dims(dims: Mapping) -> str:
+    old = [k for k in dims if k in RENAMED]
+    if old:          # before the plant is read: an old file names it under its old key
+        raise ValueError(f'robot dimensions: unknown keys {old}{renamed_hint(old)}')
     plant = dims.get('plant', PLANT_DOUBLE_SUPPORT)
     if plant == PLANT_DOUBLE_SUPPORT:
         return biped_urdf(dims)
