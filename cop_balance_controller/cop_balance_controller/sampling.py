@@ -17,10 +17,17 @@ of the others: such a sample never completes. :meth:`SampleAssembler.pop_newest`
 newest complete sample newer than the last one handed out and drops every older one still
 pending: an incomplete one is counted in ``dropped_incomplete``, a complete one (the consumer
 fell behind) in ``skipped_stale`` - the consumer acts on the newest sample, never on a backlog.
-A stamp older than the last one handed out is stale and rejected (``rejected_stale``). A
-load-cell message that no joint state came near (the joint-state broadcaster skipped that
-sample) waits as an orphan; when it is given up - older than the sample handed out, pushed out
-by ``max_pending`` newer ones, or at a time-base change - it is counted in ``unmatched``.
+Each stream sends one message per sample, in stamp order: a joint stamp not newer than the last
+one handed out is stale and rejected (``rejected_stale``), and so is a load-cell message not
+newer than its own stream's message in that sample (or older than any pending sample could
+take). Not "within the tolerance of the last stamp": two updates of a loaded driver can come
+closer than that (ros2_control's loop after a late wake-up, a timer catching up), and the
+second one's load cells are then its own, not stale. Likewise a sample that holds a stream's
+message already takes no second one of that stream: the nearer of two close pending samples
+is not robbed by the next update's message. A load-cell message that no joint state came near
+(the joint-state broadcaster skipped that sample) waits as an orphan; when it is given up -
+not newer than its stream's message in the sample handed out, pushed out by ``max_pending``
+newer ones, or at a time-base change - it is counted in ``unmatched``.
 
 Time-base changes: a complete sample whose stamp is more than ``max_jump_ns`` away from the last
 one handed out (a leap forward, or a driver restarted with its clock from zero) is rejected; if
@@ -56,6 +63,8 @@ class SampleAssembler:
         self.max_pending = max_pending
         self.max_jump_ns = max_jump_ns
         self._groups: Dict[int, List[Any]] = {}      # joint stamp -> values (None: missing)
+        self._stamps: Dict[int, List[Optional[int]]] = {}   # joint stamp -> each message's
+        self._used: List[Optional[int]] = [None] * n_sources  # stamps in the last handed out
         self._complete: List[int] = []                # stamps of complete groups
         self._orphans: List[List[Tuple[int, Any]]] = [[] for _ in range(n_sources)]
         self.last_stamp: Optional[int] = None
@@ -70,9 +79,7 @@ class SampleAssembler:
 
     def add(self, source: int, stamp_ns: int, value: Any) -> bool:
         """Add one stream's value; True when a complete sample is ready (:meth:`pop_newest`)."""
-        last, tol = self.last_stamp, self.tolerance_ns
-        if last is not None and stamp_ns <= last + (tol if source else 0) \
-                and last - stamp_ns <= self.max_jump_ns:
+        if self._is_stale(source, stamp_ns):
             self.rejected_stale += 1
             return bool(self._complete)
         if source == 0:
@@ -80,6 +87,18 @@ class SampleAssembler:
         else:
             self._add_corner(source, stamp_ns, value)
         return bool(self._complete)
+
+    def _is_stale(self, source: int, stamp: int) -> bool:
+        """Not newer than what the sample handed out last holds of this stream (a joint stamp:
+        than that sample), or older than any pending sample could take; a stamp more than
+        max_jump_ns back is not stale but a new time base (pop_newest)."""
+        last = self.last_stamp
+        if last is None or last - stamp > self.max_jump_ns:
+            return False
+        if source == 0:
+            return stamp <= last
+        used = self._used[source]
+        return (used is not None and stamp <= used) or stamp < last - self.tolerance_ns
 
     def _measure_period(self, stamp: int) -> None:
         """The tolerance from the joint stamps' period (``period_fraction`` set)."""
@@ -102,13 +121,14 @@ class SampleAssembler:
             return
         if len(self._groups) >= self.max_pending:      # the consumer has not popped for long
             oldest = min(self._groups)
-            del self._groups[oldest]
+            self._remove(oldest)
             if oldest in self._complete:
                 self._discard_complete(oldest)
                 self.skipped_stale += 1
             else:
                 self.dropped_incomplete += 1
         group = self._groups[stamp] = [value] + [None] * (self.n_sources - 1)
+        stamps = self._stamps[stamp] = [stamp] + [None] * (self.n_sources - 1)
         for k in range(1, self.n_sources):
             orphans = self._orphans[k]
             if not orphans:
@@ -116,14 +136,18 @@ class SampleAssembler:
             near = [i for i, (s, _) in enumerate(orphans) if abs(s - stamp) <= self.tolerance_ns]
             if near:
                 i = min(near, key=lambda i: abs(orphans[i][0] - stamp))
-                group[k] = orphans.pop(i)[1]
+                stamps[k], group[k] = orphans.pop(i)
         self._check_complete(stamp, group)
 
     def _add_corner(self, source: int, stamp: int, value: Any) -> None:
-        if stamp in self._groups:           # stamped alike (a sim): the common case
+        groups = self._groups
+        if stamp in groups and groups[stamp][source] is None:   # stamped alike (a sim)
             near = [stamp]
         else:
-            near = [j for j in self._groups if abs(stamp - j) <= self.tolerance_ns]
+            # One message of a stream per sample: a group that has this stream's already
+            # does not take another (it is the next update's).
+            near = [j for j in groups if abs(stamp - j) <= self.tolerance_ns
+                    and groups[j][source] is None]
         if not near:
             orphans = self._orphans[source]
             if len(orphans) >= self.max_pending:
@@ -132,11 +156,14 @@ class SampleAssembler:
             orphans.append((stamp, value))
             return
         j = min(near, key=lambda j: abs(stamp - j))
-        group = self._groups[j]
-        if group[source] is not None:
-            self.duplicates += 1
-        group[source] = value
-        self._check_complete(j, group)
+        groups[j][source] = value
+        self._stamps[j][source] = stamp
+        self._check_complete(j, groups[j])
+
+    def _remove(self, stamp: int) -> List[Any]:
+        """The group of joint stamp ``stamp``, taken out."""
+        self._stamps.pop(stamp, None)
+        return self._groups.pop(stamp)
 
     def _check_complete(self, stamp: int, group: List[Any]) -> None:
         if None not in group and stamp not in self._complete:
@@ -158,27 +185,31 @@ class SampleAssembler:
             if cand is None or not 0 < stamp - cand <= self.max_jump_ns:
                 self._candidate = stamp
                 self.rejected_jump += 1
-                del self._groups[stamp]
+                self._remove(stamp)
                 self._discard_complete(stamp)
                 return None
             self.time_base_changes += 1
             self._groups = {stamp: self._groups[stamp]}
+            self._stamps = {stamp: self._stamps[stamp]}
             self._complete = [stamp]
             self.unmatched += sum(len(o) for o in self._orphans)
             self._orphans = [[] for _ in range(self.n_sources)]
         self._candidate = None
-        values = self._groups.pop(stamp)
+        self._used = self._stamps[stamp]
+        values = self._remove(stamp)
         for s in [s for s in self._groups if s < stamp]:
-            del self._groups[s]
+            self._remove(s)
             if s in self._complete:
                 self.skipped_stale += 1
             else:
                 self.dropped_incomplete += 1
         self._complete = [s for s in self._complete if s > stamp]
-        floor = stamp + self.tolerance_ns
-        for o in self._orphans:
+        # Orphans this sample's messages outdate (their joint state never came), or that no
+        # pending sample could take, are given up.
+        floor = stamp - self.tolerance_ns
+        for k, o in enumerate(self._orphans):
             if o:
-                kept = [(s, v) for s, v in o if s > floor]
+                kept = [(s, v) for s, v in o if s > self._used[k] and s >= floor]
                 self.unmatched += len(o) - len(kept)
                 o[:] = kept
         self.last_stamp = stamp

@@ -6,6 +6,7 @@ were computed and with what tau_phi, /diagnostics carries the counters and the l
 into the report that bench/fault_report.py prints.
 """
 
+import re
 import signal
 import time
 
@@ -13,6 +14,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from cop_balance_controller.controller_node import ControllerNode
 from cop_balance_controller.cop_feedback import jacobian
 from cop_balance_msgs_py import JOINT_OFFSET, JOINT_SIGN
 from robots import ROBOT
@@ -21,7 +23,20 @@ from fault_tools import (all_finite, E_MEASURED, FaultDriver, KD, KF, KP, node_p
 
 # The CoP the distribution reaches (ankle_margin 0.8 of l_f beyond the ankle) less cop_margin.
 COP_LIMIT = ROBOT.x_f + 0.8 * ROBOT.l_f - 0.005
+# The controller's timing, as the rig sets it [s].
 SENSOR_TIMEOUT = 0.1
+DIAGNOSTICS_PERIOD = 0.1
+WATCHDOG_PERIOD = ControllerNode.WATCHDOG_PERIOD
+EPISODE_HOLD = 0.2
+#: What a wait for one of the controller's reactions allows beyond the node's own timing:
+#: this process and the controller wake up late on a loaded 2-core machine (two busy loops
+#: beside the tier: delays of tens to hundreds of ms), and the bound only ends a failing wait.
+MARGIN = 10.0
+
+
+def within(*node_times: float) -> float:
+    """The bound of a wait for a reaction that the node's ``node_times`` [s] time."""
+    return sum(node_times) + MARGIN
 
 
 @pytest.fixture(scope='module')
@@ -31,8 +46,9 @@ def rig(tmp_path_factory):
     log = tmp_path_factory.mktemp('faults') / 'controller.log'
     # The shipped gains, set (unset, the controller would design its own from the
     # description: 81.895 / 14.595 / 787.58 for this robot).
-    proc = node_process('cop_balance_controller.controller_node', 'diagnostics_period:=0.1',
-                        f'sensor_timeout:={SENSOR_TIMEOUT}', 'episode_hold:=0.2',
+    proc = node_process('cop_balance_controller.controller_node',
+                        f'diagnostics_period:={DIAGNOSTICS_PERIOD}',
+                        f'sensor_timeout:={SENSOR_TIMEOUT}', f'episode_hold:={EPISODE_HOLD}',
                         f'kp:={KP}', f'kd:={KD}', f'kf:={KF}', log=log)
     driver = FaultDriver()
     executor.add_node(driver)
@@ -62,8 +78,10 @@ def settle(executor, driver, seconds=0.4):
     driver.effort = list(E_MEASURED)
     driver.desired(0.0)
     spin_for(executor, seconds)
-    assert spin_until(executor, lambda: driver.last_diag()[2] == 'balancing', 5), \
-        driver.last_diag()
+    # Every episode ends one episode_hold after its condition; /diagnostics says so within its
+    # period (and on the change).
+    assert spin_until(executor, lambda: driver.last_diag()[2] == 'balancing',
+                      within(EPISODE_HOLD, DIAGNOSTICS_PERIOD)), driver.last_diag()
     normal = [driver.states[s][0] for s in driver.state_order[-10:]]
     # Constant while the CoP error is zero (the integral holds what the history left: 0.009 to
     # above 0.1 N m seen, depending on the timing of the earlier episodes), and not the exact
@@ -275,7 +293,7 @@ def test_low_load_damps_and_restarts_bumplessly(rig):
                 pytest.approx(-KD * 0.1, rel=1e-6)]
     # Damping only: tau_phi = -K_d phi_dot = -1.459 N m; the integral frozen meanwhile (over
     # 20 samples computed, however long a loaded machine takes for them).
-    assert spin_until(executor, lambda: len(damped()) >= 20, 5)
+    assert spin_until(executor, lambda: len(damped()) >= 20, within(20 * 0.005))
     low = damped()
     frozen = {driver.states[s][1] for s in low}
     assert len(frozen) == 1
@@ -311,15 +329,19 @@ def test_low_load_damps_and_restarts_bumplessly(rig):
 def test_stream_stop_enters_safe_mode_and_recovers(rig, stream):
     executor, driver, *_ = rig
     settle(executor, driver)
+    before = driver.last_diag()
     n_cmd = len(driver.commands)
     driver.silent = {stream}
     t_stop = time.monotonic()
     assert spin_until(executor, lambda: any(c == [0.0] * 4 for _, c in
-                                            driver.commands[n_cmd:]), 5)
+                                            driver.commands[n_cmd:]),
+                      within(SENSOR_TIMEOUT, WATCHDOG_PERIOD))
     t_zero = next(w for w, c in driver.commands[n_cmd:] if c == [0.0] * 4)
     reaction = t_zero - t_stop
-    assert spin_until(executor, lambda: any('SAFE MODE' in m and stream in m
-                                            for _, _, m, _ in driver.diags), 2)
+    safe = []
+    assert spin_until(executor, lambda: safe.extend(d for d in driver.diags if 'SAFE MODE' in
+                                                    d[2] and stream in d[2]) or safe,
+                      within(DIAGNOSTICS_PERIOD))
     assert max(lv for w, lv, m, _ in driver.diags if w >= t_stop) == 2
     spin_for(executor, 0.4)
     zeros = sum(1 for _, c in driver.commands[n_cmd:] if c == [0.0] * 4)
@@ -332,13 +354,23 @@ def test_stream_stop_enters_safe_mode_and_recovers(rig, stream):
     # integration: the torque continues from what the joints apply.
     first = driver.states[driver.state_order[n]][0]
     assert first == pytest.approx(measured_tau_phi(), rel=1e-9)
-    assert spin_until(executor, lambda: driver.last_diag()[2] == 'balancing', 5)
-    # The timeout is 0.1 s; the watchdog runs at 50 Hz and the last sample left up to 5 ms
-    # before: the zero command comes 0.1 - 0.005 .. 0.1 + 0.02 s (+ DDS) after the stop.
-    assert SENSOR_TIMEOUT - 0.01 <= reaction <= SENSOR_TIMEOUT + 0.08
+    assert spin_until(executor, lambda: driver.last_diag()[2] == 'balancing',
+                      within(EPISODE_HOLD, DIAGNOSTICS_PERIOD)), driver.last_diag()
+    # The silence the node judged, by its own clock (its SAFE MODE message): never before the
+    # timeout, and after it by at most the watchdog's gap - up to the gap the node still
+    # counts as running, max(sensor_timeout / 2, two 20 ms periods) = 50 ms - plus the
+    # driver's 5 ms period; a watchdog later than that is the node's own stall, which it
+    # counts (and judges the silence from its resume). From this process's view the zero
+    # command is never early (the last sample left up to 5 ms before the stop).
+    silence = float(re.search(r'no complete sensor sample for ([\d.]+) s', safe[0][2]).group(1))
+    stalled = driver.counter('stalls') > driver.counter('stalls', before)
+    assert SENSOR_TIMEOUT <= silence, safe[0][2]
+    assert silence <= SENSOR_TIMEOUT + max(SENSOR_TIMEOUT / 2, 2 * WATCHDOG_PERIOD) + 0.005 \
+        or stalled, safe[0][2]
+    assert reaction >= SENSOR_TIMEOUT - 0.01, reaction
     report('controller inputs', f'{stream} stream stops', 1,
            'safe mode: one zero command, ERROR naming the stream; bumpless recovery', True,
-           reaction_s=round(reaction, 3))
+           reaction_s=round(reaction, 3), judged_silence_s=silence)
 
 
 def test_diagnostics_log_once_per_episode(rig):

@@ -204,3 +204,41 @@ def test_assembler_tolerance_follows_the_joint_stamps_period():
 def test_assembler_rejects_a_period_fraction_over_one_half():
     with pytest.raises(ValueError, match='period_fraction'):
         SampleAssembler(2, tolerance_ns=0, period_fraction=0.6)
+
+
+def test_assembler_takes_two_updates_closer_than_the_tolerance():
+    # A loaded driver's updates can come closer than half a period: ros2_control_node's loop
+    # (controller_manager/src/sleeping_policies.cpp) sleeps until the next period and starts
+    # it at once when it woke late, an rclpy timer catches up. 1 ms period (tolerance
+    # 0.5 ms), updates at J, J + 0.2 ms, J + 1.2 ms; the load cells stamped 4-40 us before the
+    # joint states (the genuine broadcasters' order) and arriving before them. Each update is
+    # its own sample: none of its cells is taken for stale (they are newer than their
+    # stream's message in the sample handed out) or given to the other update. (Measured with
+    # the in-process fault driver under two busy loops: 212 of 4216 gaps under half a period,
+    # 311 cells rejected as stale and a 'stamps' WARN half of the time.)
+    a = SampleAssembler(5, tolerance_ns=MS // 2)
+    done = []
+    for J in (100 * MS, 100 * MS + 200_000, 101 * MS + 200_000):
+        for k, before in enumerate((4_000, 20_000, 30_000, 40_000), start=1):
+            got = offer(a, J - before, k, (J, k))
+            assert got is None
+        got = offer(a, J, 0, (J, 0))
+        done.append(got)
+    assert [d[0] for d in done] == [100 * MS, 100 * MS + 200_000, 101 * MS + 200_000]
+    assert all(values == [(J, k) for k in range(5)] for J, values in done)
+    assert (a.rejected_stale, a.dropped_incomplete, a.unmatched, a.duplicates) == (0, 0, 0, 0)
+
+
+def test_assembler_gives_a_pending_sample_one_message_per_stream():
+    # Two updates 0.3 ms apart, the first still missing one cell when the second's cells come
+    # (nearest to the first, which has them already): they go to the second, not over the
+    # first's; a late repeat of a cell of the sample handed out is stale.
+    a = SampleAssembler(3, tolerance_ns=MS // 2)
+    J, K = 100 * MS, 100 * MS + 300_000
+    offer(a, J, 0, 'qJ')
+    offer(a, J + 1_000, 1, 'fJ')
+    assert offer(a, K - 200_000, 1, 'fK') is None         # nearer J, but J has stream 1
+    offer(a, K, 0, 'qK')
+    assert offer(a, J + 2_000, 2, 'gJ') == (J, ['qJ', 'fJ', 'gJ'])
+    assert offer(a, K + 2_000, 2, 'gK') == (K, ['qK', 'fK', 'gK'])
+    assert offer(a, K + 2_000, 2, 'gK again') is None and a.rejected_stale == 1
