@@ -71,48 +71,51 @@
   </joint>
 
   <ros2_control name="section5_open" type="system">
-    <hardware><plugin>cop_balance_sim/PybulletSystem</plugin></hardware>
+    <hardware>
+      <plugin>mock_components/GenericSystem</plugin>
+      <param name="calculate_dynamics">false</param>
+    </hardware>
     <joint name="right_ankle">
       <command_interface name="effort"><param name="min">-5</param><param name="max">5</param></command_interface>
       <state_interface name="position"><param name="initial_value">-0.100167</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="right_hip">
       <command_interface name="effort"><param name="min">-20</param><param name="max">20</param></command_interface>
       <state_interface name="position"><param name="initial_value">0.100167</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="left_hip">
       <command_interface name="effort"><param name="min">-20</param><param name="max">20</param></command_interface>
       <state_interface name="position"><param name="initial_value">-0.100167</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="left_ankle">
       <command_interface name="effort"><param name="min">-5</param><param name="max">5</param></command_interface>
       <state_interface name="position"><param name="initial_value">0.100167</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
-    <sensor name="right_outer">
-      <state_interface name="force.z"/>
+    <sensor name="right_outer_load_cell">
+      <state_interface name="force.z"><param name="initial_value">12.2625</param></state_interface>
       <param name="frame_id">right_foot</param>
       <param name="x">-0.03</param>
     </sensor>
-    <sensor name="right_inner">
-      <state_interface name="force.z"/>
+    <sensor name="right_inner_load_cell">
+      <state_interface name="force.z"><param name="initial_value">12.2625</param></state_interface>
       <param name="frame_id">right_foot</param>
       <param name="x">0.03</param>
     </sensor>
-    <sensor name="left_inner">
-      <state_interface name="force.z"/>
+    <sensor name="left_inner_load_cell">
+      <state_interface name="force.z"><param name="initial_value">12.2625</param></state_interface>
       <param name="frame_id">left_foot</param>
       <param name="x">-0.03</param>
     </sensor>
-    <sensor name="left_outer">
-      <state_interface name="force.z"/>
+    <sensor name="left_outer_load_cell">
+      <state_interface name="force.z"><param name="initial_value">12.2625</param></state_interface>
       <param name="frame_id">left_foot</param>
       <param name="x">0.03</param>
     </sensor>

@@ -71,48 +71,51 @@
   </joint>
 
   <ros2_control name="servo_biped" type="system">
-    <hardware><plugin>cop_balance_sim/PybulletSystem</plugin></hardware>
+    <hardware>
+      <plugin>mock_components/GenericSystem</plugin>
+      <param name="calculate_dynamics">false</param>
+    </hardware>
     <joint name="right_ankle">
       <command_interface name="effort"><param name="min">-0.6</param><param name="max">0.6</param></command_interface>
       <state_interface name="position"><param name="initial_value">-0.05</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="right_hip">
       <command_interface name="effort"><param name="min">-2</param><param name="max">2</param></command_interface>
       <state_interface name="position"><param name="initial_value">0.05</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="left_hip">
       <command_interface name="effort"><param name="min">-2</param><param name="max">2</param></command_interface>
       <state_interface name="position"><param name="initial_value">-0.05</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
     <joint name="left_ankle">
       <command_interface name="effort"><param name="min">-0.6</param><param name="max">0.6</param></command_interface>
       <state_interface name="position"><param name="initial_value">0.05</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
-    <sensor name="right_outer">
-      <state_interface name="force.z"/>
+    <sensor name="right_outer_load_cell">
+      <state_interface name="force.z"><param name="initial_value">2.943</param></state_interface>
       <param name="frame_id">right_foot</param>
       <param name="x">-0.015</param>
     </sensor>
-    <sensor name="right_inner">
-      <state_interface name="force.z"/>
+    <sensor name="right_inner_load_cell">
+      <state_interface name="force.z"><param name="initial_value">2.943</param></state_interface>
       <param name="frame_id">right_foot</param>
       <param name="x">0.015</param>
     </sensor>
-    <sensor name="left_inner">
-      <state_interface name="force.z"/>
+    <sensor name="left_inner_load_cell">
+      <state_interface name="force.z"><param name="initial_value">2.943</param></state_interface>
       <param name="frame_id">left_foot</param>
       <param name="x">-0.015</param>
     </sensor>
-    <sensor name="left_outer">
-      <state_interface name="force.z"/>
+    <sensor name="left_outer_load_cell">
+      <state_interface name="force.z"><param name="initial_value">2.943</param></state_interface>
       <param name="frame_id">left_foot</param>
       <param name="x">0.015</param>
     </sensor>

@@ -28,6 +28,8 @@ __all__ = [
     'STATE_JOINT_THETA', 'STATE_JOINT_FORCE_INTEGRAL', 'PlantStreams', 'plant_streams',
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
     'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS', 'G',
+    'LOAD_CELL_INTERFACE', 'load_cell', 'HARDWARE_JOINT_STATES', 'HARDWARE_JOINT_COMMANDS',
+    'hardware_names',
 
 ]
 
@@ -49,7 +51,15 @@ JOINT_OFFSET = (0.0, math.pi / 2.0, math.pi / 2.0, 0.0)
 
 #: Foot-edge load cells of eq. (18): right outer, right inner, left inner, left outer.
 CORNER_NAMES = ('right_outer', 'right_inner', 'left_inner', 'left_outer')
-CORNER_FRAMES = tuple(name + '_load_cell' for name in CORNER_NAMES)
+
+
+def load_cell(corner: str) -> str:
+    """The load cell of a corner: its frame (the wrench's frame_id) and its ros2_control
+    sensor's name."""
+    return corner + '_load_cell'
+
+
+CORNER_FRAMES = tuple(load_cell(name) for name in CORNER_NAMES)
 WORLD_FRAME = 'world'
 #: Gravitational acceleration of the world the robots stand in [m/s^2]: the simulators' gravity,
 #: the controllers' models and the robots' weights, declared here once.
@@ -65,7 +75,30 @@ PLANT_NAMES = (PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT)
 #: ankle torque; x of /cop/* is then the sagittal CoP from the ankle, + towards the toe (eq. 14).
 UPRIGHT_JOINT_NAMES = ('ankle',)
 UPRIGHT_CORNER_NAMES = ('heel', 'toe')
-UPRIGHT_CORNER_FRAMES = tuple(name + '_load_cell' for name in UPRIGHT_CORNER_NAMES)
+UPRIGHT_CORNER_FRAMES = tuple(load_cell(name) for name in UPRIGHT_CORNER_NAMES)
+
+#: ros2_control: each load cell is a hardware sensor of that name (the frame above) with one
+#: state interface, the vertical force [N]; its force_torque_sensor_broadcaster reads it.
+LOAD_CELL_INTERFACE = 'force.z'
+#: The simulator as ros2_control hardware behind a genuine controller manager (ros-controls'
+#: topic-based components): ``joint_state_topic_hardware_interface/JointStateTopicSystem``
+#: reads the joints from HARDWARE_JOINT_STATES (sensor_msgs/JointState, sensor-data QoS) and
+#: writes the effort commands to HARDWARE_JOINT_COMMANDS (JointState, reliable depth 1);
+#: ``cm_topic_hardware_component/CMTopicSystem`` reads the load cells from pal_statistics
+#: names / values topics of its own node, ``<hardware>/names`` and ``<hardware>/values``
+#: (:func:`hardware_names`), entries ``state_interface.<sensor>/force.z``. Relative names: in a
+#: namespace they move with the controller manager and the sim.
+HARDWARE_JOINT_STATES = 'cop_balance_sim/hardware/joint_states'
+HARDWARE_JOINT_COMMANDS = 'cop_balance_sim/hardware/joint_commands'
+
+
+def hardware_names(robot_name: str):
+    """The two ros2_control hardware components of a robot behind the topic-based components
+    (joints, load cells), as their ``<ros2_control name>``: the controller manager names each
+    component's node after it in lower case."""
+    base = robot_name.lower().replace('/', '_')
+    return base + '_joints', base + '_load_cells'
+
 
 TOPIC_JOINT_STATES = '/joint_states'
 TOPIC_FOOT_FORCES = {name: '/foot_forces/' + name

@@ -17,10 +17,11 @@ y axis):
 * the initial posture: ``<ros2_control>`` joints' ``<state_interface name="position">``
   ``<param name="initial_value">`` (0 when absent), as ros2_control's hardware components take
   it; the double-support robot must stand with level hips and flat feet there;
-* the load cells: ``<ros2_control>`` sensors named by the contract's corners, each with
-  ``<param name="frame_id">`` (its foot link) and ``<param name="x">`` (lateral, resp. sagittal
-  position in the foot frame [m]); without them, the cells sit at the side (heel / toe) edges of
-  the foot's collision box.
+* the load cells: ``<ros2_control>`` sensors ``<corner>_load_cell`` (the contract's corners;
+  ``<corner>`` alone, as earlier descriptions name them, is read the same), each with
+  ``<param name="frame_id">`` (its foot link) and ``<param name="x">`` (lateral, resp.
+  sagittal position in the foot frame [m]); without them, the cells sit at the side (heel /
+  toe) edges of the foot's collision box.
 
 Joint signs and zero offsets: a joint with axis (0, s, 0) and an origin pitch p turns its child
 by p + s q about +y, and the paper's angles (contract.py) follow from the link geometry.
@@ -32,8 +33,8 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 import xml.etree.ElementTree as ET
 
-from cop_balance_msgs_py.contract import (CORNER_NAMES, G, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT,
-                                          UPRIGHT_CORNER_NAMES)
+from cop_balance_msgs_py.contract import (CORNER_NAMES, G, load_cell, PLANT_DOUBLE_SUPPORT,
+                                          PLANT_UPRIGHT, UPRIGHT_CORNER_NAMES)
 
 #: Tolerances of the posture checks [rad] and [m].
 ANGLE_TOL = 1e-4
@@ -145,6 +146,7 @@ class UprightDescription:
     L: float          # ankle to the body's CoG [m]
     I: float          # body inertia about the ankle [kg m^2]
     l: float          # ankle to heel / toe [m]
+    foot_links: Tuple[str] = ('foot',)   # the foot link (the root), the cells' frame
     plant: str = PLANT_UPRIGHT
     text: str = field(default='', repr=False, compare=False)
 
@@ -310,7 +312,9 @@ def _cells(control, links, foot: str, corners, first_sign: float) -> Tuple[float
     """Offsets of the load cells of ``corners`` on ``foot`` [m] (x of the foot frame; see
     the module docstring); without sensors the first sits at the box edge on the
     ``first_sign`` side of x, the second at the other."""
-    given = [control.get(c) for c in corners]
+    # The sensors' names: the load cells' (``<corner>_load_cell``); the corner alone in
+    # descriptions written before (the shipped bags hold some) means the same.
+    given = [control.get(load_cell(c), control.get(c)) for c in corners]
     if all(g is not None for g in given):
         out = []
         for c, g in zip(corners, given):
@@ -320,7 +324,8 @@ def _cells(control, links, foot: str, corners, first_sign: float) -> Tuple[float
             out.append(_floats(g.get('x'), 1, f'load cell {c} x')[0])
         return tuple(out)
     if any(g is not None for g in given):
-        raise DescriptionError(f'load cells: {corners} need a <sensor> each in <ros2_control>')
+        raise DescriptionError(f'load cells: {[load_cell(c) for c in corners]} need a <sensor> '
+                               'each in <ros2_control>')
     link = links[foot]
     if link.box is None:
         raise DescriptionError(f'foot link {foot}: no collision box and no load-cell sensors '
@@ -489,4 +494,5 @@ def _upright(name, links, joints, control, root, text) -> UprightDescription:
     return UprightDescription(
         name=name, joint_names=(ankle.name,), initial_q=(_initial(control, ankle.name),),
         effort_limits=(ankle.effort,), cell_x=(heel, toe), M=body.mass, m=foot.mass,
-        L=cz, I=body.i_yy + body.mass * cz * cz, l=0.5 * (toe - heel), text=text)
+        L=cz, I=body.i_yy + body.mass * cz * cz, l=0.5 * (toe - heel), foot_links=(root,),
+        text=text)

@@ -14,7 +14,7 @@ spec's default in ``table.values``, and the node designs it and sets it (``set_d
 from typing import Any, Callable, Dict, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -32,11 +32,15 @@ class ParameterTable:
         self.unset = set()
         self.values: Dict[str, Any] = {}
         for s in specs:
-            if s.designed:
-                node.declare_parameter(s.name, Parameter.Type.from_parameter_value(s.default),
-                                       s.descriptor())
-            else:
-                node.declare_parameter(s.name, s.default, s.descriptor())
+            try:
+                if s.designed:
+                    node.declare_parameter(
+                        s.name, Parameter.Type.from_parameter_value(s.default), s.descriptor())
+                else:
+                    node.declare_parameter(s.name, s.default, s.descriptor())
+            except InvalidParameterTypeException as exc:     # e.g. -p rate_hz:=500 for 500.0
+                raise ValueError(f'parameter {s.name}: a {type(s.default).__name__} is '
+                                 f'expected ({exc.args[0]})') from None
             try:
                 self.values[s.name] = self._plain(node.get_parameter(s.name).value)
             except ParameterUninitializedException:

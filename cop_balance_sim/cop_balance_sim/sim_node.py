@@ -28,6 +28,12 @@ like the sample (the metrics' "true" figures). Two timing modes:
   node says so every ``wait_log_period`` and offers the pending sample again every
   ``resend_period`` (for a restarted controller).
 
+What the sample goes out on and the commands come in on is the ``hardware_interface``'s
+(cop_balance_sim.hardware_io): the contract's topics above, or - realtime only - the topics of
+ros2_control's topic-based hardware components, behind a genuine controller manager whose
+broadcasters then publish the contract (no /clock then; the samples stamped with the system
+clock, as the controller manager stamps).
+
 Commands of the wrong length or with non-finite values are refused; efforts beyond the URDF
 limits are clamped. Both are logged once per episode (and counted).
 
@@ -41,27 +47,24 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from cop_balance_msgs_py import (plant_streams, NODE_SIM, relative, TOPIC_CLOCK, TOPIC_COMMANDS,
-                                 TOPIC_DIAGNOSTICS, TOPIC_EXTERNAL_FORCE, TOPIC_JOINT_STATES,
+from cop_balance_msgs_py import (plant_streams, NODE_SIM, relative, TOPIC_CLOCK,
+                                 TOPIC_DIAGNOSTICS, TOPIC_EXTERNAL_FORCE,
                                  TOPIC_ROBOT_DESCRIPTION, TOPIC_TRUE_COP, WORLD_FRAME)
-from cop_balance_msgs_py.cdr import (CdrError, ClockEncoder, decode_float64_array,
-                                     JointStateEncoder, PointStampedEncoder,
-                                     WrenchStampedEncoder)
+from cop_balance_msgs_py.cdr import ClockEncoder, PointStampedEncoder
 from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.description import cell_cop
-from cop_balance_msgs_py.qos import (CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS,
-                                     EXTERNAL_FORCE_QOS, SENSOR_QOS, STATUS_QOS)
+from cop_balance_msgs_py.qos import CLOCK_QOS, DESCRIPTION_QOS, EXTERNAL_FORCE_QOS, STATUS_QOS
 from cop_balance_msgs_py.realtime import configure as configure_realtime
-from cop_balance_msgs_py.runtime import decode_raw, ns_to_stamp, run_node, Stalls
+from cop_balance_msgs_py.runtime import ns_to_stamp, run_node, Stalls
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 
 from cop_balance_sim.engines import backend_class
+from cop_balance_sim.hardware_io import ContractIO, HARDWARE_IO
 from cop_balance_sim.impairments import Actuators, Sensors
 from cop_balance_sim.sim_params import impairments_of, PARAMS, robot_of
 
@@ -101,23 +104,21 @@ class SimNode(Node):
             String, relative(TOPIC_ROBOT_DESCRIPTION), DESCRIPTION_QOS)
         self.pub_description.publish(String(data=self.robot.text))
         self.pub_clock = self.create_publisher(ClockMsg, relative(TOPIC_CLOCK), CLOCK_QOS)
-        self.pub_joints = self.create_publisher(JointState, relative(TOPIC_JOINT_STATES),
-                                                SENSOR_QOS)
-        self.pub_corner = [self.create_publisher(WrenchStamped, relative(t), SENSOR_QOS)
-                           for t in self.streams.corner_topics]
+        # The sample out and the commands in: the contract, or ros2_control's topic-based
+        # hardware components (hardware_io).
+        if v['hardware_interface'] != ContractIO.name and v['mode'] != 'realtime':
+            raise ValueError(f'hardware_interface {v["hardware_interface"]} needs mode '
+                             'realtime (the controller manager runs its own loop)')
+        self.io = HARDWARE_IO[v['hardware_interface']](self, self.streams, self.joints,
+                                                       self.robot, self._on_command)
+        self.get_logger().info(f'hardware interface {self.io.name}')
         self.pub_true_cop = self.create_publisher(PointStamped, relative(TOPIC_TRUE_COP),
                                                   STATUS_QOS)
         self._encode_true_cop = PointStampedEncoder(WORLD_FRAME)
-        # Commands arrive as CDR bytes and the sample leaves as bytes (cop_balance_msgs_py.cdr:
-        # rclpy's message conversion cost more per step than the physics).
-        self.create_subscription(Float64MultiArray, relative(TOPIC_COMMANDS), self._on_command,
-                                 COMMAND_QOS, raw=True)
         self.pub_diag = self.create_publisher(DiagnosticArray, relative(TOPIC_DIAGNOSTICS),
                                               STATUS_QOS)
         self._encode_clock = ClockEncoder()
-        self._encode_joints = JointStateEncoder(self.joints)
-        self._encode_wrench = [WrenchStampedEncoder(frame) for frame in self.streams.frames]
-        self._commands_topic = self.resolve_topic_name(relative(TOPIC_COMMANDS))
+        self._commands_topic = self.io.commands_topic
         self.truth = self.backend.observe()     # the unimpaired sample (/sim/true_cop)
         self.obs = self._measured(self.truth)
         self.awaiting_command = False
@@ -177,8 +178,7 @@ class SimNode(Node):
     def _try_start(self) -> None:
         v = self.table.values
         need = v['min_subscribers']
-        readers = all(p.get_subscription_count() >= need
-                      for p in [self.pub_joints] + self.pub_corner) \
+        readers = all(p.get_subscription_count() >= need for p in self.io.sample_publishers) \
             and self.pub_clock.get_subscription_count() >= v['min_clock_subscribers'] \
             and self.pub_true_cop.get_subscription_count() >= v['min_truth_subscribers']
         ready = readers and (v['mode'] == 'realtime'
@@ -200,21 +200,14 @@ class SimNode(Node):
         self._t_start_published = time.perf_counter()
         self.awaiting_command = True
 
-    def _on_command(self, buf: bytes) -> None:
-        try:
-            data = decode_raw(buf, decode_float64_array, Float64MultiArray, lambda m: m.data)
-        except CdrError as exc:
-            data, why = None, f'it does not deserialize ({exc})'
-        if data is None or len(data) != len(self.joints) or \
-                not all(math.isfinite(x) for x in data):
+    def _on_command(self, cmd, why: str) -> None:
+        """A command the interface took (efforts in the sim's joint order), or None and why
+        it is refused."""
+        if cmd is None:
             self.refused += 1
             if self.refused == 1 or self.refused % 1000 == 0:
-                if data is not None:
-                    why = (f'need {len(self.joints)} finite efforts in the order '
-                           f'{self.joints}, got {list(data)}')
                 self.get_logger().error(f'refusing command #{self.refused}: {why}')
             return
-        cmd = tuple(data)
         lim = self.backend.effort_limits()
         beyond = any(abs(x) > m for x, m in zip(cmd, lim))
         if beyond:
@@ -386,16 +379,15 @@ class SimNode(Node):
         self.pub_diag.publish(msg)
 
     def _publish(self, obs) -> None:
-        ns = int(round(obs.t * 1e9))
+        ns = self.io.stamp_ns(int(round(obs.t * 1e9)))
         sec, nsec = divmod(ns, 1_000_000_000)
-        self.pub_joints.publish(self._encode_joints(sec, nsec, obs.q, obs.q_dot, obs.effort))
-        for encode, pub, f in zip(self._encode_wrench, self.pub_corner, obs.F):
-            pub.publish(encode(sec, nsec, f))
+        self.io.publish(sec, nsec, obs)
         self.pub_true_cop.publish(self._encode_true_cop(
             sec, nsec, cell_cop(self.truth.F, self.robot.cell_world_x)))
         # /clock goes last: the controller needs only the five sensor messages, so delivering
         # the clock (to every use_sim_time node) overlaps with its computation.
-        self.pub_clock.publish(self._encode_clock(sec, nsec))
+        if self.io.publishes_clock:
+            self.pub_clock.publish(self._encode_clock(sec, nsec))
         self._pub_ns.append(time.time_ns())
 
 

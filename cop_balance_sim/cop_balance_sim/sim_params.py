@@ -31,6 +31,10 @@ PARAMS = (
               choices=tuple(ENGINES), read_only=True),
     ParamSpec('mode', 'lockstep', 'lockstep: one step per command; realtime: fixed rate',
               choices=('lockstep', 'realtime'), read_only=True),
+    ParamSpec('hardware_interface', 'contract', 'contract: publish the topic contract, take '
+              'its commands; ros2_control_topics (mode realtime): be the hardware behind a '
+              'controller manager through the topic-based components (docs/hardware.md)',
+              choices=('contract', 'ros2_control_topics'), read_only=True),
     ParamSpec('rate_hz', 1000.0, 'physics and sample rate', 'Hz', (10.0, 10000.0),
               read_only=True),
     ParamSpec('solver_iterations', 100, 'pybullet solver iterations', '', (1, 10000),

@@ -95,13 +95,32 @@ def test_every_command_runs_as_written():
         run_block(lines)
 
 
+#: The genuine C++ parts a full-ROS block's lines need (tests/genuine.py), by what they run.
+GENUINE = (('hardware_interface:=ros2_control_topics', 'ros2_control_topics'),
+           ('controller_manager', 'ros2_control'), ('ros2 control ', 'ros2_control'),
+           ('ros2 bag ', 'rosbag2'))
+
+
+def _genuine_setup(lines) -> str:
+    """The set-up lines of the genuine parts the block needs (installed from ../shared where
+    they are missing; a part that cannot be had is left out, and the block then reports what
+    it needs)."""
+    from genuine import available
+    parts = sorted({part for line in lines for what, part in GENUINE if what in line})
+    return ''.join(f' && {line}' for line in (available(p) for p in parts) if line)
+
+
 def _unavailable(line: str, setup: str) -> str:
     """What ``line`` needs that this machine does not have ('' if nothing): the project's own
     packages come from the first block's colcon build; other packages, ``ros2 bag`` and rviz2
-    are looked up as a user's shell would find them."""
+    are looked up as a user's shell would find them (with the genuine parts' set-up)."""
     words = line.split()
     if words[0] == 'rviz2':
         return '' if shutil.which('rviz2') else 'rviz2'
+    if words[:2] == ['ros2', 'control']:
+        p = subprocess.run(['bash', '-c', f'{setup} && ros2 pkg prefix ros2controlcli'],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120)
+        return '' if p.returncode == 0 else 'ros2 control (ros2controlcli)'
     if words[:2] == ['ros2', 'bag']:
         p = subprocess.run(['bash', '-c', f'{setup} && ros2 bag --help'], cwd=ROOT,
                            capture_output=True, text=True, timeout=120)
@@ -129,6 +148,7 @@ def test_full_ros_blocks_run_with_the_genuine_tools():
             else:
                 assert lines[0].startswith('colcon build'), lines
                 setup_ws = setup
+            setup_ws += _genuine_setup(lines)
             missing = sorted({m for m in (_unavailable(line, setup_ws) for line in lines) if m})
             if missing:
                 skipped.append(f'{lines[0]} ... (needs {", ".join(missing)})')

@@ -187,3 +187,16 @@ def test_a_run_that_ends_just_after_a_change_has_no_plateau_there():
     last = m['segments'][-1]
     assert last['is_change'] and last['phi_tail_mean'] is None
     assert m['phi_left_plateau'] is None and m['phi_asymmetry'] is None
+
+
+def test_a_robot_that_never_swayed_has_no_asymmetry():
+    # Mock hardware behind the genuine controller manager (tests/e2e/test_ros2_control.py):
+    # the joints never move, so both phi plateaus are 0 - the report says there is no
+    # asymmetry (None) instead of dividing by zero (`cop-balance run` failed there after
+    # recording a complete bag).
+    t, s = series(np.zeros(int(round(DURATION / DT)) + 1))
+    s['t_des'] = np.array([0.0, 1.0, 2.0, 3.0])
+    s['P_des'] = np.array([0.0, STEP, -STEP, STEP])
+    m = compute_metrics(s)
+    assert m['phi_left_plateau'] == 0.0 and m['phi_right_plateau'] == 0.0
+    assert m['phi_asymmetry'] is None

@@ -30,20 +30,23 @@
   </joint>
 
   <ros2_control name="cop_upright" type="system">
-    <hardware><plugin>cop_balance_sim/PybulletSystem</plugin></hardware>
+    <hardware>
+      <plugin>mock_components/GenericSystem</plugin>
+      <param name="calculate_dynamics">false</param>
+    </hardware>
     <joint name="ankle">
       <command_interface name="effort"><param name="min">-20</param><param name="max">20</param></command_interface>
       <state_interface name="position"><param name="initial_value">0</param></state_interface>
-      <state_interface name="velocity"/>
-      <state_interface name="effort"/>
+      <state_interface name="velocity"><param name="initial_value">0</param></state_interface>
+      <state_interface name="effort"><param name="initial_value">0</param></state_interface>
     </joint>
-    <sensor name="heel">
-      <state_interface name="force.z"/>
+    <sensor name="heel_load_cell">
+      <state_interface name="force.z"><param name="initial_value">24.525</param></state_interface>
       <param name="frame_id">foot</param>
       <param name="x">-0.06</param>
     </sensor>
-    <sensor name="toe">
-      <state_interface name="force.z"/>
+    <sensor name="toe_load_cell">
+      <state_interface name="force.z"><param name="initial_value">24.525</param></state_interface>
       <param name="frame_id">foot</param>
       <param name="x">0.06</param>
     </sensor>

@@ -11,7 +11,8 @@ def cmd_check_driver(args) -> int:
                           namespace=args.namespace,
                           stamp_tolerance=args.stamp_tolerance,
                           effort_tolerance=args.effort_tolerance,
-                          zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length)
+                          zero_effort=args.zero_effort, wrong_length=args.probe_wrong_length,
+                          probe_effort=args.probe_effort)
     print_table(checks)
     return 0 if all(c[1] for c in checks) else 1
 
@@ -36,6 +37,9 @@ def add_parser(sub) -> None:
     cd.add_argument('--zero-effort', action='store_true',
                     help='probe with zero effort instead of the measured one (the robot must '
                          'be supported: it falls otherwise)')
+    cd.add_argument('--probe-effort', type=float, default=None, metavar='NM',
+                    help='probe with this effort on every joint [N m] (a mock system, which '
+                         'mirrors the command into its effort state, or a robot on a stand)')
     cd.add_argument('--probe-wrong-length', action='store_true',
                     help='also send a command of the wrong length (ros2_control then '
                          'deactivates the effort controller; the check prints how to '

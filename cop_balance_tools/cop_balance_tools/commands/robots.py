@@ -1,4 +1,5 @@
-"""``cop-balance robot``: write a URDF from a dimension file; check what a description gives."""
+"""``cop-balance robot``: write a URDF from a dimension file; its ``<ros2_control>`` block for
+the hardware a controller manager loads; check what a description gives."""
 
 from pathlib import Path
 
@@ -10,6 +11,17 @@ def cmd_urdf(args) -> int:
     robot = load(text)          # what is written must be a usable description
     Path(args.output).write_text(text)
     print(f'wrote {args.output}: {robot.summary()}')
+    return 0
+
+
+def cmd_ros2_control(args) -> int:
+    from cop_balance_msgs_py.description import load, load_file
+    from cop_balance_tools.robot_tools.ros2_control import with_ros2_control
+    text = with_ros2_control(load_file(args.urdf).text, args.hardware)
+    robot = load(text)          # the block written describes the same robot
+    Path(args.output).write_text(text)
+    print(f'wrote {args.output}: {robot.name} with the <ros2_control> of {args.hardware} '
+          'hardware')
     return 0
 
 
@@ -30,6 +42,15 @@ def add_parser(sub) -> None:
     u.add_argument('dims')
     u.add_argument('-o', '--output', required=True)
     u.set_defaults(func=cmd_urdf)
+    from cop_balance_tools.robot_tools.ros2_control import HARDWARE
+    r = actions.add_parser('ros2-control', help='the URDF with its <ros2_control> block written '
+                           'for a controller manager\'s hardware (docs/hardware.md)')
+    r.add_argument('urdf')
+    r.add_argument('--hardware', choices=tuple(HARDWARE), default='mock',
+                   help='mock: mock_components/GenericSystem (default); topics: the sim behind '
+                        'the controller manager (topic-based hardware components)')
+    r.add_argument('-o', '--output', required=True)
+    r.set_defaults(func=cmd_ros2_control)
     c = actions.add_parser('check', help='what the system derives from a URDF, or the error')
     c.add_argument('urdf')
     c.set_defaults(func=cmd_check)

@@ -425,7 +425,9 @@ def compute_metrics(s: Dict[str, np.ndarray], tolerance: float = TOLERANCE,
     symmetry = None
     if lefts and rights:
         l_mean, r_mean = float(np.mean(lefts)), float(np.mean(rights))
-        symmetry = abs(l_mean + r_mean) / max(abs(l_mean), abs(r_mean))
+        # (A robot that did not sway - a mock hardware's constant joints - has no asymmetry.)
+        if max(abs(l_mean), abs(r_mean)) > 0.0:
+            symmetry = abs(l_mean + r_mean) / max(abs(l_mean), abs(r_mean))
     # The forces while the controller ran (a hardware driver streams on after it stops).
     t_force = s['t_force']
     active = t_force <= float(t[-1]) + 1e-9

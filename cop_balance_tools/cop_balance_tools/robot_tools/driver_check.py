@@ -4,7 +4,11 @@ measure now (so a standing robot keeps standing) and checks that the driver appl
 prints a pass/fail table.
 
 Run it against a driver that streams on its own (hardware, or the sim with ``mode:=realtime``)
-and with no controller running: the check publishes commands itself. Two probes are opt-in:
+and with no controller running: the check publishes commands itself. A command equal to what
+the joints report already (a mock system's zero efforts, a robot at rest without load) shows it
+is taken, not that it is applied: the row then passes with a warning that says so, and
+``probe_effort`` commands that effort on every joint instead (a mock system, which mirrors each
+command into its effort state, or a robot on a stand). Two probes are opt-in:
 ``zero_effort`` commands zero instead (only for a robot that is supported: it falls otherwise),
 ``wrong_length`` sends a command of the wrong length and checks it is not applied - on a
 ros2_control stack that makes ``JointGroupEffortController::update`` return an error, and the
@@ -52,7 +56,8 @@ REACTIVATE = 'ros2 control switch_controllers --activate effort_controller'
 def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float = 5.0,
                  g: float = G, settle: float = 0.5, stamp_tolerance: float = STAMP_TOLERANCE,
                  effort_tolerance: float = 0.05, zero_effort: bool = False,
-                 wrong_length: bool = False, namespace: str = '/') -> List[Check]:
+                 wrong_length: bool = False, namespace: str = '/',
+                 probe_effort: float = None) -> List[Check]:
     """The rows of the table. ``stamp_tolerance``: fraction of the period within which the load
     cells of a sample are stamped around its joint states (the controller's parameter);
     ``effort_tolerance`` [N m]: how far a reported effort may be from the commanded one (plus
@@ -151,7 +156,8 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
 
             # 3. Commands: the effort the joints measure now (or zero, for a supported robot) is
             #    applied - the driver reports it back within the tolerance.
-            name = ('zero-effort command applied' if zero_effort
+            name = ('zero-effort command applied' if zero_effort and probe_effort is None
+                    else 'probe-effort command applied' if probe_effort is not None
                     else 'measured-effort command applied')
             if cmd_pub.get_subscription_count() == 0:
                 return checks + [(name, False, 'no subscriber to send it to')]
@@ -162,7 +168,9 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
             if len(order) != len(JOINT_NAMES) or len(last.effort) != len(last.name):
                 return checks + [(name, False, 'the driver reports no effort in /joint_states: '
                                   'commands cannot be checked')]
-            held = [0.0] * len(JOINT_NAMES) if zero_effort else [last.effort[i] for i in order]
+            measured = [last.effort[i] for i in order]
+            held = [probe_effort] * len(JOINT_NAMES) if probe_effort is not None else \
+                [0.0] * len(JOINT_NAMES) if zero_effort else measured
 
             def applied(command):
                 # Sent every 10 ms for 0.3 s, as a controller streams it (a driver's watchdog, like
@@ -180,8 +188,14 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
                            for r, c in zip(reported, command))
             efforts = applied(held)
             ok = bool(efforts) and all(close(e, held) for e in efforts)
-            checks.append((name, ok, f'commanded {_fmt(held)} N m, reported '
-                           f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}'))
+            # Reported before the command already: taken, not shown to be applied.
+            vacuous = ok and close(measured, held)
+            checks.append(Check(
+                name, ok, f'commanded {_fmt(held)} N m, reported '
+                f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}' +
+                ('; the joints reported that before the command: taken, not shown to be '
+                 'applied (--probe-effort on a mock or a robot on a stand)' if vacuous else ''),
+                vacuous))
             if wrong_length:
                 efforts = applied([1.0] * (len(JOINT_NAMES) - 1))
                 ok = bool(efforts) and all(close(e, held) or close(e, [0.0] * len(held))

@@ -24,6 +24,7 @@ from typing import Dict, Mapping
 
 from cop_balance_msgs_py.contract import CORNER_NAMES, PLANT_DOUBLE_SUPPORT, PLANT_UPRIGHT
 from cop_balance_msgs_py.paramspec import RENAMED, renamed_hint
+from cop_balance_tools.robot_tools.ros2_control import seed_block, with_ros2_control
 
 RULES = {
     'body box': '2 l_B wide, 2 l_f deep, l_B / 2 high',
@@ -79,28 +80,6 @@ def _check(dims: Mapping, keys, optional) -> Dict[str, float]:
         if k not in ('initial_ankle_angle', 'initial_angle') and out[k] <= 0.0:
             raise ValueError(f'robot dimensions: {k} = {v!r} must be > 0')
     return out
-
-
-def _control(name: str, joints, sensors) -> str:
-    """ros2_control block: effort command, initial position, the load cells."""
-    out = [f'  <ros2_control name="{name}" type="system">\n'
-           '    <hardware><plugin>cop_balance_sim/PybulletSystem</plugin></hardware>\n']
-    for j, limit, q0 in joints:
-        out.append(
-            f'    <joint name="{j}">\n'
-            f'      <command_interface name="effort"><param name="min">{_n(-limit)}</param>'
-            f'<param name="max">{_n(limit)}</param></command_interface>\n'
-            f'      <state_interface name="position"><param name="initial_value">{_n(q0)}'
-            '</param></state_interface>\n'
-            '      <state_interface name="velocity"/>\n'
-            '      <state_interface name="effort"/>\n'
-            '    </joint>\n')
-    for s, frame, x in sensors:
-        out.append(f'    <sensor name="{s}">\n      <state_interface name="force.z"/>\n'
-                   f'      <param name="frame_id">{frame}</param>\n'
-                   f'      <param name="x">{_n(x)}</param>\n    </sensor>\n')
-    out.append('  </ros2_control>\n')
-    return ''.join(out)
 
 
 def biped_urdf(dims: Mapping) -> str:
@@ -160,9 +139,9 @@ def biped_urdf(dims: Mapping) -> str:
               ('left_hip', hip, -a), ('left_ankle', ankle, a)]
     cells = dict(zip(CORNER_NAMES, (('right_foot', -l_f), ('right_foot', l_f),
                                     ('left_foot', -l_f), ('left_foot', l_f))))
-    parts.append('\n' + _control(name, joints, [(c, *cells[c]) for c in CORNER_NAMES]))
+    parts.append('\n' + seed_block(name, joints, [(c, *cells[c]) for c in CORNER_NAMES]))
     parts.append('</robot>\n')
-    return ''.join(parts)
+    return with_ros2_control(''.join(parts), 'mock')
 
 
 def upright_urdf(dims: Mapping) -> str:
@@ -203,10 +182,10 @@ def upright_urdf(dims: Mapping) -> str:
         '    <origin xyz="0 0 0"/><axis xyz="0 1 0"/>\n'
         f'    <limit lower="-1.0" upper="1.0" effort="{_n(d["ankle_effort_limit"])}" '
         f'velocity="{_n(vel)}"/>\n  </joint>\n\n' +
-        _control(name, [('ankle', d['ankle_effort_limit'], d.get('initial_angle', 0.0))],
-                 [('heel', 'foot', -l), ('toe', 'foot', l)]) +
+        seed_block(name, [('ankle', d['ankle_effort_limit'], d.get('initial_angle', 0.0))],
+                   [('heel', 'foot', -l), ('toe', 'foot', l)]) +
         '</robot>\n')
-    return text
+    return with_ros2_control(text, 'mock')
 
 
 def urdf_from_dims(dims: Mapping) -> str:

@@ -1,0 +1,105 @@
+"""The genuine C++ parts a ROS 2 user runs beside the project, for the tests that meet them:
+ros2_control (controller_manager, the broadcasters, the effort controller, mock_components, the
+spawner, ``ros2 control``; and ros-controls' topic-based hardware components) and rosbag2
+(``ros2 bag``, rosbag2_py).
+
+Where the part is already installed (a full ROS 2 install: ``ros2_control_node`` resp.
+``ros2 bag`` found), the tests use it as it is. Otherwise it is built from ../shared with its own
+``install.sh`` (each README gives the time; the build is cached per machine, so a second call is
+a no-op of a few seconds) and the environment its install prints is taken. Where neither exists
+(a user's clone has no ../shared) the test skips, with a warning that names what was NOT
+tested.
+"""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+from typing import Dict
+import warnings
+
+import pytest
+
+from ros2_cli import ensure_ros2, ROOT, VENV_BIN
+
+SHARED = ROOT.parent / 'shared'
+
+#: part -> (its install.sh under ../shared, what shows it is installed, what it is)
+PARTS = {
+    'ros2_control': ('ros2-cpp/install.sh', 'controller_manager',
+                     'the genuine ros2_control (controller_manager, broadcasters, spawner)'),
+    'ros2_control_topics': ('ros2-cpp/extra/install.sh', 'cm_topic_hardware_component',
+                            'ros-controls\' topic-based hardware components'),
+    'rosbag2': ('rosbag2/install.sh', 'rosbag2_py', 'the genuine rosbag2 (ros2 bag)'),
+}
+
+_cache: Dict[str, Dict[str, str]] = {}
+
+
+def _installed(package: str, env: Dict[str, str]) -> bool:
+    """The ament package is found in ``env`` (a full ROS install, or a sourced prefix)."""
+    p = subprocess.run([str(VENV_BIN / 'ros2'), 'pkg', 'prefix', package], env=env,
+                       capture_output=True, text=True, timeout=120)
+    return p.returncode == 0
+
+
+def environment(part: str) -> Dict[str, str]:
+    """The environment in which ``part`` (PARTS) runs: this one where it is installed, else
+    the one its ../shared install.sh prints to source (building it the first time on a
+    machine). Skips the test, loudly, where neither is there."""
+    if part in _cache:
+        return dict(_cache[part])
+    script, package, what = PARTS[part]
+    ensure_ros2()
+    env = dict(os.environ)
+    env['PATH'] = f'{VENV_BIN}{os.pathsep}{env.get("PATH", "")}'
+    if not _installed(package, env):
+        install = SHARED / script
+        if not install.is_file():
+            warnings.warn(f'{what} was NOT tested: not installed here, and no ../shared/{script} '
+                          'to build it from')
+            pytest.skip(f'{what} is not installed and ../shared/{script} is missing')
+        # Its last line on stdout is the line to source (the build is cached per machine).
+        p = subprocess.run([str(install), str(VENV_BIN.parent)], cwd=ROOT,
+                           capture_output=True, text=True, timeout=3600)
+        assert p.returncode == 0, f'{install} failed:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}'
+        line = p.stdout.strip().splitlines()[-1]
+        assert line.startswith('. '), f'{install} printed no line to source: {line!r}'
+        dump = subprocess.run(['bash', '-c', f'. {VENV_BIN}/activate && {line} && env -0'],
+                              cwd=ROOT, capture_output=True, timeout=120, env=env)
+        assert dump.returncode == 0, dump.stderr.decode()[-2000:]
+        env = dict(kv.split('=', 1) for kv in dump.stdout.decode().split('\0') if '=' in kv)
+        assert _installed(package, env), f'{what}: {package} not found after {line}'
+        env['COP_BALANCE_GENUINE_SETUP'] = line
+    _cache[part] = env
+    return dict(env)
+
+
+def available(part: str):
+    """:func:`setup_line` of ``part``, or None (with the warning) where it cannot be had: for a
+    test that runs several things and leaves out only what needs the part."""
+    try:
+        return setup_line(part)
+    except pytest.skip.Exception:
+        return None
+
+
+def setup_line(part: str) -> str:
+    """The shell line that sets ``part``'s environment up ('' where it is installed already),
+    for a bash session of the documented commands."""
+    return environment(part).get('COP_BALANCE_GENUINE_SETUP', '')
+
+
+def which(program: str, env: Dict[str, str]) -> str:
+    found = shutil.which(program, path=env.get('PATH'))
+    assert found, f'{program} not on the PATH of the genuine environment'
+    return found
+
+
+def run_ros2(env: Dict[str, str], *args: str, timeout: float = 120.0, **kwargs):
+    """``ros2 ARGS`` (the genuine CLI) in ``env``, from the repository root."""
+    return subprocess.run([which('ros2', env), *args], env=env, cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, **kwargs)
+
+
+__all__ = ['available', 'environment', 'setup_line', 'run_ros2', 'which', 'ROOT', 'SHARED', 'Path']
