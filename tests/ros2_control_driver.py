@@ -5,8 +5,13 @@ force_torque_sensor_broadcasters and a JointGroupEffortController.
 What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do it:
 
 * controller_manager: every update, each controller gets its own ``this->now()`` in turn, so
-  the five streams of one update are stamped a few microseconds apart, in a fixed order
-  (joint states first, then the load cells in the order the broadcasters were loaded);
+  the five streams of one update are stamped microseconds apart, in a fixed order - measured
+  with the genuine stack here (tests/e2e/test_ros2_control.py, check-driver's offsets; the
+  ros2-cpp README's demo): the force-torque broadcasters before the joint states, left outer,
+  left inner, right outer, right inner, then joint_state_broadcaster, median offsets from the
+  joint states -31, -19, -12 and -5 us at 500 Hz, now and then up to about 150 us more (a
+  broadcaster's update preempted). Here: those medians plus an exponential spread (mean
+  3 us, capped at 150 us);
 * realtime_tools' RealtimePublisher: a broadcaster skips its message when its publishing thread
   is still busy (the try-lock fails), independently of the others (here with probability
   ``--skip`` per stream and update);
@@ -34,7 +39,7 @@ What it reproduces, as the Jazzy sources of ros2_control / ros2_controllers do i
 
 ``--stamp-offsets-us a,b,c,d,e`` makes it a driver that stamps each message when it publishes
 it (joint states, then the four wrenches), as a Python driver building its messages does:
-the five stamps of a cycle that far after its start, instead of microseconds apart.
+the five stamps of a cycle that far after its start, instead of the controller manager's.
 
     python tests/ros2_control_driver.py [--rate 1000] [--skip 0.015] [--seed 1]
         [--stamp-offsets-us 0,120,240,360,450]
@@ -71,13 +76,20 @@ SYSTEM_DEFAULTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
 
+#: The genuine controller manager's stamps of one update relative to the joint states [us]
+#: (joint states, right outer, right inner, left inner, left outer; module docstring), and
+#: the mean and cap of the spread on top [us].
+GENUINE_OFFSETS_US = (0, -12, -5, -19, -31)
+SPREAD_US, SPREAD_CAP_US = 3.0, 150.0
+
 
 class Ros2ControlDriver(Node):
 
     def __init__(self, rate: float, skip: float, seed: int,
-                 stamp_offsets_ns: Sequence[int] = (0, 0, 0, 0, 0)) -> None:
+                 stamp_offsets_ns: Sequence[int] = None) -> None:
         super().__init__('controller_manager')
-        self.stamp_offsets_ns = list(stamp_offsets_ns)
+        # None: the genuine controller manager's order and spread (module docstring).
+        self.stamp_offsets_ns = None if stamp_offsets_ns is None else list(stamp_offsets_ns)
         self.backend = MujocoBackend(MujocoConfig(time_step=1.0 / rate))
         self.skip = skip
         self.random = random.Random(seed)
@@ -135,8 +147,12 @@ class Ros2ControlDriver(Node):
         # Python process needs tens of microseconds per publish).
         # (The system clock, which is what now() reads without /clock: time.time_ns() for a
         # tenth of a microsecond instead of rclpy's 13 us a call.)
-        stamps = [divmod(time.time_ns() + offset, 1_000_000_000)
-                  for offset in self.stamp_offsets_ns]
+        now = time.time_ns()
+        if self.stamp_offsets_ns is None:
+            offsets = [int(1000 * (o - self._spread())) if o else 0 for o in GENUINE_OFFSETS_US]
+        else:
+            offsets = self.stamp_offsets_ns
+        stamps = [divmod(now + offset, 1_000_000_000) for offset in offsets]
         # joint_state_broadcaster (the messages go out serialized: the bytes a C++ broadcaster
         # sends, for a fraction of this process's time per cycle)
         if self.random.random() >= self.skip:
@@ -162,6 +178,10 @@ class Ros2ControlDriver(Node):
         elif command is not None:                 # (None: nothing written yet, held)
             self.written = command
         self.obs = self._write(self.written)
+
+    def _spread(self) -> float:
+        """A broadcaster's extra offset [us] (module docstring)."""
+        return min(self.random.expovariate(1.0 / SPREAD_US), SPREAD_CAP_US)
 
     def _write(self, effort, periods: int = 1):
         """The hardware for ``periods`` periods under ``effort`` (None: held on its brakes)."""
@@ -194,12 +214,15 @@ def main() -> int:
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--skip', type=float, default=0.015)
     ap.add_argument('--seed', type=int, default=1)
-    ap.add_argument('--stamp-offsets-us', default='0,0,0,0,0',
-                    help='stamp of each of the five messages after the cycle start [us]')
+    ap.add_argument('--stamp-offsets-us', default=None,
+                    help='stamp of each of the five messages after the cycle start [us] (a '
+                         'driver stamping at publish time; default: the controller manager\'s)')
     args = ap.parse_args()
-    offsets = [int(float(x) * 1000) for x in args.stamp_offsets_us.split(',')]
-    if len(offsets) != 5:
-        ap.error('--stamp-offsets-us takes five values')
+    offsets = None
+    if args.stamp_offsets_us is not None:
+        offsets = [int(float(x) * 1000) for x in args.stamp_offsets_us.split(',')]
+        if len(offsets) != 5:
+            ap.error('--stamp-offsets-us takes five values')
 
     def build() -> Ros2ControlDriver:
         node = Ros2ControlDriver(args.rate, args.skip, args.seed, offsets)

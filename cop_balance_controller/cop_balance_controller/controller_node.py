@@ -132,6 +132,10 @@ class ControllerNode(Node, Refusable):
         self._index = None
         self.samples = 0
         self.latencies = []
+        # Node time when each command went out less its sample's stamp [s]: the sample's age
+        # at its command (on a driver's clock - wall time for a robot - the stack's delivery
+        # and this node's wait and step; in lockstep the /clock a sample's tick brings).
+        self.ages = []
         self.episodes = Episodes(self.get_logger())
         # Rejected inputs by kind, commands by kind: the numbers /diagnostics reports.
         self.rejected = {'invalid_values': 0, 'joint_names': 0, 'array_lengths': 0,
@@ -521,6 +525,10 @@ class ControllerNode(Node, Refusable):
     def _after_step(self, r, P_d_requested: float, stamp: int) -> None:
         """Bookkeeping off the latency path: timing, episodes."""
         now_ns = self._clock.now().nanoseconds
+        if now_ns > 0:
+            self.ages.append((now_ns - stamp) * 1e-9)
+            if len(self.ages) > 200000:
+                del self.ages[:100000]
         # With use_sim_time the node clock reads 0 until the first /clock arrives (the sim
         # sends it after the sample): the sample's stamp is then the node time it stands for.
         # (Otherwise a controller started at t = 0.6 s saw 0.6 s of "silence" and went to
@@ -560,16 +568,19 @@ class ControllerNode(Node, Refusable):
 def _summary(node: ControllerNode) -> None:
     if node.robot is None:
         return
-    lat = sorted(node.latencies)
+    lat, ages = sorted(node.latencies), sorted(node.ages)
+
+    def pick(values, q):
+        return values[min(len(values) - 1, int(q * len(values)))] * 1e6
     if lat:
-        p50 = lat[len(lat) // 2] * 1e6
-        p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6
+        age = (f'; sample age at its command p50 {pick(ages, 0.5):.0f} us, p99 '
+               f'{pick(ages, 0.99):.0f} us' if ages else '')
         node.get_logger().info(
-            f'{node.samples} samples; compute+publish latency p50 {p50:.1f} us, p99 {p99:.1f} us;'
-            f' dropped incomplete {node.assembler.dropped_incomplete}, skipped stale '
-            f'{node.assembler.skipped_stale}, rejected stale stamps '
+            f'{node.samples} samples; compute+publish latency p50 {pick(lat, 0.5):.1f} us, p99 '
+            f'{pick(lat, 0.99):.1f} us; dropped incomplete {node.assembler.dropped_incomplete}, '
+            f'skipped stale {node.assembler.skipped_stale}, rejected stale stamps '
             f'{node.assembler.rejected_stale}, unmatched cell messages '
-            f'{node.assembler.unmatched}')
+            f'{node.assembler.unmatched}{age}')
 
 
 def main(args=None) -> int:

@@ -33,6 +33,14 @@ def test_check_driver_passes_and_leaves_the_effort_controller_active():
     # The broadcasters skipped ~1.5 % each: the samples row says how many were complete.
     assert 'to the nearest joint-state stamp within 0.5 of a period' in r.stdout
     assert 'deactivations 0 active True' in out, out
+    # Stamped as the genuine controller manager stamps (tests/e2e/test_ros2_control.py
+    # checks the same row against it): each broadcaster before the joint states of its
+    # update, left outer first, right inner last.
+    row, = [line for line in r.stdout.splitlines() if 'nearest joint-state stamp' in line]
+    offsets = {c: int(re.search(rf'{c} ([+-]\d+)', row).group(1))
+               for c in ('right_outer', 'right_inner', 'left_inner', 'left_outer')}
+    assert offsets['left_outer'] < offsets['left_inner'] < offsets['right_outer'] < \
+        offsets['right_inner'] < 0, row
 
 
 def test_check_driver_passes_a_driver_that_stamps_at_publish_time():

@@ -13,8 +13,11 @@ Their fenced code blocks are of three kinds, by their info string:
   ../shared/ros2-tools), each block as one bash session in order from the repository root,
   the venv standing in for /opt/ros/jazzy and the first block's ``colcon build`` set-up
   sourced for the later ones; a line ending in ``&`` runs in the background until the end of
-  its block, then gets SIGINT and must exit 0. A block that needs a tool that is not installed
-  here (ros2_control's spawner, ``ros2 bag``, rviz2) is not run, and the test says so.
+  its block, then gets SIGINT and must exit 0 (or 2, ros2cli's own code for an interrupted verb
+  it runs in-process, such as ``ros2 topic pub``). A block that needs ros2_control or
+  ``ros2 bag`` runs with the genuine Jazzy parts (tests/genuine.py: installed, or built from
+  ../shared); a block that needs what cannot be had here (rviz2) is not run, and the test says
+  so.
 * anything else (output, usage synopses, YAML): not commands; no line in them may look like
   one of this checkout's commands (``.venv/bin/...``, ``make ...``), so none hides there.
 
@@ -133,7 +136,16 @@ def _unavailable(line: str, setup: str) -> str:
     return ''
 
 
-@pytest.mark.timeout(1200)
+def _interrupted_code(line: str) -> int:
+    """The exit code a background line may end with on Ctrl-C besides 0: a ros2cli verb that
+    runs in the ``ros2`` process itself (``ros2 topic pub``, ``ros2 bag record``, ...) returns
+    signal.SIGINT, 2, on KeyboardInterrupt (ros2cli/cli.py: ``rc = signal.SIGINT``); ``ros2
+    run`` and ``ros2 launch`` return their processes' own codes, which must be 0."""
+    words = line.split()
+    return 2 if words[0] == 'ros2' and words[1] not in ('run', 'launch') else 0
+
+
+@pytest.mark.timeout(1500)
 def test_full_ros_blocks_run_with_the_genuine_tools():
     from ros2_cli import ensure_ros2, VENV_BIN
     ensure_ros2()
@@ -153,12 +165,17 @@ def test_full_ros_blocks_run_with_the_genuine_tools():
             if missing:
                 skipped.append(f'{lines[0]} ... (needs {", ".join(missing)})')
                 continue
-            script = ['set -em', setup_ws, 'pids=()']
+            script = ['set -em', setup_ws, 'pids=()', 'oks=()']
             for line in lines:
-                script += [line, 'pids+=($!)'] if line.endswith('&') else [line]
+                script += [line, 'pids+=($!)', f'oks+=({_interrupted_code(line)})'] \
+                    if line.endswith('&') else [line]
             # Ctrl-C to each background job's process group (what a terminal's Ctrl-C reaches:
-            # `ros2 run` waits for its node to end on it); each must end with exit code 0.
-            script.append('for p in "${pids[@]}"; do kill -INT -- "-$p"; wait "$p"; done')
+            # `ros2 run` waits for its node to end on it); each must end with exit code 0, or
+            # the code the genuine tool gives an interrupt by design.
+            script.append('for i in "${!pids[@]}"; do kill -INT -- "-${pids[$i]}"; rc=0; '
+                          'wait "${pids[$i]}" || rc=$?; if [ "$rc" != 0 ] && '
+                          '[ "$rc" != "${oks[$i]}" ]; then echo "background job $i exited '
+                          '$rc"; exit 1; fi; done')
             proc = subprocess.Popen(['bash', '-c', '\n'.join(script)], cwd=ROOT, text=True,
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                     start_new_session=True)

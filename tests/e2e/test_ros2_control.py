@@ -54,10 +54,12 @@ def test_check_driver_passes_the_genuine_stack_and_the_wrong_length_probe_deacti
         assert set(rows.values()) == {'PASS'}, why
         assert rows['probe-effort command applied'] == 'PASS'
         assert 'nearest joint-state stamp' in r.stdout
-        # The genuine broadcasters stamp before the joint states of their update.
-        offsets = [int(x) for x in re.findall(r'(?:right|left)_(?:outer|inner) ([+-]\d+)',
-                                              r.stdout)]
-        assert len(offsets) == 4 and all(x < 0 for x in offsets), r.stdout
+        # The genuine broadcasters stamp before the joint states of their update, left outer
+        # first, right inner last (what tests/ros2_control_driver.py reproduces).
+        row, = [line for line in r.stdout.splitlines() if 'nearest joint-state stamp' in line]
+        offsets = {c: int(re.search(rf'{c} ([+-]\d+)', row).group(1)) for c in CORNER_NAMES}
+        assert offsets['left_outer'] < offsets['left_inner'] < offsets['right_outer'] < \
+            offsets['right_inner'] < 0, row
         assert REACTIVATE in r.stdout
         assert stack.controllers_state()['effort_controller'] == 'inactive', why
         assert 'command size (3) does not match number of interfaces (4)' in stack.log(), why
@@ -132,12 +134,9 @@ def test_the_controller_behind_the_genuine_stack_commands_its_samples(tmp_path, 
     after = [e for t, e in js if t > states[0][1]]
     mirrored = [tuple(e[j] for j in JOINT_NAMES) in sent for e in after]
     assert after and np.mean(mirrored) >= 0.99, (np.mean(mirrored), why)
-    # Latency from the joint-state stamp to the controller's state (recorder's receive time).
-    latency = np.array([(t - s) * 1e-6 for t, s in states])
     print(f'{rate:.0f} Hz: {updates} updates (joint states), {complete} complete samples, '
-          f'{counts["samples"]} commanded; latency p50 {np.median(latency):.2f} ms, p99 '
-          f'{np.percentile(latency, 99):.2f} ms; overrun warnings {len(overruns)} (missed '
-          f'cycles {sum(overruns)})')
+          f'{counts["samples"]} commanded; overrun warnings {len(overruns)} (missed cycles '
+          f'{sum(overruns)})')
 
 
 def test_the_robot_balances_behind_the_genuine_controller_manager(tmp_path):
