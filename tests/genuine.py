@@ -90,6 +90,18 @@ def setup_line(part: str) -> str:
     return environment(part).get('COP_BALANCE_GENUINE_SETUP', '')
 
 
+def workspace_setup() -> str:
+    """The shell line that puts this checkout's colcon workspace on a full-ROS shell, as the
+    manual's first full-ROS block does (``colcon build && . install/setup.sh``): built here
+    when it is not (about 20 s), so that ``ros2 run cop_balance_...`` finds the packages."""
+    ensure_ros2()
+    if not (ROOT / 'install' / 'setup.sh').is_file():
+        p = subprocess.run(['bash', '-c', f'. {VENV_BIN}/activate && colcon build'], cwd=ROOT,
+                           capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return f'. {VENV_BIN}/activate && . {ROOT}/install/setup.sh'
+
+
 def which(program: str, env: Dict[str, str]) -> str:
     found = shutil.which(program, path=env.get('PATH'))
     assert found, f'{program} not on the PATH of the genuine environment'
@@ -102,4 +114,5 @@ def run_ros2(env: Dict[str, str], *args: str, timeout: float = 120.0, **kwargs):
                           text=True, timeout=timeout, **kwargs)
 
 
-__all__ = ['available', 'environment', 'setup_line', 'run_ros2', 'which', 'ROOT', 'SHARED', 'Path']
+__all__ = ['available', 'environment', 'setup_line', 'workspace_setup', 'run_ros2', 'which',
+           'ROOT', 'SHARED', 'Path']

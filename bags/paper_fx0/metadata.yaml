@@ -7,22 +7,37 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 91034
-    path: paper_fx0.mcap
+    message_count: 101329
+    path: paper_fx0_0.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 91034
+  message_count: 101329
   relative_file_paths:
-  - paper_fx0.mcap
+  - paper_fx0_0.mcap
   ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 20
+  - message_count: 53
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -42,10 +57,40 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       type_description_hash: 
         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-  - message_count: 9
+  - message_count: 13
     topic_metadata:
       name: /rosout
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -110,6 +155,29 @@ rosbag2_bagfile_information:
       type: rcl_interfaces/msg/Log
       type_description_hash: 
         RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
+  - message_count: 1
+    topic_metadata:
+      name: /robot_description
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/String
+      type_description_hash: 
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
   - message_count: 10001
     topic_metadata:
       name: /joint_states
@@ -227,6 +295,29 @@ rosbag2_bagfile_information:
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
   - message_count: 10001
     topic_metadata:
+      name: /sim/true_cop
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/PointStamped
+      type_description_hash: 
+        RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
+  - message_count: 10001
+    topic_metadata:
       name: /clock
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
@@ -317,16 +408,16 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1
+  - message_count: 274
     topic_metadata:
-      name: /robot_description
+      name: /cop_balance/markers
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
         depth: 0
-        durability: transient_local
+        durability: volatile
         history: unknown
         lifespan:
           nsec: 854775807
@@ -337,10 +428,10 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: std_msgs/msg/String
+      type: visualization_msgs/msg/MarkerArray
       type_description_hash: 
-        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 995
+        RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+  - message_count: 978
     topic_metadata:
       name: /cop/desired
       offered_qos_profiles:
@@ -374,6 +465,14 @@ rosbag2_bagfile_information:
   - message_count: 0
     topic_metadata:
       name: /foot_forces/toe
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 0
+    topic_metadata:
+      name: /sim/external_force
       offered_qos_profiles: []
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped

@@ -66,11 +66,14 @@ def test_play_while_recording_gives_same_messages(tmp_path):
     from rclpy.serialization import deserialize_message
     from cop_balance_msgs_py import STATUS_RECORDER, TOPIC_DIAGNOSTICS
 
-    def own_status(topic, data):
-        return topic == TOPIC_DIAGNOSTICS and any(
-            st.name == STATUS_RECORDER
-            for st in deserialize_message(bytes(data), DiagnosticArray).status)
     bag2 = tmp_path / 'rerecorded'
+
+    def own_status(topic, data):
+        # This recorder's, not the recorded run's recorder's (the bag holds those too).
+        return topic == TOPIC_DIAGNOSTICS and any(
+            st.name == STATUS_RECORDER and any(kv.key == 'bag' and kv.value == str(bag2)
+                                               for kv in st.values)
+            for st in deserialize_message(bytes(data), DiagnosticArray).status)
     rec = subprocess.Popen(
         [sys.executable, '-m', 'cop_balance_tools.nodes.recorder_node', '--ros-args',
          '-p', f'bag_path:={bag2}', '-p', 'use_sim_time:=true'],
@@ -322,10 +325,14 @@ def test_play_says_so_when_a_reader_has_not_acknowledged_everything_at_the_end()
 
 
 def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
-    # The first 2 s of the sample bag with one recorded command lost (the 500th): the check
-    # pairs each command with the state (stamp) published after it, so only that sample goes
-    # uncompared and every other command still matches to 1e-9 N m (paired by position, all
-    # 1500 after it would be compared with their neighbour's command).
+    # The first 2 s of the sample bag, its states without the command entries (as a
+    # controller without them recorded: pairing falls back on the commands topic), with one
+    # recorded command lost (the 500th): the check pairs each command with the state (stamp)
+    # published after it, so only that sample goes uncompared and every other command still
+    # matches to 1e-9 N m (paired by position, all 1500 after it would be compared with their
+    # neighbour's command).
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
     from cop_balance_tools.bags.bag import BagWriter
     src = BAGS / 'paper_fx0'
     out = tmp_path / 'lost_command'
@@ -338,6 +345,11 @@ def test_replay_check_pairs_commands_with_their_samples_by_stamp(tmp_path):
             n_cmd += 1
             if n_cmd == 500:
                 continue
+        if topic == '/cop_balance_controller/state':
+            m = deserialize_message(bytes(data), JointState)
+            m.name, m.position, m.velocity, m.effort = (list(x)[:3] for x in (
+                m.name, m.position, m.velocity, m.effort))
+            data = serialize_message(m)
         writer.add_topic(topic, msgtype)
         writer.write(topic, t, data)
     writer.close()

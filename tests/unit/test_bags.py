@@ -87,7 +87,7 @@ def test_a_resent_sample_counts_once(monkeypatch):
         return data
     monkeypatch.setattr(analysis, '_read_series_topics', resent)
     after = compute_metrics(load_series(BAGS / 'paper_fx0'))
-    assert len(resends) == 5      # the premise: joint states, four cells (no /sim/true_cop here)
+    assert len(resends) == 6      # the premise: joint states, four cells, the sim's truth
     assert after['samples'] == before['samples'] == 10001   # 10 s at 1 kHz and t = 0
     for key in ('max_settling_time_s', 'max_tail_mean_abs_error_mm', 'min_edge_force_N'):
         assert after[key] == before[key], key

@@ -5,8 +5,9 @@ definitions from its ROS 2 Jazzy typestore; reading uses rosbags' reader. Both t
 Three things rosbag2 writes and rosbags' writer does not are added in :class:`_McapStorage`
 (the one place that uses rosbags' internals; tests/unit/test_bags.py fails when they change): the
 channels' ``topic_type_hash`` (needed to read the ``.mcap`` without its metadata.yaml, e.g.
-``ros2 bag reindex``), the ROS distro instead of ``rosbags`` in ``ros_distro``, and closing a
-chunk on demand (:meth:`BagWriter.flush`).
+``ros2 bag reindex``), the storage file's name ``<bag>_0.mcap`` (reindex takes no other), the
+ROS distro instead of ``rosbags`` in ``ros_distro``, and closing a chunk on demand
+(:meth:`BagWriter.flush`).
 """
 
 from io import BytesIO
@@ -56,6 +57,15 @@ def qos_from_rclpy(profile) -> Qos:
 
 class _McapStorage(McapWriter):
     """rosbags' MCAP storage plus what rosbag2_storage_mcap writes (module docstring)."""
+
+    def __init__(self, path: Path, compression) -> None:
+        super().__init__(path, compression)
+        # rosbag2 names its storage files <bag>_<N>.mcap, and `ros2 bag reindex` takes only
+        # files so named (regex .+_(\d+)\.([a-zA-Z0-9])+); rosbags names it <bag>.mcap. The
+        # open file is renamed (its handle stays valid), so metadata.yaml names the new one.
+        named = path / f'{path.name}_0.mcap'
+        os.rename(self.path, named)
+        self.path = named
 
     def add_connection(self, connection, offered_qos_profiles: str) -> None:
         """The channel with the metadata rosbag2 gives it: offered_qos_profiles and
@@ -115,6 +125,11 @@ class BagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
+        if len(data) % 4:
+            # As Fast DDS sends a payload to another process: padded with zeros to a multiple
+            # of 4 bytes (what rosbag2 records). Delivered within the process (the recorder's
+            # own /diagnostics and /rosout) it comes unpadded.
+            data = bytes(data) + bytes(4 - len(data) % 4)
         self._writer.write(self._connections[topic], int(log_time_ns), data)
         self.counts[topic] += 1
         self.pending += 1

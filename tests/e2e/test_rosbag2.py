@@ -1,0 +1,146 @@
+"""The genuine rosbag2 of ROS 2 Jazzy (0.26: ``ros2 bag``; tests/genuine.py builds it from
+../shared/rosbag2 where it is not installed, or skips loudly) against the project's bags, and
+the project's tools against rosbag2's bags:
+
+* every kind of bag the project writes and ships passes ``ros2 bag info`` and ``ros2 bag
+  reindex`` (then ``ros2 bag info`` of the reindexed bag agrees) and plays with ``ros2 bag
+  play``, its payloads as Fast DDS sends them (padded to 4 bytes);
+* ``ros2 bag play`` of a run's sensor streams drives the unchanged controller node
+  (docs/bags.md's full-ros block; the doc test runs it too);
+* bags that ``ros2 bag record`` writes of a ``cop-balance run`` (MCAP, MCAP with zstd, sqlite3)
+  are read by report, plot, replay-check, animate and info, with the metrics of the project's
+  own bag of the same run."""
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from genuine import environment, ROOT, run_ros2, setup_line, workspace_setup
+
+COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
+
+
+@pytest.fixture(scope='module')
+def rb2():
+    from cop_balance_tools.runs.launcher import ros_environment
+    return ros_environment(environment('rosbag2'))
+
+
+def _run(*args, timeout=600):
+    return subprocess.run([COP_BALANCE, *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope='module')
+def project_bags(tmp_path_factory, paper):
+    """One bag of each kind the project writes, and the shipped ones: make demo's (the paper
+    fixture), a namespaced run's, a real-time run's, a compare run's, bags/."""
+    out = tmp_path_factory.mktemp('project_bags')
+    bags = {'demo': paper[0] / 'bag'}
+    for name, args in (('namespaced', ['--namespace', 'r7']),
+                       ('realtime', ['--params-file', str(ROOT / 'config' / 'realtime.yaml')])):
+        r = _run('run', '--duration', '2', '--quiet', '--out', str(out / name), *args)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        bags[name] = out / name / 'bag'
+    r = _run('compare', '-o', str(out / 'compare'), '--laws', 'zmp_stabilizer', '--scenarios',
+             'nominal', '--duration', '2')
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    bags['compare'] = out / 'compare' / 'zmp_stabilizer' / 'nominal' / 'bag'
+    for shipped in sorted((ROOT / 'bags').glob('paper_*')):
+        bags[shipped.name] = shipped
+    return bags
+
+
+def _info(env, bag) -> dict:
+    """``ros2 bag info``: {topic: count} and the message total."""
+    p = run_ros2(env, 'bag', 'info', str(bag))
+    assert p.returncode == 0, p.stdout + p.stderr
+    counts = {m.group(1): int(m.group(2)) for m in re.finditer(
+        r'Topic: (\S+) \| Type: \S+ \| Count: (\d+)', p.stdout)}
+    total = int(re.search(r'Messages:\s+(\d+)', p.stdout).group(1))
+    return {'topics': counts, 'messages': total, 'text': p.stdout}
+
+
+def test_every_bag_the_project_writes_passes_info_reindex_and_play(rb2, project_bags,
+                                                                   tmp_path):
+    from cop_balance_tools.bags.bag import bag_info, read_messages
+    for name, bag in project_bags.items():
+        ours = {t['topic']: t['count'] for t in bag_info(bag)['topics']}
+        info = _info(rb2, bag)
+        assert info['topics'] == ours, (name, info['text'])
+        assert 'ROS Distro:        jazzy' in info['text'] and 'Storage id:        mcap' in \
+            info['text'], (name, info['text'])
+        # Reindex a copy without its metadata.yaml: the same topics and counts.
+        copy = tmp_path / name
+        copy.mkdir()
+        for f in bag.glob('*.mcap'):
+            shutil.copy(f, copy / f.name)
+        p = run_ros2(rb2, 'bag', 'reindex', str(copy), '-s', 'mcap')
+        assert p.returncode == 0 and 'Reindexing complete' in p.stdout + p.stderr, \
+            (name, p.stdout + p.stderr)
+        assert _info(rb2, copy)['topics'] == ours, name
+        # Payloads as Fast DDS sends them to another process: padded to 4 bytes.
+        short = [topic for topic, _, _, data in read_messages(bag) if len(data) % 4]
+        assert not short, (name, sorted(set(short)))
+        # Played by the genuine player (fast: --rate 20), without an error or warning.
+        p = run_ros2(rb2, 'bag', 'play', str(bag), '--rate', '20', timeout=300)
+        said = p.stdout + p.stderr
+        assert p.returncode == 0, (name, said[-3000:])
+        assert not re.search(r'\[(ERROR|WARN)\]', said), (name, said[-3000:])
+
+
+def test_ros2_bag_play_drives_the_unchanged_controller(rb2, paper, tmp_path):
+    """docs/bags.md's full-ros block, run here with its outcome checked: ``ros2 bag play`` of
+    the paper run's sensor streams (and P_d) into an unchanged controller node, ``ros2 bag
+    record`` of what goes round. Every replayed sample is answered - computed, or skipped as
+    stale and counted where the controller fell behind (it acts on the newest sample, by
+    design) - and the replayed run passes ``cop-balance replay-check``: every command the
+    controller sent is the law's for the sample it computed, to 1e-9 N m. Against the
+    original bag, tau_phi within 0.1 N m (a skip merges two integration steps)."""
+    from doc_pages import all_blocks
+    block, = [lines for info, lines in all_blocks() if info == 'sh full-ros'
+              and any(line.startswith('ros2 bag play out/demo/bag --topics') for line in lines)]
+    recorded = tmp_path / 'replayed'
+    lines = [line.replace('out/replayed', str(recorded)) for line in block
+             if not line.startswith('rm -rf')]
+    # As the doc test runs a full-ROS block: the workspace sourced, each background job's
+    # process group interrupted at the end.
+    script = ['set -em', f'cd {ROOT}', workspace_setup(), setup_line('rosbag2') or 'true',
+              'pids=()']
+    for line in lines:
+        script += [line, 'pids+=($!)'] if line.endswith('&') else [line]
+    script.append('for p in "${pids[@]}"; do kill -INT -- "-$p" || true; wait "$p" || true; '
+                  'done')
+    p = subprocess.run(['bash', '-c', '\n'.join(script)], env=rb2, capture_output=True,
+                       text=True, timeout=600)
+    out = p.stdout + p.stderr
+    assert p.returncode == 0, out[-4000:]
+    # The controller's closing line: what it computed, skipped, dropped.
+    counts = re.search(r'(\d+) samples; .*dropped incomplete (\d+), skipped stale (\d+)', out)
+    assert counts, out[-4000:]
+    computed, dropped, skipped = (int(x) for x in counts.groups())
+    from replay_helpers import complete_samples_after
+    complete = complete_samples_after(paper[0] / 'bag', 0.0)
+    assert computed + skipped == complete and dropped == 0, (computed, skipped, complete)
+    assert computed >= 0.9 * complete, (computed, complete)
+    check = _run('replay-check', str(recorded), '--quiet', '--params-file',
+                 str(paper[0] / 'logs' / 'robot_description.yaml'))
+    assert check.returncode == 0, check.stdout + check.stderr
+    # Against the original bag.
+    from cop_balance_tools.bags.bag import read_decoded
+
+    def states(bag):
+        return {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in
+                read_decoded(bag, ['/cop_balance_controller/state'])[
+                    '/cop_balance_controller/state']}
+    original, fresh = states(paper[0] / 'bag'), states(recorded)
+    assert set(fresh) <= set(original) and len(fresh) == computed
+    # tau_phi of each computed sample against the recorded one: a skipped sample merges two
+    # integration steps (and a controller that skipped the first samples restarted from a
+    # later one), which the integral keeps.
+    worst = max(abs(original[s].effort[0] - fresh[s].effort[0]) for s in fresh)
+    assert worst <= 0.1, worst
+    print(f'ros2 bag play -> controller: {computed} computed, {skipped} skipped as stale of '
+          f'{complete}; tau_phi within {worst:.4f} N m of the recorded')
