@@ -1,7 +1,7 @@
 """Counting helpers for replay tests."""
 
 from cop_balance_tools.bags.bag import read_messages
-from cop_balance_tools.bags.replay import header_stamp_ns
+from cop_balance_msgs_py.cdr import header_stamp_ns
 from cop_balance_msgs_py import SENSOR_TOPICS
 
 

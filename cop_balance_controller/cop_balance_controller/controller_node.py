@@ -46,7 +46,8 @@ from cop_balance_msgs_py.description import load
 from cop_balance_msgs_py.params import ParameterTable
 from cop_balance_msgs_py.qos import COMMAND_QOS, DESCRIPTION_QOS, SENSOR_QOS, STATUS_QOS
 from cop_balance_msgs_py.realtime import configure as configure_realtime
-from cop_balance_msgs_py.runtime import decode_raw, Refusable, run_node, Stalls, stamp_to_ns
+from cop_balance_msgs_py.runtime import (decode_raw, Refusable, run_node, Stalls, stamp_to_ns,
+                                         take)
 from geometry_msgs.msg import PointStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -314,7 +315,10 @@ class ControllerNode(Node, Refusable):
         if wall >= self._graph_due:
             self._graph_due = wall + self.GRAPH_PERIOD
             me = (self.get_name(), self.get_namespace())
+            # A participant whose node the graph has not named yet shows as rmw's
+            # _NODE_NAME_UNKNOWN_ (its discovery is still under way).
             self._others = sorted(
+                'a node the graph does not name yet' if 'UNKNOWN' in i.node_name else
                 f'{i.node_namespace.rstrip("/")}/{i.node_name}'
                 for i in self.get_publishers_info_by_topic(self.pub_cmd.topic_name)
                 if (i.node_name, i.node_namespace) != me)
@@ -466,8 +470,7 @@ class ControllerNode(Node, Refusable):
         which then finds nothing for those messages); returns how many were taken."""
         sub, reader = self._sensor_subs[k]
         for n in range(self.assembler.max_pending):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
+            taken = take(sub)
             if taken is None:
                 return n
             got = reader(taken[0])

@@ -23,7 +23,7 @@ from typing import Sequence, Tuple
 
 __all__ = ['CdrError', 'decode_clock', 'decode_joint_state', 'JointStateDecoder',
            'decode_wrench_force_z', 'decode_float64_array', 'decode_point_x',
-           'decode_diagnostic_levels',
+           'decode_diagnostic_levels', 'header_stamp_ns',
            'JointStateEncoder', 'WrenchStampedEncoder', 'ClockEncoder', 'PointStampedEncoder',
            'Float64ArrayEncoder']
 
@@ -46,6 +46,15 @@ def _order(buf) -> str:
 def _stamp_ns(buf, o: str) -> int:
     sec, nsec = struct.unpack_from(o + 'iI', buf, 4)
     return sec * 1_000_000_000 + nsec
+
+
+def header_stamp_ns(buf) -> int:
+    """The stamp a raw CDR message starts with - its std_msgs/Header's, or a Clock's time -
+    [ns], in the buffer's byte order (CdrError for another encapsulation)."""
+    try:
+        return _stamp_ns(buf, _order(buf))
+    except struct.error as exc:
+        raise CdrError(f'truncated message ({len(buf)} bytes): {exc}') from None
 
 
 def _skip_string(buf, o: str, pos: int) -> int:

@@ -218,6 +218,14 @@ class PolledEvents:
         self._handlers, self._wait_set = [], None
 
 
+def take(subscription):
+    """The next message ``subscription`` holds - raw CDR bytes for a ``raw=True`` one - with
+    its message info, or None: taken outside the executor (for a depth-1 reader no executor
+    spins, the newest)."""
+    with subscription.handle:
+        return subscription.handle.take_message(subscription.msg_type, subscription.raw)
+
+
 def stamp_to_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 

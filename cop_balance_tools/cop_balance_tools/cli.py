@@ -12,6 +12,7 @@
   cop-balance compare -o DIR [--laws ...] [--scenarios ...] [--duration S]
   cop-balance study SPEC.yaml -o DIR [--workers N] [--scheduler ADDRESS]
   cop-balance animate BAG -o FILE.gif [--fps 30] [--speed 1.0]
+  cop-balance secure KEYSTORE [--namespace NS] [--governance authenticate|encrypt]
 """
 
 import argparse
@@ -23,7 +24,7 @@ from rclpy.executors import ExternalShutdownException
 from cop_balance_tools.robot_tools import param_client
 from cop_balance_tools.bags.bag import BagError
 from cop_balance_tools.commands import (animate, bags, compare, driver, gains, robots, run,
-                                        study)
+                                        secure, study)
 from cop_balance_tools.runs.launcher import ros_environment
 from cop_balance_tools.robot_tools.param_client import ParamError
 
@@ -32,7 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='cop-balance', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    for group in (run, gains, param_client, bags, driver, robots, compare, study, animate):
+    for group in (run, gains, param_client, bags, driver, robots, compare, study, animate,
+                  secure):
         group.add_parser(sub)
     return parser
 

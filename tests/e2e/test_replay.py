@@ -414,7 +414,7 @@ def test_replay_check_names_samples_whose_controller_state_the_bag_lacks(tmp_pat
     # only the samples with a state, cannot reproduce the rest (MISMATCH), and the check says
     # where the states are missing. Expected counts: those dropped here.
     from cop_balance_tools.bags.bag import BagWriter
-    from cop_balance_tools.bags.replay import header_stamp_ns
+    from cop_balance_msgs_py.cdr import header_stamp_ns
     out = tmp_path / 'lost_states'
     writer = BagWriter(out)
     for topic, msgtype, t, data in read_messages(BAGS / 'paper_fx0'):

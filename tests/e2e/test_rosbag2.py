@@ -11,13 +11,14 @@ the project's tools against rosbag2's bags:
   are read by report, plot, replay-check, animate and info, with the metrics of the project's
   own bag of the same run."""
 
+import json
 import re
 import shutil
 import subprocess
 
 import pytest
 
-from genuine import environment, ROOT, run_ros2, setup_line, workspace_setup
+from genuine import environment, ROOT, run_ros2, setup_line, which, workspace_setup
 
 COP_BALANCE = str(ROOT / '.venv' / 'bin' / 'cop-balance')
 
@@ -144,3 +145,88 @@ def test_ros2_bag_play_drives_the_unchanged_controller(rb2, paper, tmp_path):
     assert worst <= 0.1, worst
     print(f'ros2 bag play -> controller: {computed} computed, {skipped} skipped as stale of '
           f'{complete}; tau_phi within {worst:.4f} N m of the recorded')
+
+
+#: docs/bags.md's topic list for `ros2 bag record` of a run (the contract's topics).
+def _documented_record_line() -> str:
+    from doc_pages import all_blocks
+    line, = [line for info, lines in all_blocks() if info == 'sh full-ros' for line in lines
+             if line.startswith('ros2 bag record -s mcap -o out/rosbag2_run')]
+    return line
+
+
+@pytest.mark.timeout(900)
+def test_bags_rosbag2_records_of_a_run_are_first_class(rb2, tmp_path):
+    """``ros2 bag record`` of a ``cop-balance run`` with docs/bags.md's topic list - MCAP as
+    documented, MCAP with zstd file compression, sqlite3 - beside the project's recorder in
+    the same run: info, report, plot, replay-check and animate read each, and its metrics are
+    the project bag's within what the recorders' bags hold (rosbag2's message definitions are
+    the .msg texts with comments and short names; the readers go by type name)."""
+    import signal
+    line = _documented_record_line().rstrip(' &')
+    kinds = {'mcap': [], 'mcap_zstd': ['--compression-mode', 'file', '--compression-format',
+                                       'zstd'], 'sqlite3': []}
+    recorders = {}
+    for kind, extra in kinds.items():
+        args = line.replace('out/rosbag2_run', str(tmp_path / kind)).split()[1:]
+        if kind == 'sqlite3':
+            args[args.index('mcap')] = 'sqlite3'
+        recorders[kind] = subprocess.Popen([which('ros2', rb2), *args, *extra], env=rb2, cwd=ROOT,
+                                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                           text=True)
+    try:
+        for proc in recorders.values():      # each is up once it says it records
+            for said in proc.stdout:
+                if 'Recording...' in said:
+                    break
+        r = _run('run', '--duration', '4', '--quiet', '--out', str(tmp_path / 'run'))
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    finally:
+        for proc in recorders.values():
+            proc.send_signal(signal.SIGINT)
+        logs = {k: p.communicate(timeout=120)[0] for k, p in recorders.items()}
+    own = json.loads((tmp_path / 'run' / 'metrics.json').read_text())
+    for kind in kinds:
+        bag = tmp_path / kind
+        assert recorders[kind].returncode == 0, logs[kind][-2000:]
+        files = sorted(p.name for p in bag.iterdir())
+        assert files[0].startswith(f'{kind}_0.') and 'metadata.yaml' in files, files
+        for args in (['info', str(bag)], ['plot', str(bag), '-o', str(tmp_path / f'{kind}.png')],
+                     ['animate', str(bag), '-o', str(tmp_path / f'{kind}.gif')],
+                     ['replay-check', str(bag), '--quiet']):
+            p = _run(*args)
+            assert p.returncode == 0, (kind, args[0], p.stdout[-2000:] + p.stderr[-2000:])
+        p = _run('report', str(bag), '-o', str(tmp_path / f'{kind}_report'))
+        assert p.returncode == 0, (kind, p.stdout[-2000:] + p.stderr[-2000:])
+        m = json.loads((tmp_path / f'{kind}_report' / 'metrics.json').read_text())
+        # What the recorder got of the run: its first messages may come after the sim's first
+        # sample (it was not behind the start gate), so the samples differ by those.
+        assert own['samples'] - m['samples'] <= 200, (kind, m['samples'], own['samples'])
+        for key, tolerance in (('max_settling_time_s', 0.002),
+                               ('max_tail_mean_abs_error_mm', 0.001),
+                               ('total_force_at_rest_N', 0.01), ('min_edge_force_N', 0.01)):
+            assert abs(m[key] - own[key]) <= tolerance, (kind, key, m[key], own[key])
+        assert m['fell'] == own['fell'] and m['desired_changes'] == own['desired_changes']
+
+
+def test_run_records_with_rosbag2_from_the_first_sample(rb2, tmp_path):
+    """``cop-balance run --recorder rosbag2``: ``ros2 bag record`` behind the run's start gate
+    (it subscribes the streams before the sim exists; the sim waits for its readers) holds
+    every sample from the first one - at the loop's priority: with its 10-message readers, at
+    the run's background nice it lost 1-7 messages per stream (bench/recorders.py)."""
+    r = subprocess.run([COP_BALANCE, 'run', '--recorder', 'rosbag2', '--duration', '2',
+                        '--quiet', '--out', str(tmp_path / 'run')], capture_output=True,
+                       text=True, cwd=ROOT, env=rb2, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    from cop_balance_msgs_py.cdr import header_stamp_ns
+    from cop_balance_tools.bags.bag import read_messages
+    bag = tmp_path / 'run' / 'bag'
+    assert (bag / 'metadata.yaml').exists() and list(bag.glob('bag_0.mcap'))
+    stamps = {}
+    for topic, _, _, data in read_messages(bag, ['/joint_states', '/foot_forces/left_outer',
+                                                 '/cop_balance_controller/state']):
+        stamps.setdefault(topic, set()).add(header_stamp_ns(data))
+    for topic, seen in stamps.items():       # 2 s at 1 kHz from t = 0, nothing lost
+        assert len(seen) == 2001 and min(seen) == 0, (topic, len(seen), min(seen))
+    m = json.loads((tmp_path / 'run' / 'metrics.json').read_text())
+    assert m['samples'] == 2001 and not m['fell']

@@ -281,3 +281,19 @@ def test_decode_raw_falls_back_to_rclpy_and_else_raises_the_fast_readers_error()
     assert decode_raw(buf, refuses, Clock, lambda m: stamp_to_ns(m.clock)) == 3_000_000_004
     with pytest.raises(CdrError, match='not plain CDR'):
         decode_raw(b'\x00\x01\x00\x00\x01', refuses, Clock, lambda m: m)
+
+
+def test_the_one_stamp_reader_honours_the_byte_order():
+    # cdr.header_stamp_ns: the stamp a message starts with (its header's, a Clock's time) in
+    # the encapsulation's byte order - little endian (00 01) as rclpy writes, big endian
+    # (00 00) as a big-endian writer would; the run monitor and replay-check read stamps with
+    # it (they assumed little endian).
+    import struct
+    from cop_balance_msgs_py.cdr import CdrError, header_stamp_ns
+    le = b'\x00\x01\x00\x00' + struct.pack('<iI', 12, 345)
+    be = b'\x00\x00\x00\x00' + struct.pack('>iI', 12, 345)
+    assert header_stamp_ns(le) == header_stamp_ns(be) == 12_000_000_345
+    with pytest.raises(CdrError):
+        header_stamp_ns(b'\x00\x01\x00\x00\x01')
+    with pytest.raises(CdrError):
+        header_stamp_ns(b'\x00\x07\x00\x00' + bytes(8))

@@ -48,10 +48,10 @@ def test_a_start_that_times_out_names_what_the_graph_lacks_and_the_logs(tmp_path
     counts = {'/r1/joint_states': 1, '/r1/clock': 3}
     needs = [('/r1/joint_states', 'readers', counts.get, 3),
              ('/r1/clock', 'readers', counts.get, 3)]
-    nodes = ['cop_balance_controller', 'cop_balance_trajectory', 'cop_balance_recorder',
-             'cop_balance_markers']
+    nodes = [(n, '/r1') for n in ('cop_balance_controller', 'cop_balance_trajectory',
+                                  'cop_balance_recorder', 'cop_balance_markers')]
     logs = tmp_path / 'logs'
-    said = not_shown(g, '/r1', nodes, needs, logs)
+    said = not_shown(g, nodes, needs, logs)
     assert said == [f'cop_balance_recorder not in the graph (its log: '
                     f'{logs / "cop_balance_recorder.log"})',
                     f'cop_balance_markers not in the graph (its log: '
@@ -64,9 +64,8 @@ def test_a_start_that_times_out_names_what_the_graph_lacks_and_the_logs(tmp_path
         def alive(self):
             return True
     with pytest.raises(TimeoutError) as err:
-        wait_until(lambda: not not_shown(g, '/r1', nodes, needs, logs), 0.0, [Alive()],
-                   'the nodes', explain=lambda: '; '.join(not_shown(g, '/r1', nodes, needs,
-                                                                    logs)))
+        wait_until(lambda: not not_shown(g, nodes, needs, logs), 0.0, [Alive()],
+                   'the nodes', explain=lambda: '; '.join(not_shown(g, nodes, needs, logs)))
     text = str(err.value)
     assert text.startswith('timed out after 0 s waiting for the nodes: cop_balance_recorder '
                            'not in the graph') and text.endswith(f'(node logs: {logs})'), text

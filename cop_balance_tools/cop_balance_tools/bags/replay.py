@@ -11,13 +11,13 @@ commands with the recorded ones.
 
 import importlib
 import math
-import struct
 import subprocess
 import sys
 import time
 from typing import Dict, List, Optional, Sequence
 
 from cop_balance_msgs_py import TOPIC_CLOCK
+from cop_balance_msgs_py.cdr import header_stamp_ns
 from cop_balance_msgs_py.qos import CLOCK_QOS
 
 from cop_balance_tools.bags.bag import BagError, offered_qos, read_messages
@@ -48,12 +48,6 @@ def qos_profile(recorded):
         else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy(q.durability.value) if q.durability.value in (1, 2)
         else DurabilityPolicy.VOLATILE)
-
-
-def header_stamp_ns(data: bytes) -> int:
-    """header.stamp of a raw CDR message that starts with std_msgs/Header."""
-    sec, nsec = struct.unpack_from('<iI', data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def _publish_blocking(pub, data, stats, patience: float = 30.0) -> None:

@@ -6,11 +6,12 @@ import json
 import os
 import re
 from pathlib import Path
-import struct
 import sys
 import time
 
-from cop_balance_tools.runs.launcher import (node_args, Process, ros_environment,
+from cop_balance_msgs_py.cdr import header_stamp_ns
+from cop_balance_msgs_py.runtime import take
+from cop_balance_tools.runs.launcher import (node_args, Process, RECORDERS, ros_environment,
                                              wait_recorder_matched, wait_until)
 from cop_balance_tools.runs.output_lock import hold_output
 
@@ -103,14 +104,18 @@ BACKGROUND_NICE = 10
 def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False,
                  timeout_factor: float = 30.0, quiet: bool = False, record: bool = True,
                  background_nice: int = BACKGROUND_NICE, sim: bool = True,
-                 namespace: str = '/', markers: bool = True):
+                 namespace: str = '/', markers: bool = True, recorder: str = 'project',
+                 secure=None):
     """Start recorder, controller, trajectory and the sim (which waits for their
     subscriptions; the controller waits for the robot description the sim publishes); run to
     ``duration`` s of sim time; stop them all; returns the bag path and timing figures.
 
     ``setup``: the run's parameters and robot (resolve.resolve: the parameter files, and with
     ``run --robot`` the robot's URDF with gains and schedule designed for it where the files set
-    none). ``namespace``: all four nodes and their topics (and /clock) in it.
+    none). ``namespace``: all four nodes and their topics (and /clock) in it. ``recorder``:
+    the project's recorder node or ``rosbag2`` (launcher.RECORDERS: ``ros2 bag record``,
+    behind the same start gate). ``secure``: (keystore, protection) for a secured run
+    (runs/security.py: every node and this monitor in its enclave), or None.
 
     Without ``sim`` (a hardware driver is running already): recorder and controller first;
     once both have matched the driver's sensor streams and the controller commands (its first
@@ -123,11 +128,12 @@ def run_scenario(out: Path, bag: Path, duration: float, setup, gui: bool = False
     second run into it is refused."""
     with hold_output(out):          # one run at a time in OUT (its logs, files, bag)
         return _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
-                             background_nice, sim, namespace, markers)
+                             background_nice, sim, namespace, markers, RECORDERS[recorder],
+                             secure)
 
 
 def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
-                  background_nice, sim, namespace, markers):
+                  background_nice, sim, namespace, markers, recorder, secure):
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -159,17 +165,28 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
     streams = plant_streams(plant)
     ns = normalize_namespace(namespace)
     log_dir = log_dir_of(out)
+    enclave_of = None
+    if secure is not None:
+        from cop_balance_tools.runs.security import enclave, prepare, TOOLS
+        keystore, protection = secure
+        # This process too (its monitor node), before rclpy reads the environment.
+        os.environ.update(prepare(keystore, ns, protection))
+        enclave_of = enclave
+        if not quiet:
+            print(f'secured: keystore {keystore}, {protection} governance, one enclave per '
+                  'node')
     env = ros_environment()
 
     def args_of(name, extra=()):
+        enclave_args = ['--enclave', enclave_of(name)] if enclave_of else []
         return node_args(name, files, over[name] + list(extra), namespace=ns,
-                         directory=log_dir)
+                         directory=log_dir) + enclave_args
 
     def q(topic):
         return qualified(topic, ns)
     procs = []
-    rclpy.init(args=['cop_balance_run', '--ros-args', '-r',
-                     '__node:=cop_balance_run_monitor'])
+    rclpy.init(args=['cop_balance_run', '--ros-args', '-r', '__node:=cop_balance_run_monitor',
+                     *(['--enclave', enclave_of(TOOLS)] if enclave_of else [])])
     node = Node('cop_balance_run_monitor')
     # The monitor only needs the newest controller state: it takes it every 20 ms from a
     # depth-1 reader (no executor) instead of waking up for each of the 1000 a second; on 2
@@ -188,15 +205,13 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
 
     def take_state():
         """The controller's newest state, if one came since the last call."""
-        with state_sub.handle:
-            taken = state_sub.handle.take_message(JointState, True)
+        taken = take(state_sub)
         if taken is None:
             return
         data, info = taken
         # Raw CDR of sensor_msgs/JointState: 4-byte encapsulation, then header.stamp
         # (int32 sec, uint32 nanosec).
-        sec, nsec = struct.unpack_from('<iI', data, 4)
-        seen = (sec * 1_000_000_000 + nsec, info['received_timestamp'])
+        seen = (header_stamp_ns(data), info['received_timestamp'])
         if final['first'] is None:
             final['first'] = seen
         final['last'] = seen
@@ -208,9 +223,11 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
     try:
         # The markers go into the bag (no bag, no markers); they draw the double support model.
         markers = markers and record and plant == PLANT_DOUBLE_SUPPORT
+        rec_ns = recorder.namespace(ns)
         if record:
-            procs.append(Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']),
-                                 log_dir, env, nice=background_nice))
+            procs.append(recorder.process(
+                bag, args_of, log_dir, env, background_nice, q,
+                bool(setup.params(NODE_RECORDER).get('use_sim_time', False))))
 
         def start_markers():
             procs.append(Process(NODE_MARKERS, args_of(NODE_MARKERS), log_dir, env,
@@ -227,7 +244,7 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
         # too (discovery of a running node: 10-65 ms here).
         commanding = [NODE_CONTROLLER, NODE_TRAJECTORY] + ([NODE_SIM] if sim else [])
         if record:
-            wait_until(lambda: (NODE_RECORDER, ns) in node.get_node_names_and_namespaces(),
+            wait_until(lambda: (NODE_RECORDER, rec_ns) in node.get_node_names_and_namespaces(),
                        60.0, procs, 'the recorder', spin)
         refuse_another_system(node, ns, {name: 0 for name in commanding})
         procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
@@ -238,7 +255,7 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
                 # the driver's and the controller's writers before, so the bag holds the first
                 # sample (scripts/two_hosts.sh; 5495 of 6001 samples when the recorder's
                 # readers matched 0.5 s after the sim's writers had matched them).
-                wait_recorder_matched(node, q, procs, spin, namespace=ns)
+                wait_recorder_matched(node, q, procs, spin, namespace=ns, recorder=recorder)
             if markers:
                 start_markers()
             stats = _run_against_driver(node, procs, streams, readers, duration, args_of,
@@ -248,8 +265,8 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
             procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                                  nice=background_nice))
 
-            nodes = [NODE_CONTROLLER, NODE_TRAJECTORY] + [NODE_RECORDER] * record + \
-                [NODE_MARKERS] * markers
+            nodes = [(n, ns) for n in [NODE_CONTROLLER, NODE_TRAJECTORY] +
+                     [NODE_MARKERS] * markers] + [(NODE_RECORDER, rec_ns)] * record
             # What the sim's start waits for: (topic, readers or writers, count, needed).
             needs = [(q(t), 'readers', node.count_subscribers, readers + markers)
                      for t in streams.sensor_topics] + [
@@ -262,12 +279,13 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
                 # The late check: nodes of another run that came up after the first check.
                 refuse_another_system(node, ns, {NODE_CONTROLLER: 1, NODE_TRAJECTORY: 1,
                                                  NODE_SIM: 0})
-                return not_shown(node, ns, nodes, needs, log_dir)
+                return not_shown(node, nodes, needs, log_dir)
+            names = [n for n, _ in nodes]
             wait_until(lambda: not unmet(), 60.0, procs,
-                       ', '.join(nodes[:-1]) + ' and ' + nodes[-1], spin,
+                       ', '.join(names[:-1]) + ' and ' + names[-1], spin,
                        explain=lambda: '; '.join(unmet()))
             if record:
-                wait_recorder_matched(node, q, procs, spin, namespace=ns)
+                wait_recorder_matched(node, q, procs, spin, namespace=ns, recorder=recorder)
             # The sim's readers: controller, recorder, markers node.
             sim_over = [f'max_sim_time:={duration}', f'min_subscribers:={readers + markers}',
                         f'min_clock_subscribers:={clock_readers}',
@@ -314,7 +332,7 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
         rclpy.try_shutdown()
     bad = {k: v for k, v in codes.items() if v not in (0, -2)}
     _check_stopped(procs, bad, record, bag)
-    if record:
+    if record and recorder.reports_status:
         stats['recorder_lost'] = recorder_lost(log_dir / f'{NODE_RECORDER}.log')
         if stats['recorder_lost']:
             print(f"warning: the middleware dropped {stats['recorder_lost']} messages before "
@@ -324,14 +342,14 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
     return bag, stats
 
 
-def not_shown(node, namespace: str, nodes, needs, log_dir: Path) -> list:
+def not_shown(node, nodes, needs, log_dir: Path) -> list:
     """What the ROS graph does not show yet of what a run waits for, each with where to look:
-    the ``nodes`` (names in ``namespace``) missing, with their logs in ``log_dir``, and each
+    the ``nodes`` ((name, namespace) pairs) missing, with their logs in ``log_dir``, and each
     of ``needs`` - (topic, 'readers' or 'writers', its count function, the count needed) -
     short of its count. Empty: all there."""
     shown = set(node.get_node_names_and_namespaces())
     missing = [f'{n} not in the graph (its log: {Path(log_dir) / (n + ".log")})'
-               for n in nodes if (n, namespace) not in shown]
+               for n, n_ns in nodes if (n, n_ns) not in shown]
     return missing + [f'{topic}: {count(topic)} of {need} {kind}'
                       for topic, kind, count, need in needs if count(topic) < need]
 
@@ -403,8 +421,7 @@ class Status:
         run cleanly (tests/unit/test_cdr.py)."""
         from cop_balance_msgs_py.cdr import CdrError
         from cop_balance_msgs_py.runtime import decode_raw
-        with sub.handle:
-            taken = sub.handle.take_message(msgtype, True)
+        taken = take(sub)
         if taken is None:
             return None
         try:
@@ -487,8 +504,7 @@ def _run_against_driver(node, procs, streams, readers, duration, args_of, log_di
                                        raw=True)
 
     def schedule_started() -> bool:
-        with desired.handle:
-            return desired.handle.take_message(PointStamped, True) is not None
+        return take(desired) is not None
     procs.append(Process(NODE_TRAJECTORY, args_of(NODE_TRAJECTORY), log_dir, env,
                          nice=background_nice))
     wait_until(schedule_started, 60.0, procs, 'the trajectory\'s first desired CoP', spin)
@@ -521,7 +537,9 @@ def cmd_run(args) -> int:
                                 quiet=args.quiet, record=not args.no_record,
                                 background_nice=args.background_nice,
                                 markers=not args.no_markers, sim=not args.no_sim,
-                                namespace=args.namespace)
+                                namespace=args.namespace, recorder=args.recorder,
+                                secure=(args.secure, args.governance) if args.secure
+                                else None)
         if args.no_record:
             print(json.dumps(stats))
             return 0
@@ -568,6 +586,17 @@ def add_parser(sub) -> None:
                           'running already (use --params-file config/hardware.yaml: wall time)')
     run.add_argument('--no-record', action='store_true',
                      help='no recorder (no bag, figure or metrics): for timing comparisons')
+    from cop_balance_tools.runs.security import GOVERNANCE
+    run.add_argument('--secure', default=None, metavar='KEYSTORE',
+                     help='run secured with SROS2: this keystore (created if missing), one '
+                          'enclave per node, permissions from the topic contract (docs/'
+                          'hardware.md, "Who may command the robot")')
+    run.add_argument('--governance', choices=GOVERNANCE, default=GOVERNANCE[0],
+                     help='with --secure: authenticate (authentication and access control, '
+                          'the default) or encrypt (also encrypted: slower)')
+    run.add_argument('--recorder', choices=tuple(RECORDERS), default='project',
+                     help='project: the cop_balance recorder node; rosbag2: ros2 bag record '
+                          '(where rosbag2 is installed), behind the same start gate')
     run.add_argument('--no-markers', action='store_true',
                      help='no markers node (no /cop_balance/markers in the bag)')
     run.add_argument('--title', default='', help='figure title')

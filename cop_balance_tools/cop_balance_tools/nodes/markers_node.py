@@ -31,7 +31,7 @@ from cop_balance_msgs_py.description import DescriptionError, load
 from cop_balance_msgs_py.params import ParameterTable, ParamSpec
 from cop_balance_msgs_py.qos import (DESCRIPTION_QOS, EXTERNAL_FORCE_QOS, MARKERS_QOS,
                                      STATUS_QOS)
-from cop_balance_msgs_py.runtime import run_node, stamp_to_ns
+from cop_balance_msgs_py.runtime import run_node, stamp_to_ns, take
 from geometry_msgs.msg import Point, PointStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -144,9 +144,8 @@ class MarkersNode(Node):
 
     def _take(self, k: int) -> None:
         """The newest message of stream k, if a new one came, with its header stamp."""
-        sub, msgtype = self._readers[k]
-        with sub.handle:
-            taken = sub.handle.take_message(msgtype, False)
+        sub, _ = self._readers[k]
+        taken = take(sub)
         if taken is not None:
             msg = taken[0]
             self._newest[k] = (stamp_to_ns(msg.header.stamp), msg)

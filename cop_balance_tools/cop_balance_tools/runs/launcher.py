@@ -60,14 +60,15 @@ def clean_shared_memory() -> Optional[str]:
 
 
 class Process:
-    """One node process with its log file."""
+    """One node process with its log file: the node ``name``'s module with ``args``, or the
+    command ``cmd`` (another program, e.g. ``ros2 bag record``)."""
 
     def __init__(self, name: str, args: Sequence[str], log_dir: Path, env: Dict[str, str],
-                 nice: int = 0):
+                 nice: int = 0, cmd: Optional[Sequence[str]] = None):
         self.name = name
         self.log_path = log_dir / f'{name}.log'
         self._log = open(self.log_path, 'w')
-        cmd = [sys.executable, '-m', MODULES[name], *args]
+        cmd = list(cmd) if cmd is not None else [sys.executable, '-m', MODULES[name], *args]
         self.cmd = cmd
         self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                       stdin=subprocess.DEVNULL)
@@ -127,6 +128,70 @@ class Process:
             return ''.join(self.log_path.read_text().splitlines(True)[-lines:])
         except OSError:
             return ''
+
+
+#: What ``ros2 bag record`` takes of a run: every topic of the contract and /rosout.
+def recorded_topics(q) -> List[str]:
+    """The topics a rosbag2 recorder of a run records, qualified by ``q`` (the namespace's)."""
+    from cop_balance_msgs_py import TOPIC_TYPES
+    return sorted(q(t) for t in TOPIC_TYPES) + ['/rosout']
+
+
+class ProjectRecorder:
+    """The project's recorder node (cop_balance_tools.nodes.recorder_node): the run's bag, its
+    status on /diagnostics (what it has matched), its count of messages the middleware lost."""
+
+    name = 'project'
+    reports_status = True
+
+    def namespace(self, ns: str) -> str:
+        return ns
+
+    def process(self, bag: Path, args_of, log_dir: Path, env, nice: int, q,
+                use_sim_time: bool) -> Process:
+        return Process(NODE_RECORDER, args_of(NODE_RECORDER, [f'bag_path:={bag}']), log_dir,
+                       env, nice=nice)
+
+
+class Rosbag2Recorder:
+    """The genuine ``ros2 bag record`` (rosbag2, where it is installed) of the run's topics,
+    MCAP with zstd chunks (``--storage-preset-profile zstd_fast``), its node named as the
+    project's recorder (in the root namespace: it takes no --ros-args) so the run's graph
+    checks find it, with its log times from the wall clock (with ``--use-sim-time`` it would
+    subscribe nothing before the first /clock, and the sim sends none before the recorder's
+    readers are there). ``--include-unpublished-topics``: it subscribes a topic as soon as any
+    endpoint shows its type - the controller's subscriptions before the sim exists - so with
+    the sim's start gate (it waits for the recorder's readers of its streams) it records from
+    the first sample instead of losing its first ~120 ms per topic. Its readers keep 10
+    messages (rosbag2's default QoS for a topic it subscribes before a publisher offers one):
+    while it starts it falls further behind than that and loses messages, which it does not
+    report (docs/bags.md). Its QoS override file, which would deepen them, fails in this
+    rosbag2 build against the PyPI wheels' rclpy ("Unable to cast Python instance of type
+    rmw_qos_profile_t")."""
+
+    name = 'rosbag2'
+    reports_status = False
+
+    def namespace(self, ns: str) -> str:
+        return '/'
+
+    def process(self, bag: Path, args_of, log_dir: Path, env, nice: int, q,
+                use_sim_time: bool) -> Process:
+        ros2 = shutil.which('ros2', path=env.get('PATH'))
+        if ros2 is None:
+            raise RuntimeError('--recorder rosbag2 needs ros2 bag on the PATH (source the '
+                               'rosbag2 install)')
+        # Log times are its wall clock: with --use-sim-time it subscribes nothing before the
+        # first /clock, which the sim sends only once the recorder's readers are there.
+        cmd = [ros2, 'bag', 'record', '-s', 'mcap', '--storage-preset-profile', 'zstd_fast',
+               '-o', str(bag), '--node-name', NODE_RECORDER, '--include-unpublished-topics',
+               '--topics', *recorded_topics(q)]
+        # At the loop's priority, not the run's background nice: with 10 messages of history
+        # a recorder that waits behind the loop for 10 ms loses messages.
+        return Process(NODE_RECORDER, [], log_dir, env, nice=0, cmd=cmd)
+
+
+RECORDERS = {r.name: r for r in (ProjectRecorder(), Rosbag2Recorder())}
 
 
 def description_params(directory, text: str) -> Path:
@@ -206,7 +271,7 @@ MATCH_TIMEOUT = 10.0   # [s] how long the sim waits for the recorder to match (t
 
 
 def wait_recorder_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
-                          namespace: str = '/') -> None:
+                          namespace: str = '/', recorder=None) -> None:
     """Until the controller's publishers have matched every reader and the recorder's readers
     every publisher the graph shows (their /diagnostics, contract.MATCHED_READERS and
     MATCHED_WRITERS), and the graph shows the recorder's reader and the controller's writer of
@@ -216,13 +281,18 @@ def wait_recorder_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
     matches. Counts alone are not enough: a reader whose announcement has not reached this
     node yet is neither counted by the graph nor matched by the controller ('2 of 2'). Bounded:
     after ``timeout`` s a warning names what has not matched (an incompatible QoS, say), and
-    the run goes on."""
+    the run goes on. A recorder without a status (``ros2 bag record``: Rosbag2Recorder) is
+    waited for through the controller's side only: its writers matched every reader the graph
+    shows, the recorder's among them."""
+    recorder = recorder or RECORDERS['project']
+    recorder_ns = recorder.namespace(namespace)
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
     from cop_balance_msgs_py import (MATCHED_READERS, MATCHED_WRITERS, NODE_CONTROLLER,
                                      NODE_RECORDER, STATUS_CONTROLLER, STATUS_RECORDER,
                                      TOPIC_DIAGNOSTICS)
     from cop_balance_msgs_py.qos import STATUS_QOS
+    from cop_balance_msgs_py.runtime import take
     sub = node.create_subscription(DiagnosticArray, q(TOPIC_DIAGNOSTICS), lambda _: None,
                                    QoSProfile(depth=100, reliability=STATUS_QOS.reliability))
     reports = {}
@@ -238,19 +308,22 @@ def wait_recorder_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
         return [f'{name}: {t} ({n} of {count(t)})' for t, n in counts(name, prefix).items()
                 if n < count(t)]
 
-    def in_graph(endpoints, node_name):
-        return any(i.node_name == node_name and i.node_namespace == namespace
-                   for i in endpoints)
+    def in_graph(endpoints, node_name, ns=namespace):
+        return any(i.node_name == node_name and i.node_namespace == ns for i in endpoints)
 
     def undiscovered():
-        if STATUS_CONTROLLER not in reports or STATUS_RECORDER not in reports:
+        if STATUS_CONTROLLER not in reports or \
+                (recorder.reports_status and STATUS_RECORDER not in reports):
             return []
-        recorded = counts(STATUS_RECORDER, MATCHED_WRITERS)
+        outputs = counts(STATUS_CONTROLLER, MATCHED_READERS)
+        recorded = counts(STATUS_RECORDER, MATCHED_WRITERS) if recorder.reports_status \
+            else outputs
         missing = []
-        for t in counts(STATUS_CONTROLLER, MATCHED_READERS):
+        for t in outputs:
             if t not in recorded:
                 continue
-            if not in_graph(node.get_subscriptions_info_by_topic(t), NODE_RECORDER):
+            if not in_graph(node.get_subscriptions_info_by_topic(t), NODE_RECORDER,
+                            recorder_ns):
                 missing.append(f'{t}: the recorder\'s reader not in the graph yet')
             if not in_graph(node.get_publishers_info_by_topic(t), NODE_CONTROLLER):
                 missing.append(f'{t}: the controller\'s writer not in the graph yet')
@@ -258,15 +331,15 @@ def wait_recorder_matched(node, q, procs, spin, timeout: float = MATCH_TIMEOUT,
 
     def matched():
         while True:
-            with sub.handle:
-                taken = sub.handle.take_message(DiagnosticArray, False)
+            taken = take(sub)
             if taken is None:
                 break
             for st in taken[0].status:
                 reports[st.name] = {kv.key: kv.value for kv in st.values}
         pending[:] = (undiscovered() +
                       unmatched(STATUS_CONTROLLER, MATCHED_READERS, node.count_subscribers) +
-                      unmatched(STATUS_RECORDER, MATCHED_WRITERS, node.count_publishers))
+                      (unmatched(STATUS_RECORDER, MATCHED_WRITERS, node.count_publishers)
+                       if recorder.reports_status else []))
         return not pending
     try:
         wait_until(matched, timeout, procs, 'the recorder to match', spin)
