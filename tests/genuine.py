@@ -90,6 +90,61 @@ def setup_line(part: str) -> str:
     return environment(part).get('COP_BALANCE_GENUINE_SETUP', '')
 
 
+SECURE_VENV = ROOT / '.venv-secure'
+
+
+def other_venv_env(base=None) -> Dict[str, str]:
+    """This environment for a process of another venv: without the library path and the flag
+    that the PyPI ROS wheels' start-up set in this process (a child inherits them, and the
+    other venv's Python then loads this venv's Fast DDS and rmw - a secured node fails with
+    "This Fast DDS version doesn't have the security libraries")."""
+    env = dict(os.environ if base is None else base)
+    for key in ('LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
+        env.pop(key, None)
+    return env
+
+
+def secure_venv() -> Path:
+    """A venv of its own for the secured tests (ros2-security's install.sh replaces Fast DDS
+    and the rmw inside the venv it is given): the project's pinned requirements and packages,
+    the ros2 tools, then Fast DDS with DDS-Security and sros2 from ../shared/ros2-security
+    (about 13 min the first time on a machine, a swap of 13 s after; a few minutes for the
+    venv). Returns the venv; skips loudly where neither an installed sros2 nor
+    ../shared/ros2-security is there."""
+    script = SHARED / 'ros2-security' / 'install.sh'
+    stamp = SECURE_VENV / '.cop_balance-secure-stamp'
+    if stamp.is_file() and any(SECURE_VENV.glob('.ros2-security-*')):
+        return SECURE_VENV
+    if not script.is_file():
+        warnings.warn('SROS2 (a Fast DDS with DDS-Security, sros2) was NOT tested: no '
+                      '../shared/ros2-security to build it from')
+        pytest.skip('no ../shared/ros2-security to build the secured venv from')
+    import sys
+
+    def sh(*cmd, timeout=3600):
+        p = subprocess.run([str(c) for c in cmd], cwd=ROOT, capture_output=True, text=True,
+                           timeout=timeout, env=other_venv_env())
+        assert p.returncode == 0, f'{cmd}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}'
+    py = SECURE_VENV / 'bin' / 'python'
+    if not py.exists():
+        sh(sys.executable, '-m', 'venv', SECURE_VENV)
+    sh(py, '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check', '-c',
+       'constraints.txt', '-r', 'requirements.txt')
+    packages = ('cop_balance_msgs_py', 'cop_balance_sim', 'cop_balance_controller',
+                'cop_balance_tools')
+    sh(py, '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check', '--no-deps',
+       '--no-build-isolation', *sum((['-e', f'./{p}'] for p in packages), []))
+    for pkg in packages:       # the console scripts, as the Makefile links them
+        for exe in (SECURE_VENV / 'lib' / pkg).glob('*'):
+            link = SECURE_VENV / 'bin' / exe.name
+            if exe.is_file() and not link.exists():
+                link.symlink_to(Path('..') / 'lib' / pkg / exe.name)
+    sh(SHARED / 'ros2-tools' / 'install.sh', SECURE_VENV)
+    sh(script, SECURE_VENV)
+    stamp.write_text('ready\n')
+    return SECURE_VENV
+
+
 def workspace_setup() -> str:
     """The shell line that puts this checkout's colcon workspace on a full-ROS shell, as the
     manual's first full-ROS block does (``colcon build && . install/setup.sh``): built here
@@ -114,5 +169,5 @@ def run_ros2(env: Dict[str, str], *args: str, timeout: float = 120.0, **kwargs):
                           text=True, timeout=timeout, **kwargs)
 
 
-__all__ = ['available', 'environment', 'setup_line', 'workspace_setup', 'run_ros2', 'which',
-           'ROOT', 'SHARED', 'Path']
+__all__ = ['available', 'environment', 'other_venv_env', 'secure_venv', 'setup_line',
+           'workspace_setup', 'run_ros2', 'which', 'ROOT', 'SHARED', 'Path']

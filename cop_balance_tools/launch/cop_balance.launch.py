@@ -1,5 +1,5 @@
 """ros2 launch cop_balance_tools cop_balance.launch.py [params_file:=my.yaml] [bag:=DIR]
-    [robot:=ROBOT.urdf] [duration:=S]
+    [robot:=ROBOT.urdf] [duration:=S] [secure:=KEYSTORE [governance:=authenticate|encrypt]]
 
 The five nodes of the paper scenario on a full ROS 2 install (the same processes that
 `cop-balance run` starts where ros2 launch is not available). The sim runs for ``duration`` s of
@@ -9,11 +9,12 @@ The sim starts when the wait_matched node has seen controller and recorder match
 every sample from the first, as with `cop-balance run`).
 Every node gets config/cop_balance.yaml, then ``params_file`` if one is given, resolved as
 `cop-balance run` resolves them (cop_balance_tools.runs.resolve; with ``robot``, the gains and the
-    [robot:=ROBOT.urdf] [duration:=S]
+schedule designed for it where the files set none). The nodes run with the project's Fast DDS
 profile unless the environment names one (cop_balance_msgs_py.qos.FASTDDS_PROFILE). The robot's
 URDF goes to the sim as its file and to the controller and markers node as their
 robot_description text, as launch files hand it to ros2_control (default: the parameters'
-robot, the shipped biped).
+robot, the shipped biped). ``secure``: an SROS2 keystore (made or updated for this domain):
+every node in its enclave, as `cop-balance run --secure` runs them.
 """
 
 import os
@@ -46,26 +47,42 @@ def _nodes(context):
     def parameters(node, **more):
         return [str(s) if isinstance(s, Path) else s for s in setup.node_sources(node)] + \
             ([more] if more else [])
+    # secure:=KEYSTORE: every node in its enclave (cop_balance_tools.runs.security), the
+    # keystore made or updated for this domain first.
+    keystore = LaunchConfiguration('secure').perform(context)
+    secured, enclave_args = [], {}
+    if keystore:
+        from cop_balance_tools.runs.security import enclave, prepare, TOOLS
+        secured = [SetEnvironmentVariable(k, v) for k, v in prepare(
+            keystore, '/', LaunchConfiguration('governance').perform(context)).items()]
+        enclave_args = {n: ['--enclave', enclave(n)] for n in (
+            NODE_SIM, NODE_RECORDER, NODE_MARKERS, NODE_CONTROLLER, NODE_TRAJECTORY)}
+        enclave_args[NODE_WAIT_MATCHED] = ['--enclave', enclave(TOOLS)]
     sim = Node(package='cop_balance_sim', executable='sim_node', name=NODE_SIM,
-               output='screen',
+               output='screen', ros_arguments=enclave_args.get(NODE_SIM, []),
                parameters=parameters(NODE_SIM, max_sim_time=float(
                    LaunchConfiguration('duration').perform(context)), exit_at_end=True,
                    min_subscribers=3, min_clock_subscribers=3, min_truth_subscribers=1))
     waiter = Node(package='cop_balance_tools', executable='wait_matched',
                   name=NODE_WAIT_MATCHED, output='screen',
+                  ros_arguments=enclave_args.get(NODE_WAIT_MATCHED, []),
                   parameters=parameters(NODE_WAIT_MATCHED))
-    return [
+    return secured + [
         Node(package='cop_balance_tools', executable='recorder_node', name=NODE_RECORDER,
-             output='screen', parameters=parameters(
+             output='screen', ros_arguments=enclave_args.get(NODE_RECORDER, []),
+             parameters=parameters(
                  NODE_RECORDER, bag_path=LaunchConfiguration('bag').perform(context))),
         Node(package='cop_balance_tools', executable='markers_node', name=NODE_MARKERS,
-             output='screen', parameters=parameters(NODE_MARKERS,
-                                                    robot_description=description)),
+             output='screen', ros_arguments=enclave_args.get(NODE_MARKERS, []),
+             parameters=parameters(NODE_MARKERS, robot_description=description)),
         Node(package='cop_balance_controller', executable='controller_node',
              name=NODE_CONTROLLER, output='screen',
+             ros_arguments=enclave_args.get(NODE_CONTROLLER, []),
              parameters=parameters(NODE_CONTROLLER, robot_description=description)),
         Node(package='cop_balance_controller', executable='trajectory_node',
-             name=NODE_TRAJECTORY, output='screen', parameters=parameters(NODE_TRAJECTORY)),
+             name=NODE_TRAJECTORY, output='screen',
+             ros_arguments=enclave_args.get(NODE_TRAJECTORY, []),
+             parameters=parameters(NODE_TRAJECTORY)),
         # The sim starts once the recorder will record every sample from the first
         # (cop_balance_tools.nodes.wait_matched; as `cop-balance run` waits).
         waiter,
@@ -86,6 +103,11 @@ def generate_launch_description():
                               description='bag directory the recorder creates'),
         DeclareLaunchArgument('duration', default_value='10.0',
                               description='sim time to run [s]; 0: until Ctrl-C'),
+        DeclareLaunchArgument('secure', default_value='',
+                              description='an SROS2 keystore: every node in its enclave '
+                                          '(created if missing; docs/hardware.md)'),
+        DeclareLaunchArgument('governance', default_value='authenticate',
+                              description='with secure: authenticate or encrypt'),
         DeclareLaunchArgument('robot', default_value='',
                               description='the robot\'s URDF, with gains and schedule designed '
                                           'for it where the files set none (default: the '
