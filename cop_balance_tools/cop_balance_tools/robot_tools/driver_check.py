@@ -4,9 +4,9 @@ measure now (so a standing robot keeps standing) and checks that the driver appl
 prints a pass/fail table.
 
 Run it against a driver that streams on its own (hardware, or the sim with ``mode:=realtime``)
-and with no controller running: the check publishes commands itself. A command equal to what
-the joints report already (a mock system's zero efforts, a robot at rest without load) shows it
-is taken, not that it is applied: the row then passes with a warning that says so, and
+and with no controller running: the check publishes commands itself. Zero efforts commanded
+where the joints report zero already (a mock system, a robot without load) show the command is
+taken, not that it is applied: the row then passes with a warning that says so, and
 ``probe_effort`` commands that effort on every joint instead (a mock system, which mirrors each
 command into its effort state, or a robot on a stand). Two probes are opt-in:
 ``zero_effort`` commands zero instead (only for a robot that is supported: it falls otherwise),
@@ -188,12 +188,14 @@ def check_driver(duration: float = 3.0, rate_hz: float = 1000.0, mass_kg: float 
                            for r, c in zip(reported, command))
             efforts = applied(held)
             ok = bool(efforts) and all(close(e, held) for e in efforts)
-            # Reported before the command already: taken, not shown to be applied.
-            vacuous = ok and close(measured, held)
+            # Zero commanded, and zero reported before already (a mock system, a robot
+            # without load): a driver that ignored it would report the same.
+            vacuous = ok and all(abs(c) <= effort_tolerance for c in held) and \
+                close(measured, held)
             checks.append(Check(
                 name, ok, f'commanded {_fmt(held)} N m, reported '
                 f'{_fmt(efforts[-1]) if efforts else "nothing (stopped streaming)"}' +
-                ('; the joints reported that before the command: taken, not shown to be '
+                ('; the joints reported zero before the command: taken, not shown to be '
                  'applied (--probe-effort on a mock or a robot on a stand)' if vacuous else ''),
                 vacuous))
             if wrong_length:
