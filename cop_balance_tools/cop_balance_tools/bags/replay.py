@@ -311,6 +311,10 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
     # lacks their state; in the second case the fresh controller cannot reproduce the rest.
     between = [t for t in samples if stamps[0] < t < stamps[-1] and t not in used_desired]
     before = sum(t < stamps[0] for t in samples)
+    # States of samples the bag holds no complete sensor messages for, before the first one it
+    # does: a recorder that started after the streams (rosbag2 beside a run). The fresh
+    # controller then starts later than the recorded one did.
+    started_late = sorted(t for t in used_desired if t < stamps[0])
 
     # The description's parameter file lives as long as the check (removed in the finally).
     scratch = tempfile.mkdtemp(prefix='cop_balance_replay_')
@@ -388,4 +392,6 @@ def replay_check(bag, params_files: Sequence[str] = (), tolerance: float = 1e-9,
             'worst_sample': worst_k, 'worst_stamp_s': stamps[worst_k] * 1e-9,
             'tolerance': tolerance, 'ok': worst <= tolerance, 'without_state': len(between),
             'first_without_state_s': min(between) * 1e-9 if between else None,
-            'before_first_state': before, 'first_state_s': stamps[0] * 1e-9}
+            'before_first_state': before, 'first_state_s': stamps[0] * 1e-9,
+            'states_without_samples_first': len(started_late),
+            'first_recorded_state_s': started_late[0] * 1e-9 if started_late else None}

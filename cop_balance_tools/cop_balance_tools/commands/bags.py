@@ -60,6 +60,13 @@ def cmd_replay_check(args) -> int:
         print(f"  the bag's first controller state is at t = {r['first_state_s']:.3f} s, after "
               f"{r['before_first_state']} complete sensor samples (a controller started late, a "
               'driver streaming before it, or a recording that lacks its first states)')
+    if r['states_without_samples_first']:
+        print(f"  the bag lacks the sensor samples of the recorded controller's first "
+              f"{r['states_without_samples_first']} states (from t = "
+              f"{r['first_recorded_state_s']:.3f} s; a recording that started after the "
+              f"streams): the fresh controller starts at t = {r['first_state_s']:.3f} s from "
+              'the measured effort where the recorded one had run before, so its commands can '
+              'differ by what that start changes')
     return 0 if r['ok'] else 1
 
 
