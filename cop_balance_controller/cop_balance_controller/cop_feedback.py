@@ -21,6 +21,7 @@ from cop_balance_controller.law import (check_numbers, clamp, IntegralLaw, INVAL
                                         LOW_LOAD, OK, StepResult)
 
 __all__ = ['ANKLE_MODES', 'ControllerParams', 'CopBalanceController', 'cop_from_corners',
+           'corner_positions',
            'distribute', 'distribute_pinv', 'INVALID_INPUT', 'jacobian', 'LOW_LOAD', 'OK',
            'StepResult', 'sway', 'SwayObserver']
 
@@ -115,10 +116,21 @@ class ControllerParams:
         return max(self.x_f + reach - self.cop_margin, 0.0)
 
 
+def corner_positions(x_f: float, l_f: float) -> Tuple[float, float, float, float]:
+    """The four edges' lateral positions of eq. (18) [m]: RO, RI, LI, LO."""
+    return -(x_f + l_f), -(x_f - l_f), x_f - l_f, x_f + l_f
+
+
 def cop_from_corners(F_RO: float, F_RI: float, F_LI: float, F_LO: float, x_f: float,
                      l_f: float) -> Tuple[float, float]:
-    """P_CoP [m] of eq. (18) and F_all [N] of eq. (19) from the four vertical edge forces."""
+    """P_CoP [m] of eq. (18) and F_all [N] of eq. (19) from the four vertical edge forces, NaN
+    where F_all <= 0: contract.cell_cop at corner_positions (the reports' and the sim's true
+    CoP), in the paper's form of eq. (18) - the same number to the last bits but one, and a
+    seeded noisy run's borderline settling time moved by 0.6 s with the other summation
+    order (tests/unit/test_estimation.py)."""
     F_all = F_RO + F_RI + F_LI + F_LO
+    if not F_all > 0.0:
+        return math.nan, F_all
     P_cop = ((F_LO - F_RO) * (x_f + l_f) + (F_LI - F_RI) * (x_f - l_f)) / F_all
     return P_cop, F_all
 

@@ -29,7 +29,7 @@ __all__ = [
     'TOPIC_ROBOT_DESCRIPTION', 'relative', 'qualified', 'normalize_namespace',
     'STATUS_CONTROLLER', 'STATUS_RECORDER', 'MATCHED_READERS', 'MATCHED_WRITERS', 'G',
     'LOAD_CELL_INTERFACE', 'load_cell', 'HARDWARE_JOINT_STATES', 'HARDWARE_JOINT_COMMANDS',
-    'hardware_names',
+    'hardware_names', 'cell_cop',
 
 ]
 
@@ -90,6 +90,17 @@ LOAD_CELL_INTERFACE = 'force.z'
 #: namespace they move with the controller manager and the sim.
 HARDWARE_JOINT_STATES = 'cop_balance_sim/hardware/joint_states'
 HARDWARE_JOINT_COMMANDS = 'cop_balance_sim/hardware/joint_commands'
+
+
+def cell_cop(F, cell_world_x) -> float:
+    """P_CoP [m] of vertical load-cell forces F [N] at lateral positions ``cell_world_x`` [m]:
+    the point about which their moment vanishes - eq. (18) for the four foot edges, eq. (14)
+    for heel and toe; the one form of it the controller, the sim's truth and the reports use.
+    NaN when they carry no load (sum <= 0)."""
+    total = sum(F)
+    if not total > 0.0:
+        return math.nan
+    return sum(f * x for f, x in zip(F, cell_world_x)) / total
 
 
 def hardware_names(robot_name: str):

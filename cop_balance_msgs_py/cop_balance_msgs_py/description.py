@@ -30,9 +30,10 @@ by p + s q about +y, and the paper's angles (contract.py) follow from the link g
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 import xml.etree.ElementTree as ET
 
+from cop_balance_msgs_py.contract import cell_cop  # noqa: F401 (its users import it from here)
 from cop_balance_msgs_py.contract import (CORNER_NAMES, G, load_cell, PLANT_DOUBLE_SUPPORT,
                                           PLANT_UPRIGHT, UPRIGHT_CORNER_NAMES)
 
@@ -338,16 +339,6 @@ def _cells(control, links, foot: str, corners, first_sign: float) -> Tuple[float
 def _rot(a: float, x: float, z: float) -> Tuple[float, float]:
     """A rotation by a about +y applied to (x, z) (x' = x cos a + z sin a)."""
     return x * math.cos(a) + z * math.sin(a), -x * math.sin(a) + z * math.cos(a)
-
-
-def cell_cop(F: Sequence[float], cell_world_x: Sequence[float]) -> float:
-    """P_CoP [m] of vertical cell forces F [N] at lateral positions ``cell_world_x`` [m]: the
-    point about which their moment vanishes - eq. (18) for the four foot edges, eq. (14) for heel
-    and toe. NaN when they carry no load (sum <= 0)."""
-    total = sum(F)
-    if not total > 0.0:
-        return math.nan
-    return sum(f * x for f, x in zip(F, cell_world_x)) / total
 
 
 def load(text: str, plant: Optional[str] = None):

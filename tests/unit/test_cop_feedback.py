@@ -293,3 +293,20 @@ def test_gain_change_is_bumpless():
     q = q_from_theta(MODEL.initial_theta())
     r = c.step(0.001, q, [0.0] * 4, [10.0] * 4, 0.0)
     assert r.generalized_force == pytest.approx(2.0, rel=1e-9)
+
+
+def test_eq_18_is_the_descriptions_cell_cop_and_an_unloaded_robot_has_no_cop():
+    # One eq. (18): the core's cop_from_corners equals contract.cell_cop at the corner
+    # positions -(x_f + l_f), -(x_f - l_f), x_f - l_f, x_f + l_f (what the reports and the
+    # sim's true CoP use). With no load at all the CoP is undefined: NaN, and the law's cop()
+    # - which holds the present CoP until a desired one comes - gives 0 instead of dividing
+    # by zero (a lifted robot before its first P_d raised ZeroDivisionError).
+    import math
+    from cop_balance_msgs_py.description import cell_cop
+    from robots import controller_params, ROBOT
+    F = (10.0, 20.0, 30.0, 40.0)
+    P, F_all = cop_feedback.cop_from_corners(*F, ROBOT.x_f, ROBOT.l_f)
+    assert P == pytest.approx(cell_cop(F, ROBOT.cell_world_x), abs=1e-15) and F_all == 100.0
+    assert math.isnan(cop_feedback.cop_from_corners(0, 0, 0, 0, ROBOT.x_f, ROBOT.l_f)[0])
+    law = cop_feedback.CopBalanceController(controller_params())
+    assert law.cop([0.0, 0.0, 0.0, 0.0]) == 0.0

@@ -150,7 +150,7 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
         raise FileExistsError(f'bag {bag} exists already; choose another --bag or remove it')
     files = node_files(setup, out)
     if setup.own and not quiet:
-        print(f'parameters of this robot: {files[1]}')
+        print(f'the run\'s own parameters (designed for its robot): {files[1]}')
     over = {NODE_SIM: [], NODE_CONTROLLER: [], NODE_TRAJECTORY: [], NODE_RECORDER: [],
             NODE_MARKERS: []}
     plant = setup.plant

@@ -16,7 +16,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from cop_balance_controller.cop_feedback import cop_from_corners
+from cop_balance_msgs_py.contract import cell_cop
+
 
 Point = Tuple[float, float, float]
 
@@ -31,12 +32,12 @@ def frontal_points(robot, q: Sequence[float]) -> Dict[str, Tuple[float, float]]:
 
 
 def measured_cop(robot, F: Sequence[float], min_total: float = 1e-6) -> Optional[float]:
-    """Eq. (18) of the controller core: the CoP [m] of the four corner forces F [N] (contract
+    """Eq. (18) (description.cell_cop): the CoP [m] of the four corner forces F [N] (contract
     order); None when they carry (next to) nothing."""
     total = sum(F)
     if not math.isfinite(total) or abs(total) < min_total:
         return None
-    return cop_from_corners(*F, robot.x_f, robot.l_f)[0]
+    return cell_cop(F, robot.cell_world_x)
 
 
 @dataclass(frozen=True)
