@@ -27,6 +27,9 @@ on /diagnostics with its level and reason):
 
 Every (re)start - the first sample, after low load, after safe mode, after a driver time-base
 change - initializes the integral from the measured joint efforts (the law's restart_from).
+The rules of one step (dt, restart, no desired CoP yet, the non-finite guard, the step's
+conditions) are balance_loop.BalanceLoop's, which the headless runs step too; this node adds
+the messages, the association (sampling), safe mode and the episodes.
 """
 
 import math
@@ -55,9 +58,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
+from cop_balance_controller.balance_loop import BalanceLoop
 from cop_balance_controller.controller_params import PARAMS
 from cop_balance_controller.episodes import Episodes
-from cop_balance_controller.law import INVALID_INPUT, LOW_LOAD, OK
+from cop_balance_controller.law import INVALID_INPUT
 from cop_balance_controller.plants import format_pole, Hardware, PLANTS
 from cop_balance_controller.sampling import SampleAssembler
 
@@ -122,13 +126,11 @@ class ControllerNode(Node, Refusable):
             raise
         self.controller = self.plant.make_law(self._params, robot)
         self.get_logger().info(f'law {v["law"]}')
-        self.nominal_dt = 1.0 / v['nominal_rate_hz']
+        self.loop = BalanceLoop(self.controller, 1.0 / v['nominal_rate_hz'], n_joints)
         self.assembler = SampleAssembler(
             1 + len(self.streams.corners),
             tolerance_ns=int(v['stamp_tolerance'] * 1e9 / v['nominal_rate_hz']),
             max_jump_ns=int(v['max_stamp_jump'] * 1e9), period_fraction=v['stamp_tolerance'])
-        self.P_d = None
-        self._last_stamp = None
         self._name_order = None
         self._index = None
         self.samples = 0
@@ -142,10 +144,7 @@ class ControllerNode(Node, Refusable):
         self.rejected = {'invalid_values': 0, 'joint_names': 0, 'array_lengths': 0,
                          'desired_invalid': 0, 'malformed': 0}
         self.safe_commands = 0
-        self.nonfinite_commands = 0
-        self.restarts = 0
         self.stalls = Stalls()           # of the watchdog (_note_stall)
-        self._need_restart = True        # the first sample starts from the measured effort
         self._time_bases = 0
         self._stamp_rejects = 0   # stale + jumping stamps seen at the last step
         self._safe = False
@@ -331,7 +330,7 @@ class ControllerNode(Node, Refusable):
         why = (f'streams silent: {", ".join(quiet)}' if quiet
                else 'messages arrive but no complete valid sample')
         self._safe = True
-        self._need_restart = True
+        self.loop.request_restart()
         self.pub_cmd.publish(self._encode_cmd(self._zero))
         self.safe_commands += 1
         self._flag('sensor_timeout', True, 2,
@@ -356,8 +355,8 @@ class ControllerNode(Node, Refusable):
         a = self.assembler
         values = {'samples': self.samples, 'safe_mode': self._safe,
                   'safe_commands': self.safe_commands,
-                  'nonfinite_commands': self.nonfinite_commands,
-                  'bumpless_restarts': self.restarts,
+                  'nonfinite_commands': self.loop.nonfinite_commands,
+                  'bumpless_restarts': self.loop.restarts,
                   'stalls': self.stalls.count,
                   'longest_stall_s': f'{self.stalls.longest:.3f}',
                   'rejected_stale_stamps': a.rejected_stale,
@@ -382,12 +381,12 @@ class ControllerNode(Node, Refusable):
     def _on_desired(self, msg: PointStamped) -> None:
         x = msg.point.x
         if math.isfinite(x):
-            self.P_d = x
+            self.loop.set_desired(x)
             self._flag('desired_invalid', False)
         else:
             self.rejected['desired_invalid'] += 1
             self._flag('desired_invalid', True, 1, f'ignoring non-finite desired CoP {x}; '
-                       f'keeping {self.P_d}')
+                       f'keeping {self.loop.P_d}')
 
     def _malformed(self, stream: str, exc: Exception) -> None:
         self.rejected['malformed'] += 1
@@ -483,34 +482,12 @@ class ControllerNode(Node, Refusable):
         t0 = time.perf_counter()
         stamp, values = done
         (q, q_dot, tau_meas) = values[0]
-        F = values[1:]
-        dt = self.nominal_dt
-        if self._last_stamp is not None:
-            gap = (stamp - self._last_stamp) * 1e-9
-            if 0.0 < gap <= 0.1:
-                dt = gap
-        self._last_stamp = stamp
         if self.assembler.time_base_changes != self._time_bases:
             self._time_bases = self.assembler.time_base_changes
-            self._need_restart = True
-        P_d = self.P_d
-        ctrl = self.controller
-        if P_d is None:  # no desired CoP yet: hold the present CoP (no integration)
-            P_d = ctrl.cop(F)
-        # (Re)start bumplessly once the robot stands loaded again (the integral stays frozen
-        # through a low-load episode).
-        restart = self._need_restart and sum(F) >= self._params.min_total_force
-        if restart:
-            ctrl.restart_from(q, q_dot, tau_meas)
-        r = ctrl.step(dt, q, q_dot, F, P_d)
-        if restart and r.status == OK:
-            self._need_restart = False
-            self.restarts += 1
-        tau = r.tau
-        if not math.isfinite(sum(tau)):    # never sent: the core's promise, checked anyway
-            self.nonfinite_commands += 1
-            tau = self._zero
-        self.pub_cmd.publish(self._encode_cmd(tau))
+            self.loop.request_restart()
+        step = self.loop.step(stamp, q, q_dot, tau_meas, values[1:])
+        r = step.result
+        self.pub_cmd.publish(self._encode_cmd(step.tau))
         self.latencies.append(time.perf_counter() - t0)
         if len(self.latencies) > 200000:
             del self.latencies[:100000]
@@ -521,11 +498,11 @@ class ControllerNode(Node, Refusable):
         x_dot = r.coordinate_rate if math.isfinite(r.coordinate_rate) else 0.0
         self.pub_state.publish(self._encode_state(
             sec, nsec, (x, r.integral, r.P_d, *q), (x_dot, 0.0, 0.0, *q_dot),
-            (r.generalized_force, self._params.kf * r.integral, 0.0, *tau)))
+            (r.generalized_force, self._params.kf * r.integral, 0.0, *step.tau)))
         self.samples += 1
-        self._after_step(r, P_d, stamp)
+        self._after_step(step, stamp)
 
-    def _after_step(self, r, P_d_requested: float, stamp: int) -> None:
+    def _after_step(self, step, stamp: int) -> None:
         """Bookkeeping off the latency path: timing, episodes."""
         now_ns = self._clock.now().nanoseconds
         if now_ns > 0:
@@ -538,29 +515,16 @@ class ControllerNode(Node, Refusable):
         # safe mode on its first sample.)
         self._sample_ros, self._sample_wall = (now_ns if now_ns > 0 else stamp), time.monotonic()
         now = now_ns * 1e-9
+        r = step.result
         if math.isfinite(r.coordinate):
             self._operating_point = r.coordinate
         if self._safe:
             self._safe = False
             self.episodes.end('sensor_timeout')
-        invalid = r.status == INVALID_INPUT
-        if invalid:
+        if r.status == INVALID_INPUT:
             self.rejected['invalid_values'] += 1
-        self._flag('invalid_input', invalid, 2,
-                   'invalid sensor sample (non-finite, negative or implausible value, or bad '
-                   'dt): commanding zero effort', now)
-        low = r.status == LOW_LOAD
-        if low:
-            self._need_restart = True
-        self._flag('low_load', low, 1,
-                   f'total vertical force {r.F_all:.2f} N below min_total_force: CoP '
-                   'undefined, damping only, integral frozen', now)
-        clamped = not invalid and P_d_requested != r.P_d
-        self._flag('desired_clamped', clamped, 1,
-                   f'desired CoP {P_d_requested:+.4f} m outside the support polygon: clamped '
-                   f'to {r.P_d:+.4f} m', now)
-        self._flag('effort_saturated', r.clipped, 1,
-                   'effort limits cut the joint torques: integral held (anti-windup)', now)
+        for c in step.conditions:
+            self._flag(c.key, c.present, c.level, c.text, now)
         a = self.assembler
         self._flag('stamps', a.rejected_jump + a.rejected_stale > self._stamp_rejects, 1,
                    f'rejected samples with stale or jumping stamps (stale '

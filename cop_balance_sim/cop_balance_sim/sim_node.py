@@ -63,10 +63,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
-from cop_balance_sim.engines import backend_class
 from cop_balance_sim.hardware_io import ContractIO, HARDWARE_IO
-from cop_balance_sim.impairments import Actuators, Sensors
-from cop_balance_sim.sim_params import impairments_of, PARAMS, robot_of
+from cop_balance_sim.sim_params import PARAMS, robot_of
+from cop_balance_sim.simulated_robot import SimulatedRobot
 
 
 class SimNode(Node):
@@ -83,16 +82,14 @@ class SimNode(Node):
         self.streams = plant_streams(v['plant'])
         self.robot = robot_of(v)
         self.get_logger().info(f'robot {self.robot.summary()}')
-        self.backend = backend_class(v).from_parameters(v, self.dt, v['gui'] or gui,
-                                                        self.robot)
+        self.simulated = SimulatedRobot.from_parameters(
+            v, self.dt, self.robot, len(self.streams.corners), v['gui'] or gui)
+        self.backend = self.simulated.backend
         self.get_logger().info(f'engine {v["engine"]}')
-        self.joints = self.backend.joint_names
-        self.impairments = impairments_of(v, len(self.streams.corners))
-        self._impaired = not self.impairments.ideal
-        self.sensors = Sensors(self.impairments, self.dt, len(self.streams.corners))
-        self.actuators = Actuators(self.impairments, self.dt, len(self.joints))
-        if self._impaired:
-            self.get_logger().info(f'sensor and actuator impairments: {self.impairments}')
+        self.joints = self.simulated.joint_names
+        if not self.simulated.ideal:
+            self.get_logger().info(
+                f'sensor and actuator impairments: {self.simulated.impairments}')
         # The external force in effect (simulator truth, for markers and bags), latched; sent
         # when one is set and on each change.
         self.pub_external = self.create_publisher(WrenchStamped, relative(TOPIC_EXTERNAL_FORCE),
@@ -119,8 +116,8 @@ class SimNode(Node):
                                               STATUS_QOS)
         self._encode_clock = ClockEncoder()
         self._commands_topic = self.io.commands_topic
-        self.truth = self.backend.observe()     # the unimpaired sample (/sim/true_cop)
-        self.obs = self._measured(self.truth)
+        self.truth = self.simulated.truth      # the unimpaired sample (/sim/true_cop)
+        self.obs = self.simulated.measured
         self.awaiting_command = False
         self.finished = False
         self.done = False       # run_node ends the node (exit_at_end)
@@ -319,13 +316,7 @@ class SimNode(Node):
         t0 = time.perf_counter()
         if self._t_published is not None:
             self.wait_time += t0 - self._t_published
-        if cmd is None:
-            obs = self.backend.hold()
-            self.actuators.reset(obs.effort)    # a released hold starts from its torque
-        else:
-            obs = self.backend.step(self.actuators.torque(cmd) if self._impaired else cmd)
-        self.truth = obs
-        self.obs = self._measured(obs)
+        self.truth, self.obs = self.simulated.step(cmd)
         t1 = time.perf_counter()
         self.physics_time += t1 - t0
         self.steps += 1
@@ -343,10 +334,6 @@ class SimNode(Node):
             self.get_logger().info(f'reached max_sim_time {self.max_sim_time} s after '
                                    f'{self.steps} steps; ' + ('exiting' if self.done
                                                               else 'holding'))
-
-    def _measured(self, obs):
-        """What the sensors report of the true state ``obs`` (the impairments)."""
-        return self.sensors.measure(obs) if self._impaired else obs
 
     def timing(self) -> dict:
         """Real-time figures: deadline misses, miss rate and command latency p50/p99/max [ms]."""
@@ -408,7 +395,7 @@ def _close(node: SimNode) -> None:
             f'{t["latency_p50_ms"]:.3f} ms, p99 {t["latency_p99_ms"]:.3f} ms, max '
             f'{t["latency_max_ms"]:.3f} ms; {t["stalls"]} stalls longer than command_timeout '
             f'(longest {t["longest_stall_s"]:.3f} s)')
-    node.backend.close()
+    node.simulated.close()
 
 
 def main(args=None) -> int:

@@ -54,12 +54,14 @@ class Harness(Node):
         return (all(p.get_subscription_count() >= 1 for p in pubs)
                 and self.count_publishers(TOPIC_COMMANDS) >= 1)
 
-    def sample(self, ns, q=Q0, F=(10.0, 10.0, 10.0, 10.0), names=JOINT_NAMES, drop=None):
+    def sample(self, ns, q=Q0, F=(10.0, 10.0, 10.0, 10.0), names=JOINT_NAMES, drop=None,
+               q_dot=None, effort=()):
         js = JointState()
         js.header.stamp.sec, js.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         js.name = list(names)
         js.position = [q[JOINT_NAMES.index(n)] if n in JOINT_NAMES else 0.0 for n in names]
-        js.velocity = [0.0] * len(names)
+        js.velocity = [0.0] * len(names) if q_dot is None else list(q_dot)
+        js.effort = list(effort)
         self.pub_js.publish(js)
         for k, (pub, f) in enumerate(zip(self.pub_w, F)):
             if k == drop:
@@ -100,7 +102,7 @@ def test_controller_computes_once_per_complete_sample(controller, ros):
     d = PointStamped()
     d.point.x = 0.01
     h.pub_des.publish(d)
-    assert spin_until(ros, lambda: node.P_d == 0.01)
+    assert spin_until(ros, lambda: node.loop.P_d == 0.01)
     h.sample(1_000_000, drop=2)  # one corner missing: no command
     h.sample(2_000_000)
     assert spin_until(ros, lambda: len(h.commands) >= 1)
@@ -527,3 +529,98 @@ def test_another_publisher_on_the_command_topic_is_an_error_naming_it(controller
         stray.destroy_node()
     assert spin_until(ros, lambda: 'other_commander' not in node.episodes.active,
                       timeout=10.0)
+
+
+class ScriptedRobot:
+    """A SimulatedRobot (simulated_robot) that plays a fixed observation sequence, whatever it
+    is commanded (an open loop, so the node and the headless run see the same samples), and
+    keeps the commands."""
+
+    class Backend:
+        def set_external_force(self, F_x, F_y):
+            pass
+
+        def set_ground_slope(self, slope):
+            pass
+
+    def __init__(self, observations):
+        self.backend = self.Backend()
+        self.observations = list(observations)
+        self.truth = self.measured = self.observations[0]
+        self.commands = []
+
+    def step(self, command):
+        self.commands.append(tuple(command))
+        self.truth = self.measured = self.observations[len(self.commands)]
+        return self.truth, self.measured
+
+    def close(self):
+        pass
+
+
+def loop_script(n=300):
+    """Samples of a standing robot at 1 kHz (joints swaying 3 Hz about the initial posture, the
+    load shifting, so the CoP is not the first desired one), with a low-load episode (samples
+    100-119: 1 N per cell, under min_total_force's 5 N) and a 5 ms stamp gap before sample 200.
+    """
+    from cop_balance_sim.interface import Observation
+    out = []
+    for k in range(n):
+        t = (k + (4 if k >= 200 else 0)) * 1e-3
+        w = 2 * math.pi * 3.0
+        q = tuple(a + 0.01 * math.sin(w * t + j) for j, a in enumerate(Q0))
+        q_dot = tuple(0.01 * w * math.cos(w * t + j) for j in range(4))
+        effort = tuple(0.3 * math.sin(w * t + 2 * j) for j in range(4))
+        F = (1.0,) * 4 if 100 <= k < 120 else tuple(
+            WEIGHT / 4 * (1.0 + 0.1 * math.sin(w * t + 1.5 * i)) for i in range(4))
+        out.append(Observation(t, q, q_dot, effort, F, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0),
+                               ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))))
+    return out
+
+
+def test_the_node_and_the_headless_run_command_alike(ros):
+    """One sample sequence with a late first desired CoP (none for the first sample, as in a
+    lockstep run), a low-load episode and a stamp gap, through the controller node in-process
+    and through runs.headless: the same commands to the last bit (both step
+    balance_loop.BalanceLoop; before it the headless loop restarted once only, used the
+    schedule's P_d on the first sample and the nominal dt across gaps)."""
+    from cop_balance_controller.controller_params import PARAMS
+    from cop_balance_msgs_py import NODE_CONTROLLER, NODE_TRAJECTORY
+    from cop_balance_controller.trajectory import Schedule
+    from cop_balance_tools.runs.headless import parameter_values, run
+    script = loop_script()
+    traj = {'schedule_times': [0.0, 0.06, 0.25], 'schedule_positions': [0.0, 0.02, -0.01],
+            'ramp_time': 0.0}
+    values = parameter_values(overrides={NODE_TRAJECTORY: traj})
+    robot = ScriptedRobot(script)
+    s = run(values, duration=(len(script) - 1) * 1e-3, simulated=robot)
+    headless = [tuple(c) for c in s['command']]
+    assert len(headless) == len(script)
+    # The node with the headless run's parameters (its gains designed for the shipped robot);
+    # sensor_timeout long, so a stall of this busy machine cannot send it to safe mode.
+    ctrl = values[NODE_CONTROLLER]
+    given = [Parameter(p.name, value=ctrl[p.name]) for p in PARAMS
+             if p.name in ctrl and p.name not in ('robot_description', 'sensor_timeout')]
+    node = ControllerNode(parameter_overrides=given + [Parameter('sensor_timeout',
+                                                                 value=30.0)])
+    h = Harness()
+    ros.add_node(node)
+    ros.add_node(h)
+    try:
+        assert spin_until(ros, h.matched), 'discovery did not match within 10 s'
+        schedule = Schedule(traj['schedule_times'], traj['schedule_positions'])
+        for k, obs in enumerate(script):
+            h.sample(int(round(obs.t * 1e9)), q=obs.q, F=obs.F, q_dot=obs.q_dot,
+                     effort=obs.effort)
+            assert spin_until(ros, lambda: len(h.commands) == k + 1), f'no command {k}'
+            # The desired CoP of this tick, after its sample (as the trajectory node's).
+            d = PointStamped()
+            d.point.x = schedule(obs.t)
+            h.pub_des.publish(d)
+            assert spin_until(ros, lambda: node.loop.P_d == d.point.x)
+        nodes = [tuple(c) for c in h.commands]
+    finally:
+        node.destroy_node()
+        h.destroy_node()
+    assert node.loop.restarts == 2 and node.episodes.count.get('low_load') == 1
+    assert nodes == headless

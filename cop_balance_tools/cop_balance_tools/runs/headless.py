@@ -1,5 +1,6 @@
-"""The closed loop in one process, without DDS: the backend, the impairments and the law the
-nodes use, stepped in lockstep for batch work (``cop-balance study``).
+"""The closed loop in one process, without DDS: the simulated robot (simulated_robot) and the
+balance loop (balance_loop) the nodes step, in lockstep for batch work (``cop-balance study``,
+``compare``).
 
 It reads the same parameter files as ``cop-balance run`` (config/cop_balance.yaml, then the
 given files; node sections ``cop_balance_sim``, ``cop_balance_controller``,
@@ -30,17 +31,20 @@ def parameter_values(params_files: Sequence = (), overrides: Dict[str, dict] = N
     return out
 
 
-def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
+def run(values: dict, duration: float, stop: Optional[Callable] = None,
+        simulated=None) -> dict:
     """``duration`` s of the loop with these {node: values}: the series of analysis.load_series
-    (stamps from t = 0), 'q' (the joint angles of each sample [rad]) and 'wall_s', the loop's
-    wall time. ``stop(observation)``, when given, ends the run after the first sample for which
-    it is true (e.g. a robot tipping over, where a study's model ends)."""
+    (stamps from t = 0), 'q' (the joint angles of each sample [rad]), 'command' (the efforts
+    commanded [N m]) and 'wall_s', the loop's wall time. ``stop(observation)``, when given, ends
+    the run after the first sample for which it is true (e.g. a robot tipping over, where a
+    study's model ends). ``simulated``: the robot to run (a SimulatedRobot's step / truth /
+    measured / close), by default the one the sim values build."""
+    from cop_balance_controller.balance_loop import BalanceLoop
     from cop_balance_controller.plants import PLANTS
     from cop_balance_controller.trajectory import Schedule
-    from cop_balance_msgs_py.description import cell_cop
-    from cop_balance_sim.impairments import Actuators, Sensors
-    from cop_balance_sim.engines import backend_class
-    from cop_balance_sim.sim_params import impairments_of, robot_of
+    from cop_balance_msgs_py.contract import cell_cop
+    from cop_balance_sim.sim_params import robot_of
+    from cop_balance_sim.simulated_robot import SimulatedRobot
     sim, ctrl, traj = values[NODE_SIM], values[NODE_CONTROLLER], values[NODE_TRAJECTORY]
     if sim['plant'] != ctrl['plant']:
         raise ValueError(f'the sim plant {sim["plant"]!r} and the controller plant '
@@ -48,52 +52,46 @@ def run(values: dict, duration: float, stop: Optional[Callable] = None) -> dict:
     dt = 1.0 / sim['rate_hz']
     robot = robot_of(sim)
     plant = PLANTS[ctrl['plant']]
-    n_cells = len(plant.streams.corners)
-    backend = backend_class(sim).from_parameters(sim, dt, False, robot)
+    if simulated is None:
+        simulated = SimulatedRobot.from_parameters(sim, dt, robot, len(plant.streams.corners))
     try:
-        backend.set_external_force(sim['external_force_x'], sim['external_force_y'])
-        backend.set_ground_slope(sim['ground_slope'])
-        impair = impairments_of(sim, n_cells)
-        ideal = impair.ideal
-        sensors, actuators = Sensors(impair, dt, n_cells), Actuators(impair, dt, len(
-            robot.joint_names))
+        simulated.backend.set_external_force(sim['external_force_x'], sim['external_force_y'])
+        simulated.backend.set_ground_slope(sim['ground_slope'])
         law = plant.make_law(plant.law_params(ctrl, robot), robot)
+        loop = BalanceLoop(law, 1.0 / ctrl['nominal_rate_hz'], len(robot.joint_names))
         schedule = Schedule(traj['schedule_times'], traj['schedule_positions'],
                             traj['ramp_time'])
         n = int(round(duration / dt)) + 1
-        # Per sample: (t, F, effort, P_cop, coordinate, generalized force, the P_d it used,
-        # the CoP of the true forces as /sim/true_cop, q), arrays at the end.
+        # Per sample: (t, F, effort, P_cop, coordinate, generalized force, the P_d it used
+        # (clamped, as the node's state reports it), the CoP of the true forces as
+        # /sim/true_cop, q, the command), arrays at the end.
         rows = []
         cells = robot.cell_world_x
-        truth = obs = backend.observe()
-        if not ideal:
-            obs = sensors.measure(obs)
-        law.restart_from(obs.q, obs.q_dot, obs.effort)
-        P_d = schedule(0.0)
+        truth, obs = simulated.truth, simulated.measured
         t0 = time.perf_counter()
         for k in range(n):
-            r = law.step(dt, obs.q, obs.q_dot, obs.F, P_d)
+            step = loop.step(int(round(obs.t * 1e9)), obs.q, obs.q_dot, obs.effort, obs.F)
+            r = step.result
             rows.append((obs.t, obs.F, obs.effort, r.P_cop, r.coordinate, r.generalized_force,
-                         P_d, cell_cop(truth.F, cells), obs.q))
+                         r.P_d, cell_cop(truth.F, cells), obs.q, step.tau))
             if k == n - 1 or (stop is not None and k > 0 and stop(obs)):
                 break
             # The desired CoP of this tick acts from the next sample (module docstring).
-            P_d = schedule(obs.t)
-            truth = obs = backend.step(actuators.torque(r.tau) if not ideal else r.tau)
-            if not ideal:
-                obs = sensors.measure(obs)
+            loop.set_desired(schedule(obs.t))
+            truth, obs = simulated.step(step.tau)
         wall = time.perf_counter() - t0
     finally:
-        backend.close()
-    t, F, effort, P_cop, coord, gforce, P_used, P_true, q = (np.array(c, dtype=float)
-                                                             for c in zip(*rows))
+        simulated.close()
+    t, F, effort, P_cop, coord, gforce, P_used, P_true, q, command = (
+        np.array(c, dtype=float) for c in zip(*rows))
     ok = np.isfinite(P_cop)
     return {'robot': robot, 'plant': plant, 't0_ns': np.array(0),
             't_cop': t[ok], 'P_cop': P_cop[ok],
             't_des': t, 'P_des': np.array([schedule(x) for x in t]),
             't_state': t, 'coordinate': coord, 'generalized_force': gforce, 'P_used': P_used,
             't_force': t, 'F': F, 'n_joint_states': np.array(len(t)), 't_joints': t, 'q': q,
-            'effort': effort, 't_true': t, 'P_true': P_true, 'diagnostics': {}, 'wall_s': wall}
+            'effort': effort, 'command': command, 't_true': t, 'P_true': P_true,
+            'diagnostics': {}, 'wall_s': wall}
 
 
 def run_metrics(params_files: Sequence = (), duration: float = 10.0,
