@@ -29,6 +29,10 @@ is not robbed by the next update's message. A load-cell message that no joint st
 not newer than its stream's message in the sample handed out, pushed out by ``max_pending``
 newer ones, or at a time-base change - it is counted in ``unmatched``.
 
+The batch form, :func:`associate`, is this rule over recorded stamps (check-driver, the bag
+reports, replay-check): every message, in stamp order, through one SampleAssembler, a sample
+taken as soon as it is complete - the controller's grouping when it keeps up.
+
 Time-base changes: a complete sample whose stamp is more than ``max_jump_ns`` away from the last
 one handed out (a leap forward, or a driver restarted with its clock from zero) is rejected; if
 the next complete sample follows it within ``max_jump_ns``, the stream has moved to a new time
@@ -38,7 +42,7 @@ one sample, and a restarted driver two, instead of locking the controller out fo
 
 from collections import deque
 import statistics
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 #: Joint-stamp gaps the measured period is the median of.
 PERIOD_WINDOW = 16
@@ -214,3 +218,34 @@ class SampleAssembler:
                 o[:] = kept
         self.last_stamp = stamp
         return stamp, values
+
+
+def associate(joint_stamps: Sequence[int], cell_stamps: Sequence[Sequence[int]],
+              period_fraction: float, period_ns: Optional[int] = None,
+              max_jump_ns: int = 1_000_000_000) -> Tuple[List[int], List[List[int]]]:
+    """The batch form of the rule (module docstring) over recorded stamps [ns]: the indices
+    of the joint stamps whose sample completes, and per load-cell stream the index of the
+    message that sample took. The messages go through one :class:`SampleAssembler` in stamp
+    order (a joint state before load cells stamped alike, as a sim sends them), each sample
+    taken when complete. The tolerance starts at ``period_fraction`` of ``period_ns`` (default:
+    the median of the first PERIOD_WINDOW joint-stamp gaps, the period the online form
+    measures first) and then follows the joint stamps as online."""
+    if period_ns is None:
+        ordered = sorted(joint_stamps)[:PERIOD_WINDOW + 1]
+        gaps = [b - a for a, b in zip(ordered, ordered[1:]) if b > a]
+        period_ns = int(statistics.median(gaps)) if gaps else 1_000_000
+    streams = [joint_stamps, *cell_stamps]
+    a = SampleAssembler(len(streams), int(period_fraction * period_ns),
+                        max_jump_ns=max_jump_ns, period_fraction=period_fraction)
+    messages = sorted((int(s), source, i) for source, stamps in enumerate(streams)
+                      for i, s in enumerate(stamps))
+    joints: List[int] = []
+    cells: List[List[int]] = [[] for _ in cell_stamps]
+    for stamp, source, i in messages:
+        if a.add(source, stamp, i):
+            done = a.pop_newest()
+            if done is not None:
+                joints.append(done[1][0])
+                for k, j in enumerate(done[1][1:]):
+                    cells[k].append(j)
+    return joints, cells

@@ -242,3 +242,63 @@ def test_assembler_gives_a_pending_sample_one_message_per_stream():
     assert offer(a, J + 2_000, 2, 'gJ') == (J, ['qJ', 'fJ', 'gJ'])
     assert offer(a, K + 2_000, 2, 'gK') == (K, ['qK', 'fK', 'gK'])
     assert offer(a, K + 2_000, 2, 'gK again') is None and a.rejected_stale == 1
+
+
+def genuine_streams(cycles=2000, seed=7):
+    """Stamps [ns] of the five streams of a genuine controller manager at 1 kHz, each with its
+    (cycle, stream) tag, in stamp order: the broadcasters' offsets and spread as measured
+    with the genuine stack (tests/ros2_control_driver.py's GENUINE_OFFSETS_US, SPREAD_US,
+    SPREAD_CAP_US), each message skipped with probability 0.01 (realtime_tools'
+    RealtimePublisher: a failed try-lock), and every 100 cycles a 5 ms overrun with
+    ``overruns.manage: false`` (ros2_control_node, sleeping_policies.cpp): the loop then
+    sleeps until the missed cycles' times, which have passed, so those cycles run back to
+    back, each update's now() about 40 us after the previous one's."""
+    import random
+    from ros2_control_driver import GENUINE_OFFSETS_US, SPREAD_CAP_US, SPREAD_US
+    rnd = random.Random(seed)
+    t, messages = 100 * MS, []
+    for cycle in range(cycles):
+        if cycle % 100 == 50:
+            t += 5 * MS
+        for stream, offset in enumerate(GENUINE_OFFSETS_US):
+            spread = min(rnd.expovariate(1.0 / SPREAD_US), SPREAD_CAP_US) if offset else 0.0
+            if rnd.random() >= 0.01:
+                messages.append((t + int(1000 * (offset - spread)), stream, (cycle, stream)))
+        late = 0 < cycle % 100 - 50 <= 5
+        t += 40_000 if late or cycle % 100 == 50 else MS
+    return sorted(messages)
+
+
+def test_check_driver_and_the_reports_associate_as_the_controller_does():
+    """The batch form (analysis.group_by_stamp: what check-driver, replay-check and the
+    reports call) and the controller's online assembler (fed in stamp order, a sample taken
+    when complete, as the node does) group the genuine controller manager's streams alike:
+    the same samples of the same messages - through the back-to-back cycles too, where the
+    former batch rule (each joint stamp's nearest message of each stream within half the
+    whole run's median period) gave two samples the same message. Outside the bursts every
+    sample holds its own update's messages; inside them a broadcaster's spread can stamp the
+    next update's message nearer (40 us apart, offsets down to -31 us): both forms then take
+    the same one."""
+    from cop_balance_tools.reports.analysis import group_by_stamp
+    messages = genuine_streams()
+    online = SampleAssembler(5, tolerance_ns=MS // 2, period_fraction=0.5)
+    taken = [got for stamp, stream, tag in messages
+             if (got := offer(online, stamp, stream, tag)) is not None]
+
+    def own(values):
+        return values == [(values[0][0], k) for k in range(5)]
+
+    def in_burst(cycle):
+        return 50 <= cycle % 100 <= 57
+    assert all(own(values) for _, values in taken if not in_burst(values[0][0]))
+    streams = [[(s, tag) for s, k, tag in messages if k == stream] for stream in range(5)]
+    idx, picks = group_by_stamp([s for s, _ in streams[0]],
+                                [[s for s, _ in st] for st in streams[1:]])
+    batch = [[streams[0][i][1]] + [streams[k + 1][p[n]][1] for k, p in enumerate(picks)]
+             for n, i in enumerate(idx)]
+    assert batch == [values for _, values in taken]
+    # Outside the bursts, every update none of whose five messages was skipped is a sample.
+    tags = {tag for _, _, tag in messages}
+    whole = [c for c in range(2000) if all((c, k) in tags for k in range(5))
+             and not in_burst(c)]
+    assert [values[0][0] for _, values in taken if not in_burst(values[0][0])] == whole

@@ -36,6 +36,7 @@ from cop_balance_msgs_py.description import load, load_file
 
 from cop_balance_tools.bags.bag import BagError, bag_info, read_decoded
 from cop_balance_controller.controller_params import STAMP_TOLERANCE
+from cop_balance_controller.sampling import associate
 from cop_balance_controller.plants import plant_of_state
 
 TOLERANCE = 0.002        # |P_CoP - P_d| band [m]
@@ -52,29 +53,12 @@ def _stamp_ns(msg) -> int:
 
 
 def group_by_stamp(anchors: np.ndarray, streams, tolerance: float = STAMP_TOLERANCE):
-    """Indices of the anchor stamps [ns] whose every stream has a stamp within ``tolerance``
-    of the anchors' median period, and for each stream the index of that stamp: the stamp
-    nearest to the anchor (the controller's rule, sampling.SampleAssembler)."""
-    anchors = np.asarray(anchors, dtype=np.int64)
-    if len(anchors) == 0 or any(len(st) == 0 for st in streams):
-        return np.array([], dtype=int), [np.array([], dtype=int) for _ in streams]
-    period = float(np.median(np.diff(anchors))) if len(anchors) > 1 else 1e6
-    tol = tolerance * period
-    keep = np.ones(len(anchors), dtype=bool)
-    picks = []
-    for st in streams:
-        st = np.asarray(st, dtype=np.int64)
-        order = np.argsort(st, kind='stable')
-        sorted_st = st[order]
-        i = np.clip(np.searchsorted(sorted_st, anchors), 1, len(st) - 1) if len(st) > 1 \
-            else np.zeros(len(anchors), dtype=int)
-        left = np.clip(i - 1, 0, len(st) - 1)
-        nearer = np.abs(sorted_st[left] - anchors) <= np.abs(sorted_st[i] - anchors)
-        j = np.where(nearer, left, i)
-        keep &= np.abs(sorted_st[j] - anchors) <= tol
-        picks.append(order[j])
-    idx = np.nonzero(keep)[0]
-    return idx, [pk[idx] for pk in picks]
+    """The controller's association (sampling.associate, the batch form of its rule) over
+    recorded stamps [ns]: the indices of the anchor (joint-state) stamps whose sample is
+    complete, and for each load-cell stream the index of the message it took."""
+    joints, cells = associate([int(a) for a in anchors],
+                              [[int(x) for x in st] for st in streams], tolerance)
+    return np.array(joints, dtype=int), [np.array(c, dtype=int) for c in cells]
 
 
 def cells_cop(F: np.ndarray, cell_world_x) -> np.ndarray:

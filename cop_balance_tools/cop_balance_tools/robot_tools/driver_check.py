@@ -266,8 +266,8 @@ def _check_streams(js, wr, elapsed, rate_hz, weight, stamp_tolerance) -> List[Ch
         checks.append(Check(f'stream {topic}', rate_ok and monotonic and jumps <= 1,
                             detail + ('; one stall: a warning unless it repeats' if stalled
                                       else ''), warning=stalled))
-    # Samples: the load cells stamped within the tolerance of the joint states, as the
-    # controller groups them. ros2_control stamps each broadcaster microseconds apart, and each
+    # Samples: the load cells associated with the joint states by the controller's rule
+    # (sampling.associate). ros2_control stamps each broadcaster microseconds apart, and each
     # skips a message now and then (the controller drops those samples and counts them).
     from cop_balance_tools.reports.analysis import group_by_stamp
     anchors = np.array(streams[TOPIC_JOINT_STATES], dtype=np.int64)
