@@ -89,6 +89,9 @@ ALLOWED = {
                                 'cop_balance_sim', 'ament_index_python', 'launch',
                                 'launch_ros'},
 }
+#: Of the genuine parts built from ../shared, imported only where used (inside a function,
+#: with a clear error without them): ros2_control's topic-based components' messages, sros2.
+OPTIONAL = {'cop_balance_sim': {'pal_statistics_msgs'}, 'cop_balance_tools': {'sros2'}}
 #: The controller's functional core and the contract's constants and codec import no ROS.
 NO_ROS = [('cop_balance_controller', m) for m in (
     'cop_feedback', 'law', 'model', 'upright', 'plants', 'baselines', 'sampling', 'trajectory',
@@ -112,9 +115,12 @@ def _imports(path: Path, module_level: bool = False) -> set:
 def test_import_graph_follows_the_layers(pkg):
     paths = [p for p in (ROOT / pkg).rglob('*.py') if p.name != 'setup.py']
     assert paths
+    optional = OPTIONAL.get(pkg, set())
     for path in paths:
-        extra = _imports(path) - ALLOWED[pkg] - {pkg}
+        extra = _imports(path) - ALLOWED[pkg] - optional - {pkg}
         assert not extra, f'{path.relative_to(ROOT)} imports {sorted(extra)}'
+        eager = _imports(path, module_level=True) & optional
+        assert not eager, f'{path.relative_to(ROOT)} imports {sorted(eager)} when imported'
     for package, module in NO_ROS:
         if package == pkg:
             ros = _imports(ROOT / package / package / f'{module}.py', module_level=True) & ROS

@@ -54,12 +54,20 @@ def _rogue(python, env):
         said.append(line)
         if line.strip() == 'ready':
             return p
+    p.kill()
+    p.wait()
     raise AssertionError('the rogue did not start: ' + ''.join(said))
 
 
 def _stop(p) -> str:
+    """SIGINT, its closing line; killed (never left running) when it does not end."""
     p.send_signal(signal.SIGINT)
-    return p.communicate(timeout=60)[0]
+    try:
+        return p.communicate(timeout=60)[0]
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
 
 
 def _keystore_api(venv, code: str, *args) -> None:
