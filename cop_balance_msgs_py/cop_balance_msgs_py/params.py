@@ -104,6 +104,7 @@ class ParameterTable:
             return SetParametersResult(successful=False, reason=str(exc))
         changed = {k: v for k, v in merged.items() if self.values.get(k) != v}
         self.values = merged
+        self.unset -= {prm.name for prm in params}     # set now: no longer designed
         if changed:
             self._node.get_logger().info(f'parameters changed: {changed}')
         return SetParametersResult(successful=True)

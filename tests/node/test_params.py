@@ -168,3 +168,50 @@ def test_ctrl_c_while_it_waits_for_the_node_says_interrupted():
         out, _ = p.communicate(timeout=60)
         assert p.returncode == 130 and 'Traceback' not in out, (delay, out[-1500:])
         assert out.rstrip().endswith('interrupted'), (delay, out[-500:])
+
+
+def test_a_gain_set_before_the_robot_description_comes_is_kept(tmp_path):
+    """A controller waiting for the description (none in its parameters, no sim): its gains are
+    declared without a value. get says so (as ros2 param get: 'Parameter not set.'), set gives
+    one with the declared type, dump leaves the unset ones out and names them; once the
+    description comes, the set K_f is kept and the other two take the defaults (the node's
+    rule for a partial set, plants.default_gains only when all three are unset)."""
+    import os
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from robots import publish_description
+    from ros_tools import spin_until
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'cop_balance_controller.controller_node', '--ros-args',
+         '--params-file', str(ROOT / 'config' / 'cop_balance.yaml')],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
+    try:
+        got = param('get', NODE, 'kf')
+        assert got.returncode == 0 and got.stdout.strip() == 'Parameter not set.', got
+        assert param('set', NODE, 'kf', '600').returncode == 0
+        assert param('get', NODE, 'kf').stdout.strip() == '600.0'
+        dumped = param('dump', NODE, '-o', str(tmp_path / 'p.yaml'))
+        assert dumped.returncode == 0, dumped.stderr
+        text = (tmp_path / 'p.yaml').read_text()
+        assert text.startswith('# not set: kd, kp\n')
+        assert yaml.safe_load(text)['cop_balance_controller']['ros__parameters']['kf'] == 600.0
+        rclpy.init()
+        try:
+            node = Node('description_source')
+            ex = SingleThreadedExecutor()
+            ex.add_node(node)
+            keep = publish_description(node)       # latched, as robot_state_publisher
+            assert spin_until(ex, lambda: param('get', NODE, 'kp').stdout.strip() !=
+                              'Parameter not set.', timeout=30), 'no description taken'
+            del keep
+        finally:
+            rclpy.try_shutdown()
+        values = {k: float(param('get', NODE, k).stdout) for k in ('kp', 'kd', 'kf')}
+        from cop_balance_controller.controller_params import PARAMS
+        defaults = {s.name: s.default for s in PARAMS}
+        assert values == {'kp': defaults['kp'], 'kd': defaults['kd'], 'kf': 600.0}
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=30)
+    assert 'not set while the other gains are' in out, out[-2000:]

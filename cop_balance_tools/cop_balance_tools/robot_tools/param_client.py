@@ -8,7 +8,10 @@ standard parameter services (the wire protocol of ``ros2 param``), for machines 
   cop-balance param load NODE FILE           (one atomic batch: refused whole or applied whole)
 
 Each waits up to ``--timeout`` s (default 10) for the node's parameter service and again for
-its answer, as ``ros2 param``'s ``--timeout`` does.
+its answer, as ``ros2 param``'s ``--timeout`` does. A parameter declared with a type but no value
+yet (the controller's gains until they are designed from the robot description) reads as
+"Parameter not set." (as ``ros2 param get``), can be set (with its declared type), and is left
+out of a dump (named in its first line, a comment).
 """
 
 import math
@@ -118,18 +121,32 @@ class ParamClient:
         return sorted(self._call('list').result.names)
 
     def get(self, names: List[str]) -> Dict[str, Any]:
+        """The values; None for a parameter declared but not set yet."""
         values = self._call('get', names=names).values
-        if len(values) != len(names):
-            # rclpy's parameter service answers nothing when a name is not declared.
-            raise ParamError(f'{self.target} has no parameter {names[0]!r}' if len(names) == 1
-                             else f'{self.target} does not declare all of {", ".join(names)}')
+        if len(values) == len(names):
+            return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
+        # rclpy's parameter service answers nothing when one of the names is not declared, or
+        # declared without a value yet; describe tells the two apart.
+        if len(self.describe(names)) != len(names):
+            missing = [n for n in names if not self.describe([n])]
+            raise ParamError(f'{self.target} has no parameter {missing[0]!r}'
+                             if len(missing) == 1
+                             else f'{self.target} does not declare {", ".join(missing)}')
         out = {}
-        for name, value in zip(names, values):
-            v = parameter_value_to_python(value)
-            if v is None:
-                raise ParamError(f'{self.target} has no parameter {name!r}')
-            out[name] = v
+        for n in names:
+            got = self._call('get', names=[n]).values
+            out[n] = parameter_value_to_python(got[0]) if got else None
         return out
+
+    def like(self, name: str, current: Any) -> Any:
+        """``current``, or for a parameter not set yet a value of its declared type (what
+        :func:`coerce` converts a new value like)."""
+        if current is not None:
+            return current
+        from rcl_interfaces.msg import ParameterType as T
+        kind = self.describe([name])[0].type
+        return {T.PARAMETER_DOUBLE: 0.0, T.PARAMETER_INTEGER: 0,
+                T.PARAMETER_DOUBLE_ARRAY: [0.0]}.get(kind)
 
     def describe(self, names: List[str]):
         return self._call('describe', names=names).descriptors
@@ -177,19 +194,22 @@ def _action(client: ParamClient, args) -> int:
             flags = ' (read-only)' if d.read_only else ''
             print(f'  {name}: {d.description}{flags}')
     elif args.action == 'get':
-        print(_format(client.get([args.name])[args.name]))
+        value = client.get([args.name])[args.name]
+        print('Parameter not set.' if value is None else _format(value))
     elif args.action == 'set':
         current = client.get([args.name])[args.name]
-        value = coerce(_parse_value(args.value), current)
+        value = coerce(_parse_value(args.value), client.like(args.name, current))
         failures = client.set({args.name: value})
         if failures:
             raise ParamError('refused: ' + '; '.join(failures))
         print('Set parameter successful')
     elif args.action == 'dump':
         names = client.names()
-        values = client.get(names)
-        text = yaml.safe_dump({client.target.lstrip('/'): {'ros__parameters': values}},
-                              sort_keys=True)
+        got = client.get(names)
+        values = {k: v for k, v in got.items() if v is not None}
+        unset = sorted(set(got) - set(values))
+        text = (f'# not set: {", ".join(unset)}\n' if unset else '') + yaml.safe_dump(
+            {client.target.lstrip('/'): {'ros__parameters': values}}, sort_keys=True)
         if args.output:
             with open(args.output, 'w') as f:
                 f.write(text)
@@ -211,8 +231,8 @@ def _action(client: ParamClient, args) -> int:
         if not wanted:
             raise ParamError(f'{args.file} has no "{key}: ros__parameters:" section')
         current = client.get(list(wanted))
-        changes = {k: coerce(v, current[k]) for k, v in wanted.items()
-                   if coerce(v, current[k]) != current[k]}
+        changes = {k: coerce(v, client.like(k, current[k])) for k, v in wanted.items()
+                   if coerce(v, client.like(k, current[k])) != current[k]}
         if not changes:
             print('nothing to change')
             return 0
