@@ -27,6 +27,10 @@ def test_compare_runs_every_law_through_the_nodes():
     rows = json.loads((out / 'comparison.json').read_text())
     laws = list(PLANTS['double_support'].LAWS)
     assert sorted({r['law'] for r in rows}) == sorted(laws)
+    # Every figure below is from a complete recording (a starved recorder loses messages and
+    # says how many: then the run, not the law, is what a mismatch shows).
+    assert not [(r['law'], r['scenario'], r['recorder_lost']) for r in rows
+                if r.get('recorder_lost')], 'incomplete recordings'
     for r in rows:
         assert set(r) >= {'law', 'scenario', 'settle_s', 'steady_mm', 'max_excursion_mm',
                           'fell', 'min_edge_force_N', 'effort_rms_Nm'}

@@ -54,8 +54,8 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
     try:
         # No markers node: a comparison grades, it does not draw (the node costs a run about
         # 8 % of its time on 2 cores; docs/laws.md).
-        bag, _ = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]), quiet=True,
-                              markers=False)
+        bag, stats = run_scenario(d, d / 'bag', duration, resolve([*params_files, pf]),
+                                  quiet=True, markers=False)
         s = load_series(bag)
         m = write_report(bag, d, title=f'{law}, {scenario}', series=s)
     except (RuntimeError, TimeoutError) as exc:   # a run that did not finish (a node left)
@@ -66,7 +66,10 @@ def run_one(out: Path, law: str, scenario: str, robot, duration: float, params_f
                settle_true_s=true.get('max_settling_time_s'),
                steady_true_mm=true.get('max_tail_mean_abs_error_mm'),
                max_excursion_mm=m['max_excursion_mm'], fell=m['fell'],
-               min_edge_force_N=m['min_edge_force_N'], effort_rms_Nm=m['effort_rms_Nm'])
+               min_edge_force_N=m['min_edge_force_N'], effort_rms_Nm=m['effort_rms_Nm'],
+               # Messages the middleware dropped before the recorder took them (a starved
+               # machine): the row's figures come from an incomplete recording then.
+               recorder_lost=stats.get('recorder_lost', 0))
     return row, (*cell_series(s), s['t_des'], s['P_des'])
 
 
@@ -138,7 +141,9 @@ def cmd_compare(args) -> int:
             rows.append(row)
             traces[(law, sc)] = tr
             bar.print(f'[{k}/{total}] {law:16s} {sc:15s} settle {row["settle_s"]} s, steady '
-                      f'{row["steady_mm"]} mm, fell {row["fell"]}')
+                      f'{row["steady_mm"]} mm, fell {row["fell"]}'
+                      + (f'; INCOMPLETE recording: {row["recorder_lost"]} messages lost'
+                         if row.get('recorder_lost') else ''))
             bar.update(row)
     (out / 'comparison.json').write_text(json.dumps(rows, indent=2))
     figure(traces, names, scenarios, out / 'comparison.png')
