@@ -7,6 +7,7 @@ strategy), it says so and tries again every second; on SIGINT it prints what it 
 """
 
 import argparse
+import os
 import sys
 import time
 
@@ -28,7 +29,14 @@ class Rogue(Node):
         self.matched = 0
         self._retry = 0.0
         self.create_timer(1.0 / rate, self._tick)
+        # It ends with the test that started it, whatever ended that (no cleanup after a kill).
+        self.done = False
+        self._parent = os.getppid()
+        self.create_timer(0.5, self._check_parent)
         print('ready', flush=True)
+
+    def _check_parent(self) -> None:
+        self.done = os.getppid() != self._parent
 
     def _tick(self) -> None:
         if self.pub is None:
@@ -54,8 +62,11 @@ def main() -> int:
     args, rest = ap.parse_known_args()
 
     def summary(node: Rogue) -> None:
-        print(f'rogue: sent {node.sent}, writer refused {node.refused} times, matched at most '
-              f'{node.matched} readers', flush=True)
+        try:
+            print(f'rogue: sent {node.sent}, writer refused {node.refused} times, matched at '
+                  f'most {node.matched} readers', flush=True)
+        except BrokenPipeError:          # the test that reads it is gone
+            pass
     return run_node(lambda: Rogue(args.rate), [sys.argv[0], *rest], on_shutdown=summary)
 
 

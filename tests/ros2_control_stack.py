@@ -31,17 +31,21 @@ SPAWN = [['joint_state_broadcaster'], ['effort_controller']] + [
     for c in CORNER_NAMES]
 CONTROLLER_NAMES = [s[0] for s in SPAWN]
 
+# Latched as robot_state_publisher does; it ends with the test process too (a test killed
+# without its cleanup left one publishing for hours).
 DESCRIBE = '''
-import sys, rclpy
+import os, sys, rclpy
 from std_msgs.msg import String
 from cop_balance_msgs_py.qos import DESCRIPTION_QOS
+parent = os.getppid()
 rclpy.init()
 node = rclpy.create_node('robot_state_publisher')
 pub = node.create_publisher(String, '/robot_description', DESCRIPTION_QOS)
 pub.publish(String(data=open(sys.argv[1]).read()))
 print('published', flush=True)
 try:
-    rclpy.spin(node)
+    while rclpy.ok() and os.getppid() == parent:
+        rclpy.spin_once(node, timeout_sec=0.5)
 except BaseException:
     pass
 '''
