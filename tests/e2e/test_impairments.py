@@ -1,6 +1,6 @@
 """Real sensors and actuators through the nodes: the seeded noise repeats in the recorded bags,
 and the realistic preset meets the paper's targets through the nodes (the pure parts:
-tests/unit/test_impairments.py)."""
+tests/unit/test_impairment_models.py)."""
 
 import math
 
