@@ -15,7 +15,6 @@ where it is missing; unsecured runs there use the same libraries with security o
 
 import argparse
 import json
-import os
 from pathlib import Path
 import re
 import subprocess
@@ -38,7 +37,8 @@ def run(venv: Path, kind: str, realtime: bool, duration: float, keystore: Path) 
         cmd += ['--params-file', str(ROOT / 'config' / 'realtime.yaml')]
     if kind != 'unsecured':
         cmd += ['--secure', str(keystore), '--governance', kind]
-    env = ros_environment(dict(os.environ))
+    from genuine import other_venv_env
+    env = ros_environment(other_venv_env())
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     if p.returncode != 0:
         raise RuntimeError(p.stdout[-2000:] + p.stderr[-2000:])
