@@ -8,8 +8,8 @@ CoP); (b) with an enclave of the run's keystore whose policy does not allow the 
 its writer is refused; (c) with a certificate of another CA it is never let in. In (b) and (c)
 the secured run meets the paper's targets, the robot does not fall, the controller's
 other-commander diagnostic stays quiet, and the bag is complete. A secured ``cop-balance param``
-reaches the controller, an unsecured one does not. The policy the keystore gets is the graph of
-an unsecured run."""
+get and set reach the controller, unsecured ones do not. The policy the keystore gets is the
+graph of an unsecured run."""
 
 import json
 from pathlib import Path
@@ -227,18 +227,31 @@ def test_param_reaches_a_secured_controller_only_secured(venv, tmp_path):
                              '/cop_balance/controller'], env={
                                  **env, **_secured(keystore, '/cop_balance/controller')},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cop = str(venv / 'bin' / 'cop-balance')
+
+    def param(*args, secured=True, timeout='30'):
+        return subprocess.run([cop, 'param', *args, '--timeout', timeout], capture_output=True,
+                              text=True, timeout=120, env={
+                                  **env, **(_secured(keystore, '/cop_balance/tools')
+                                            if secured else {})})
     try:
-        cop = str(venv / 'bin' / 'cop-balance')
-        secured = subprocess.run([cop, 'param', 'get', '/cop_balance_controller', 'kp',
-                                  '--timeout', '30'], capture_output=True, text=True,
-                                 env={**env, **_secured(keystore, '/cop_balance/tools')},
-                                 timeout=120)
-        plain = subprocess.run([cop, 'param', 'get', '/cop_balance_controller', 'kp',
-                                '--timeout', '5'], capture_output=True, text=True, env=env,
-                               timeout=120)
+        designed = param('get', '/cop_balance_controller', 'kp')
+        # 1 % above the designed kp: still stable for the paper robot (its triple pole moves
+        # by well under 1 1/s), so the controller takes it.
+        kp = round(float(designed.stdout) * 1.01, 4) if designed.returncode == 0 else 0.0
+        secured_set = param('set', '/cop_balance_controller', 'kp', str(kp))
+        secured_get = param('get', '/cop_balance_controller', 'kp')
+        plain_get = param('get', '/cop_balance_controller', 'kp', secured=False, timeout='5')
+        plain_set = param('set', '/cop_balance_controller', 'kp', '1.0', secured=False,
+                          timeout='5')
+        after = param('get', '/cop_balance_controller', 'kp')
     finally:
         ctrl.send_signal(signal.SIGINT)
         out = ctrl.communicate(timeout=60)[0]
-    assert secured.returncode == 0 and float(secured.stdout) > 0, secured.stdout + \
-        secured.stderr + out[-2000:]
-    assert plain.returncode == 1 and 'not found' in plain.stderr, plain.stdout + plain.stderr
+    said = '\n'.join(p.stdout + p.stderr for p in (
+        designed, secured_set, secured_get, plain_get, plain_set, after)) + out[-2000:]
+    assert designed.returncode == 0 and float(designed.stdout) > 0, said
+    assert secured_set.returncode == 0 and float(secured_get.stdout) == kp, said
+    for plain in (plain_get, plain_set):        # the unsecured tool finds no node at all
+        assert plain.returncode == 1 and 'not found' in plain.stderr, said
+    assert float(after.stdout) == kp, said      # and the unsecured set changed nothing
