@@ -154,6 +154,9 @@ class ControllerNode(Node, Refusable):
         self._sample_wall = None          # steady time of the last complete sample [s]
         # steady time of each stream's last message
         self._arrival = [None] * (1 + len(self.streams.corners))
+        # The start gate: None once open; 0.0 until the first complete sample, then its time.
+        self._gate = 0.0 if v['min_command_subscribers'] or v['min_state_subscribers'] else None
+        self._gated = 0
         self.pub_cmd = self.create_publisher(Float64MultiArray, relative(TOPIC_COMMANDS),
                                              COMMAND_QOS)
         self.pub_cop = self.create_publisher(PointStamped, relative(TOPIC_COP_MEASURED),
@@ -455,7 +458,7 @@ class ControllerNode(Node, Refusable):
             for k in range(1, len(self._sensor_subs)):
                 self._take_waiting(k)
         done = self.assembler.pop_newest()
-        if done is None:
+        if done is None or not self._gate_open():
             return
         try:
             self._compute(done)
@@ -463,6 +466,35 @@ class ControllerNode(Node, Refusable):
             if rclpy.ok():
                 raise
             # SIGINT/SIGTERM shut the context down while this sample was in flight.
+
+    def _gate_open(self) -> bool:
+        """The start gate (min_command_subscribers, min_state_subscribers): no command until
+        the outputs have matched their readers - a driver, a recorder - so that the recording
+        holds the first command (`cop-balance run --no-sim` sets them: a driver streams from
+        before the controller exists). Bounded by start_gate_timeout, then a warning."""
+        if self._gate is None:
+            return True
+        v = self.table.values
+        short = [f'{p.topic_name} ({p.get_subscription_count()} of {need} readers)'
+                 for p, need in ((self.pub_cmd, v['min_command_subscribers']),
+                                 (self.pub_state, v['min_state_subscribers']))
+                 if p.get_subscription_count() < need]
+        now = time.monotonic()
+        if self._gate == 0.0:
+            self._gate = now
+            if short:
+                self.get_logger().info(f'start gate: waiting for {", ".join(short)}')
+        if short and now - self._gate < v['start_gate_timeout']:
+            self._gated += 1
+            return False
+        waited = f'{now - self._gate:.3f} s, {self._gated} complete samples not commanded'
+        if short:
+            self.get_logger().warning(f'start gate: commanding after {waited}, without '
+                                      f'{", ".join(short)}: the recording misses commands')
+        elif self._gated:
+            self.get_logger().info(f'start gate: outputs matched after {waited}')
+        self._gate = None
+        return True
 
     def _take_waiting(self, k: int) -> int:
         """Take what stream k's subscription holds into the assembler (outside the executor,

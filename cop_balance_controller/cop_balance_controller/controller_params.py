@@ -77,6 +77,16 @@ COMMON = (
               '(twice in a row: a new time base)', 's', (0.001, 3600.0), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics (also sent on every change)',
               's', (0.05, 60.0), read_only=True),
+    ParamSpec('min_command_subscribers', 0, 'start gate: readers the command topic must have '
+              'matched before the first command (the driver and a recorder: a command sent '
+              'before a reader matched never reaches it); 0: command at once', '', (0, 100),
+              read_only=True),
+    ParamSpec('min_state_subscribers', 0, 'start gate: readers the controller state topic '
+              'must have matched before the first command (a recorder)', '', (0, 100),
+              read_only=True),
+    ParamSpec('start_gate_timeout', 10.0, 'after this long with complete samples and the gate '
+              'still closed, command anyway and warn which topic lacked its readers', 's',
+              (0.0, 3600.0), read_only=True),
     ParamSpec('episode_hold', 0.5, 'a condition counts as ended after this long without it '
               '(one log line per episode, not per sample)', 's', (0.0, 60.0)),
 )

@@ -97,6 +97,18 @@ def _series(bag):
     return js, commands, states
 
 
+def _safe_commands(bag) -> int:
+    """The zero commands the controller sent entering safe mode, as its last /diagnostics
+    in the bag counts them."""
+    from cop_balance_tools.bags.bag import read_decoded
+    from cop_balance_msgs_py import STATUS_CONTROLLER, TOPIC_DIAGNOSTICS
+    counts = [int(v.value) for _, m in read_decoded(bag, [TOPIC_DIAGNOSTICS])[TOPIC_DIAGNOSTICS]
+              for status in m.status if status.name == STATUS_CONTROLLER
+              for v in status.values if v.key == 'safe_commands']
+    assert counts, 'no controller status in the bag'
+    return max(counts)
+
+
 @pytest.mark.parametrize('rate', [500.0])
 def test_the_controller_behind_the_genuine_stack_commands_its_samples(tmp_path, rate):
     # `cop-balance run --no-sim --params-file config/hardware.yaml` against the genuine stack
@@ -114,9 +126,12 @@ def test_the_controller_behind_the_genuine_stack_commands_its_samples(tmp_path, 
     assert r.returncode == 0, why
     js, commands, states = _series(tmp_path / 'run' / 'bag')
     counts = controller_counts(tmp_path / 'run' / 'logs' / 'cop_balance_controller.log')
-    # Every sample the controller computed is one command and one state (the bag has both).
-    assert len(states) == len(commands) == counts['samples'], \
-        (len(states), len(commands), counts, why)
+    # Every sample the controller computed is one command and one state (the bag has both),
+    # and each entry into safe mode one zero command more (the genuine stack fell silent for
+    # 110 ms once on this loaded machine: the controller's own count, on /diagnostics).
+    safe = _safe_commands(tmp_path / 'run' / 'bag')
+    assert len(states) == counts['samples'] == len(commands) - safe, \
+        (len(states), len(commands), safe, counts, why)
     # Complete samples (by the controller's rule, its own count) it did not compute were
     # skipped as stale only: the newest was taken after a late wake-up.
     complete = counts['samples'] + counts['skipped_stale_samples']

@@ -624,3 +624,54 @@ def test_the_node_and_the_headless_run_command_alike(ros):
         h.destroy_node()
     assert node.loop.restarts == 2 and node.episodes.count.get('low_load') == 1
     assert nodes == headless
+
+
+def test_the_start_gate_holds_the_first_command_until_the_recorder_has_matched(ros):
+    """Against a driver that streams already (`cop-balance run --no-sim` sets the gate): no
+    command before the command topic has matched its 2 readers (the driver, here the harness,
+    and a recorder) - a command written before a reader matched never reaches it (the genuine
+    stack's run lost its first 197 commands from the bag). The late reader gets the first
+    command; complete samples meanwhile are counted, not commanded. With the recorder never
+    coming, the gate opens after start_gate_timeout with a warning."""
+    def gated(timeout):
+        return ControllerNode(parameter_overrides=shipped_gains() + [
+            Parameter('min_command_subscribers', value=2),
+            Parameter('min_state_subscribers', value=1),
+            Parameter('start_gate_timeout', value=timeout),
+            Parameter('sensor_timeout', value=30.0)])
+    node, h = gated(30.0), Harness()
+    late = Node('late_recorder')
+    got = []
+    ros.add_node(node)
+    ros.add_node(h)
+    try:
+        assert spin_until(ros, h.matched), 'discovery did not match within 10 s'
+        for k in range(1, 21):
+            h.sample(k * 1_000_000)
+            assert spin_until(ros, lambda: node._gated == k), (k, node._gated)
+        assert h.commands == [] and node.samples == 0
+        late.create_subscription(Float64MultiArray, TOPIC_COMMANDS,
+                                 lambda m: got.append(list(m.data)), COMMAND_QOS)
+        ros.add_node(late)
+        assert spin_until(ros, lambda: node.pub_cmd.get_subscription_count() == 2)
+        h.sample(21_000_000)
+        assert spin_until(ros, lambda: len(got) == 1 and len(h.commands) == 1)
+        assert got == h.commands and node.samples == 1 and node._gate is None
+    finally:
+        for n in (node, h, late):
+            n.destroy_node()
+    node, h = gated(0.2), Harness()
+    ros.add_node(node)
+    ros.add_node(h)
+    try:
+        assert spin_until(ros, h.matched), 'discovery did not match within 10 s'
+        h.sample(1_000_000)
+        assert spin_until(ros, lambda: node._gated == 1)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.3:
+            ros.spin_once(timeout_sec=0.05)
+        h.sample(2_000_000)
+        assert spin_until(ros, lambda: len(h.commands) == 1) and node._gate is None
+    finally:
+        node.destroy_node()
+        h.destroy_node()

@@ -247,7 +247,11 @@ def _run_scenario(out, bag, duration, setup, gui, timeout_factor, quiet, record,
             wait_until(lambda: (NODE_RECORDER, rec_ns) in node.get_node_names_and_namespaces(),
                        60.0, procs, 'the recorder', spin)
         refuse_another_system(node, ns, {name: 0 for name in commanding})
-        procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER), log_dir, env))
+        # Against a driver (it streams already) the controller's start gate waits for the
+        # driver's and the recorder's readers of its outputs: the bag holds the first command.
+        gate = [] if sim or not record else [
+            'min_command_subscribers:=2', 'min_state_subscribers:=1']
+        procs.append(Process(NODE_CONTROLLER, args_of(NODE_CONTROLLER, gate), log_dir, env))
         if not sim:
             if record:
                 # A driver that is a lockstep sim (on another host) starts once all its
