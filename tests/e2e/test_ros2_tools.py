@@ -115,7 +115,16 @@ def test_ros2_launch_until_ctrl_c_hands_each_node_what_run_hands_it(workspace, t
             assert files.index(defaults[0]) < files.index(str(extra)), (name, files)
         run_files = node_files(resolve([extra], robot), tmp_path)
         for node in (NODE_SIM, NODE_CONTROLLER, NODE_TRAJECTORY):
-            p = in_workspace(workspace, f'ros2 param dump /{node}', timeout=120)
+            # ros2cli asks its daemon's graph, and a daemon started just now may not have
+            # discovered the node yet ("Node not found" while it runs): ask again, as a user
+            # would, for up to 30 s.
+            deadline = time.monotonic() + 30.0
+            while True:
+                p = in_workspace(workspace, f'ros2 param dump /{node}', timeout=120)
+                if p.returncode == 0 or 'Node not found' not in p.stderr or \
+                        time.monotonic() > deadline:
+                    break
+                time.sleep(1.0)
             assert p.returncode == 0, p.stdout + p.stderr
             got = yaml.safe_load(p.stdout)[f'/{node}']['ros__parameters']
             want = file_params(run_files, node)
