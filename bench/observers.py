@@ -16,7 +16,6 @@ every node still running).
 import argparse
 import json
 from pathlib import Path
-import os
 import re
 import statistics
 import subprocess
@@ -24,27 +23,16 @@ import sys
 import tempfile
 import time
 
+from proc_cpu import children_cpu
+
 ROOT = Path(__file__).resolve().parents[1]
 COP_BALANCE = ROOT / '.venv' / 'bin' / 'cop-balance'
 
 
-TICK = os.sysconf('SC_CLK_TCK')
-
-
 def _cpu_of_children(parent: int) -> dict:
     """{node module: user + system CPU time [s]} of the node processes ``parent`` started."""
-    out = {}
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            stat = Path(f'/proc/{pid}/stat').read_text()
-            args = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        fields = stat[stat.rindex(')') + 2:].split()
-        if int(fields[1]) == parent and b'-m' in args:
-            module = args[args.index(b'-m') + 1].decode().rsplit('.', 1)[-1]
-            out[module] = (int(fields[11]) + int(fields[12])) / TICK
-    return out
+    return {args[args.index(b'-m') + 1].decode().rsplit('.', 1)[-1]: cpu
+            for args, cpu in children_cpu(parent) if b'-m' in args}
 
 
 def run(duration: float, record: bool) -> dict:

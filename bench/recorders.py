@@ -15,7 +15,6 @@ the controller's states and commands against the samples it computed; the bag's 
 
 import argparse
 import json
-import os
 from pathlib import Path
 import statistics
 import subprocess
@@ -23,9 +22,10 @@ import sys
 import tempfile
 import time
 
+from proc_cpu import children_cpu
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'tests'))
-TICK = os.sysconf('SC_CLK_TCK')
 STREAMS = ('/joint_states', '/foot_forces/right_outer', '/foot_forces/right_inner',
            '/foot_forces/left_inner', '/foot_forces/left_outer', '/clock', '/sim/true_cop',
            '/cop_balance_controller/state', '/effort_controller/commands', '/cop/measured')
@@ -33,16 +33,9 @@ STREAMS = ('/joint_states', '/foot_forces/right_outer', '/foot_forces/right_inne
 
 def _recorder_cpu(parent: int) -> float:
     """User + system CPU time [s] of the recorder process under ``parent`` (either kind)."""
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            stat = Path(f'/proc/{pid}/stat').read_text()
-            args = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        fields = stat[stat.rindex(')') + 2:].split()
-        if int(fields[1]) == parent and (b'cop_balance_tools.nodes.recorder_node' in args
-                                         or b'record' in args):
-            return (int(fields[11]) + int(fields[12])) / TICK
+    for args, cpu in children_cpu(parent):
+        if b'cop_balance_tools.nodes.recorder_node' in args or b'record' in args:
+            return cpu
     return float('nan')
 
 
